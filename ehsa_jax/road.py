@@ -1,0 +1,342 @@
+"""ISO 8608 random road profiles.
+
+Conventions (see ``docs/conventions.md``):
+
+* ``gd`` is the ISO 8608 one-sided displacement PSD at the reference spatial frequency
+  ``N0 = 0.1`` cycles/m, in m^3; Gd(n) = gd (n / N0)^-2.
+* The profile is the output of the first-order shape filter dz/dt = -w0 z + b w(t) driven by
+  white noise ``w`` of unit *intensity* (E[w(t) w(s)] = delta(t - s), two-sided PSD 1), with
+  ``w0 = 2 pi n_c u`` and ``b = 2 pi N0 sqrt(gd u / 2)``. Its one-sided PSD is then
+  2 b^2 / (w0^2 + (2 pi f)^2) = gd N0^2 u / f^2 above the cut-off, exactly ISO 8608. The
+  report's eq. (13) writes ``b = 2 pi N0 sqrt(gd u)``: driven by unit-intensity noise that
+  profile has twice the ISO PSD (a factor ``REPORT_PSD_FACTOR = 2`` in power, sqrt(2) in
+  amplitude).
+* The process is sampled *exactly* on the time grid t_k = k dt (Ornstein-Uhlenbeck
+  recursion). Left and right tracks are independent. The rear wheels see the front path of
+  the same track delayed by tau = wheelbase / u; the rear sample at t_k is drawn from the
+  exact Ornstein-Uhlenbeck bridge between the two front samples that bracket t_k - tau, so
+  front and rear inputs are exact samples of one continuous profile for any speed.
+* Random numbers are a pure function of (seed, track, step): a seed gives the same road
+  whatever the batch, chunk length or device it is simulated on.
+"""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float, Int
+
+N0 = 0.1
+"""ISO 8608 reference spatial frequency, cycles/m."""
+
+DEFAULT_CUTOFF = 0.01
+"""Default lower cut-off spatial frequency of the shape filter, cycles/m (wavelength 100 m)."""
+
+REPORT_PSD_FACTOR = 2.0
+"""PSD of the report's eq. (13) filter (unit-intensity noise) divided by the ISO 8608 PSD."""
+
+ISO_CLASSES: dict[str, tuple[float, float, float]] = {
+    # class: (lower bound, geometric mean, upper bound) of Gd(n0), m^3 (ISO 8608 Table)
+    "A": (0.0, 16e-6, 32e-6),
+    "B": (32e-6, 64e-6, 128e-6),
+    "C": (128e-6, 256e-6, 512e-6),
+    "D": (512e-6, 1024e-6, 2048e-6),
+    "E": (2048e-6, 4096e-6, 8192e-6),
+    "F": (8192e-6, 16384e-6, 32768e-6),
+    "G": (32768e-6, 65536e-6, 131072e-6),
+    "H": (131072e-6, 262144e-6, math.inf),
+}
+
+# The noise of the road is drawn in fixed blocks of steps, keyed by (seed, stream, block).
+NOISE_BLOCK = 256
+_STREAM_FORWARD, _STREAM_BACKWARD, _STREAM_BRIDGE_FWD, _STREAM_BRIDGE_BWD, _STREAM_INIT = range(5)
+
+
+def iso_class_gd(letter: str) -> float:
+    """Geometric-mean Gd(n0) of an ISO 8608 class letter A-H, m^3."""
+    key = str(letter).strip().upper()
+    if key not in ISO_CLASSES:
+        raise ValueError(f"iso_class must be one of {', '.join(ISO_CLASSES)}; got {letter!r}")
+    return ISO_CLASSES[key][1]
+
+
+def classify(gd_m3: float) -> str:
+    """ISO 8608 class letter of a roughness Gd(n0) in m^3 ('A'..'H')."""
+    gd_m3 = float(gd_m3)
+    if not gd_m3 >= 0.0:
+        raise ValueError(f"roughness gd must be >= 0 m^3; got {gd_m3!r}")
+    for letter, (lo, _, hi) in ISO_CLASSES.items():
+        if lo <= gd_m3 < hi:
+            return letter
+    return "H"
+
+
+def gd_from_iri(iri_m_per_km: float) -> float:
+    """Gd(n0) in m^3 from the International Roughness Index (m/km), report section 4.3.
+
+    IRI = 2.21 sqrt(Gd(Omega0)) with Gd(Omega0) in cm^3 (1e-6 m^3) at Omega0 = 1 rad/m, and
+    Gd(n0) = Gd(Omega0) / (2 pi n0^2) (= 15.9 Gd(Omega0); the report rounds it to 16).
+    """
+    gd_omega0 = (float(iri_m_per_km) / 2.21) ** 2 * 1e-6
+    return gd_omega0 / (2.0 * math.pi * N0**2)
+
+
+def iri_from_gd(gd_m3: float) -> float:
+    """International Roughness Index (m/km) of a roughness Gd(n0) in m^3 (inverse of gd_from_iri)."""
+    gd_omega0 = float(gd_m3) * 2.0 * math.pi * N0**2
+    return 2.21 * math.sqrt(gd_omega0 * 1e6)
+
+
+def iso_psd(n: ArrayLike, gd: ArrayLike) -> Array:
+    """ISO 8608 one-sided spatial displacement PSD Gd(n) = gd (n/N0)^-2, m^3 (n in cycles/m)."""
+    n = jnp.asarray(n)
+    return jnp.asarray(gd) * (n / N0) ** -2
+
+
+def filter_psd(n: ArrayLike, gd: ArrayLike, cutoff: ArrayLike = DEFAULT_CUTOFF) -> Array:
+    """One-sided spatial PSD of the shape-filter profile, m^3: gd N0^2 / (n^2 + n_c^2)."""
+    n = jnp.asarray(n)
+    return jnp.asarray(gd) * N0**2 / (n**2 + jnp.asarray(cutoff) ** 2)
+
+
+def shape_filter(speed: ArrayLike, gd: ArrayLike, cutoff: ArrayLike = DEFAULT_CUTOFF):
+    """Shape-filter constants (w0 in rad/s, b in m s^-1/2, stationary std sigma in m).
+
+    ``speed`` in m/s, ``gd`` in m^3, ``cutoff`` in cycles/m.
+    """
+    speed = jnp.asarray(speed)
+    w0 = 2.0 * jnp.pi * cutoff * speed
+    b = 2.0 * jnp.pi * N0 * jnp.sqrt(gd * speed / 2.0)
+    sigma = b / jnp.sqrt(2.0 * w0)
+    return w0, b, sigma
+
+
+def road_velocity_intensity(speed: ArrayLike, gd: ArrayLike) -> Array:
+    """Two-sided intensity q of the road velocity (white above the cut-off), m^2/s.
+
+    q = 2 pi^2 N0^2 gd u; the quarter-car mean damper power is q k_t / 2.
+    """
+    return 2.0 * jnp.pi**2 * N0**2 * jnp.asarray(gd) * jnp.asarray(speed)
+
+
+# --------------------------------------------------------------------------------------
+# Step-indexed noise
+
+
+def seed_keys(seeds: Int[ArrayLike, " n"]) -> Array:
+    """PRNG keys of integer road seeds (one key per seed)."""
+    seeds = jnp.asarray(seeds, dtype=jnp.uint32)
+    return jax.vmap(jax.random.key)(seeds)
+
+
+def _noise(keys, stream: int, track: int, start, length: int) -> Float[Array, "length n"]:
+    """Standard normals for steps start .. start+length-1 (start >= 0), batch-last.
+
+    Drawn in float32 whatever the working precision, so float32 and float64 runs see the
+    same road.
+    """
+    n_blocks = length // NOISE_BLOCK + 2
+    first = start // NOISE_BLOCK
+
+    def one(key):
+        key = jax.random.fold_in(jax.random.fold_in(key, stream), track)
+        blocks = first + jnp.arange(n_blocks)
+        ks = jax.vmap(lambda b: jax.random.fold_in(key, b))(blocks)
+        e = jax.vmap(lambda k: jax.random.normal(k, (NOISE_BLOCK,), jnp.float32))(ks)
+        return jax.lax.dynamic_slice(e.reshape(-1), (start - first * NOISE_BLOCK,), (length,))
+
+    return jax.vmap(one, out_axes=1)(keys)
+
+
+def _ou_run(z0, a, s, e):
+    """z[k+1] = a z[k] + s e[k] for the rows of e (k = 0..len-1); returns z[1..len]."""
+
+    def step(z, ek):
+        z = a * z + s * ek
+        return z, z
+
+    _, zs = jax.lax.scan(step, z0, e)
+    return zs
+
+
+class RoadState(eqx.Module):
+    """Generator state: the last ``history`` front samples and bridge samples per track.
+
+    ``front[tr, j]`` is the profile at step ``k_next - history + j``; ``bridge[tr, j]`` the
+    profile at ``tau`` before it (an exact bridge sample). Shapes (2, history, n).
+    """
+
+    front: Float[Array, "2 h n"]
+    bridge: Float[Array, "2 h n"]
+
+
+class Road(eqx.Module):
+    """ISO 8608 road for a batch of columns (seeds x parameter sets), batch-last.
+
+    All leaves have shape () or (n,): ``speed`` (m/s), ``gd`` (m^3), ``cutoff``
+    (cycles/m), ``delay`` tau = wheelbase / speed (s), ``contact_length`` (m, 0 = point
+    contact). ``keys`` are the per-column PRNG keys.
+    """
+
+    speed: Float[Array, "*n"]
+    gd: Float[Array, "*n"]
+    cutoff: Float[Array, "*n"]
+    delay: Float[Array, "*n"]
+    contact_length: Float[Array, "*n"]
+    keys: Array
+    envelope_steps_max: int = eqx.field(static=True, default=0)
+
+    def constants(self, dt: float):
+        """(a, s, sigma, D, a1, a2) for the exact OU recursion and the rear bridge."""
+        w0, _, sigma = shape_filter(self.speed, self.gd, self.cutoff)
+        a = jnp.exp(-w0 * dt)
+        s = sigma * jnp.sqrt(-jnp.expm1(-2.0 * w0 * dt))
+        d = self.delay / dt
+        d_int = jnp.floor(d)
+        frac = d - d_int  # bridge point lies frac*dt before the grid point
+        a1 = jnp.exp(-w0 * (1.0 - frac) * dt)
+        a2 = jnp.exp(-w0 * frac * dt)
+        return a, s, sigma, d_int.astype(jnp.int32), a1, a2
+
+    def _bridges(self, z_prev, z_next, e, a1, a2, sigma):
+        """Exact OU bridge sample between consecutive grid samples (rows)."""
+        den = -jnp.expm1(jnp.log(a1 * a2) * 2.0)  # 1 - a1^2 a2^2
+        c1 = -jnp.expm1(2.0 * jnp.log(a1))  # 1 - a1^2
+        c2 = -jnp.expm1(2.0 * jnp.log(a2))  # 1 - a2^2
+        safe = jnp.where(den > 0, den, 1.0)
+        mean = jnp.where(den > 0, (a1 * c2 * z_prev + a2 * c1 * z_next) / safe, z_next)
+        std = jnp.where(den > 0, sigma * jnp.sqrt(jnp.clip(c1 * c2 / safe, 0.0)), 0.0)
+        return mean + std * e
+
+    def init(self, history: int, dt: float, dtype) -> RoadState:
+        """Stationary start: the profile for steps 1-history .. 0, generated backwards in time.
+
+        The stationary OU process is time-reversible, so the past is generated from the
+        value at step 0 with its own noise stream; it does not depend on ``history``.
+        """
+        a, s, sigma, _, a1, a2 = self.constants(dt)
+        fronts, bridges = [], []
+        for tr in range(2):
+            z0 = sigma * _noise(self.keys, _STREAM_INIT, tr, 0, 1)[0].astype(dtype)
+            e = _noise(self.keys, _STREAM_BACKWARD, tr, 0, history).astype(dtype)
+            past = _ou_run(z0, a, s, e)  # steps -1, -2, ..., -history
+            z = jnp.concatenate([past[::-1], z0[None]], axis=0)  # steps -history .. 0
+            eb = _noise(self.keys, _STREAM_BRIDGE_BWD, tr, 0, history).astype(dtype)[::-1]
+            br = self._bridges(z[:-1], z[1:], eb, a1, a2, sigma)  # intervals ending at -h+1..0
+            fronts.append(z[1:])
+            bridges.append(br)
+        return RoadState(jnp.stack(fronts), jnp.stack(bridges))
+
+    def advance(self, state: RoadState, k0, length: int, dt: float):
+        """Generate steps k0+1 .. k0+length (k0 = index of the last generated step).
+
+        Returns the new state and the profiles seen by a front and a rear wheel on each
+        track at steps k0 .. k0+length: ``(front, rear)`` each of shape (2, length+1, n).
+        With a contact length > 0 the profile is first averaged over the contact patch.
+        """
+        a, s, sigma, d_int, a1, a2 = self.constants(dt)
+        dtype = state.front.dtype
+        h = state.front.shape[1]
+        new_f, new_b = [], []
+        for tr in range(2):
+            e = _noise(self.keys, _STREAM_FORWARD, tr, k0, length).astype(dtype)
+            z = _ou_run(state.front[tr, -1], a, s, e)
+            eb = _noise(self.keys, _STREAM_BRIDGE_FWD, tr, k0, length).astype(dtype)
+            prev = jnp.concatenate([state.front[tr, -1:], z[:-1]], axis=0)
+            new_f.append(z)
+            new_b.append(self._bridges(prev, z, eb, a1, a2, sigma))
+        front_all = jnp.concatenate([state.front, jnp.stack(new_f)], axis=1)  # (2, h+L, n)
+        bridge_all = jnp.concatenate([state.bridge, jnp.stack(new_b)], axis=1)
+        # positions (in front_all) of steps k0 .. k0+length are h-1 .. h-1+length
+        pad = 0 if self.envelope_steps_max == 0 else self.envelope_steps_max + 1
+        idx = jnp.arange(h - 1 - pad, h + length)
+        front_seq = front_all[:, idx]
+        d_int = jnp.broadcast_to(d_int, state.front.shape[2:])
+        ridx = idx[:, None] - d_int[None, :]  # rear sample at step k is bridge at step k - D
+        rear_seq = jnp.take_along_axis(bridge_all, ridx[None], axis=1)
+        front_seq = self._envelope(front_seq, pad, dt)
+        rear_seq = self._envelope(rear_seq, pad, dt)
+        new_state = RoadState(front_all[:, length:], bridge_all[:, length:])
+        return new_state, front_seq, rear_seq
+
+    # -- contact-patch (enveloping) filter --------------------------------------------
+    def _envelope(self, seq, pad: int, dt: float):
+        """Average the piecewise-linear profile over the window l_c / u before each step."""
+        if pad == 0:
+            return seq
+        window = self.contact_length / self.speed  # s
+        m_f = jnp.broadcast_to(window / dt, seq.shape[2:])
+        m = jnp.floor(m_f).astype(jnp.int32)
+        g = m_f - m
+        # cumulative trapezoid integral (units m*steps) from the first sample
+        cum = jnp.concatenate(
+            [jnp.zeros_like(seq[:, :1]), jnp.cumsum(0.5 * (seq[:, 1:] + seq[:, :-1]), axis=1)],
+            axis=1,
+        )
+        n = seq.shape[1] - pad
+        k = jnp.arange(pad, pad + n)
+        j = k[:, None] - m[None, :]  # grid point at or after the window start
+        take = lambda arr, ii: jnp.take_along_axis(arr, ii[None], axis=1)  # noqa: E731
+        s_j, s_jm1, cum_j = take(seq, j), take(seq, j - 1), take(cum, j)
+        cum_start = cum_j - (g * s_j - 0.5 * g**2 * (s_j - s_jm1))
+        avg = (cum[:, pad:] - cum_start) / jnp.where(m_f > 0, m_f, 1.0)
+        return jnp.where(m_f > 0, avg, seq[:, pad:])
+
+
+def history_length(delay_max_s: float, dt: float, envelope_steps: int) -> int:
+    """Number of past front samples the generator must keep (static)."""
+    return int(math.floor(delay_max_s / dt)) + envelope_steps + 3
+
+
+def envelope_steps(contact_length_m, speed_min_m_s, dt) -> int:
+    """Largest contact-window length in steps (static), 0 when the patch filter is off."""
+    cl = float(np.max(np.asarray(contact_length_m)))
+    if cl <= 0.0:
+        return 0
+    return int(math.ceil(cl / (float(speed_min_m_s) * dt))) + 1
+
+
+def profile(
+    seeds: Int[ArrayLike, " n"],
+    speed: float,
+    gd: float,
+    duration: float,
+    dt: float = 1e-3,
+    wheelbase: float = 0.0,
+    cutoff: float = DEFAULT_CUTOFF,
+    contact_length: float = 0.0,
+    dtype=jnp.float64,
+):
+    """Road profiles as seen by the wheels, for plots, CSV export and tests.
+
+    Returns ``(t, front, rear)``: t (m,) in s, and the front and rear wheel inputs of each
+    track, arrays (2, m, n) in m (track 0 left, 1 right), m = round(duration/dt) + 1 samples.
+    ``speed`` in m/s, ``gd`` in m^3, ``wheelbase`` in m (rear delay wheelbase/speed).
+    """
+    from .validate import check_positive, check_nonnegative  # local import: no cycle
+
+    check_positive("speed", speed)
+    check_nonnegative("gd", gd)
+    check_positive("duration", duration)
+    check_positive("dt", dt)
+    seeds = np.atleast_1d(np.asarray(seeds))
+    n_steps = int(round(duration / dt))
+    env = envelope_steps(contact_length, speed, dt)
+    road = Road(
+        speed=jnp.asarray(speed, dtype),
+        gd=jnp.asarray(gd, dtype),
+        cutoff=jnp.asarray(cutoff, dtype),
+        delay=jnp.asarray(wheelbase / speed, dtype),
+        contact_length=jnp.asarray(contact_length, dtype),
+        keys=seed_keys(seeds),
+        envelope_steps_max=env,
+    )
+    hist = history_length(wheelbase / speed, dt, env)
+    st = road.init(hist, dt, dtype)
+    _, front, rear = jax.jit(road.advance, static_argnums=(2, 3))(st, 0, n_steps, dt)
+    t = np.arange(n_steps + 1) * dt
+    return t, np.asarray(front), np.asarray(rear)

@@ -1,0 +1,586 @@
+"""Monte Carlo ride simulation: road -> vehicle -> comfort -> metrics, integrated with diffrax.
+
+The work is laid out batch-last: every array carries the columns (road seeds x parameter sets)
+on its last axis, which vectorises far better on the CPU than vmap's leading batch axis. A run
+is a ``lax.scan`` over chunks of ``chunk`` steps; each chunk draws its road (see ``road.py``)
+and integrates the vehicle, the Wk filters and the metric integrals with one
+``diffrax.diffeqsolve`` (classical RK4, fixed steps on the road grid). Integrals of the
+metrics are extra ODE states (reset every chunk, so float32 keeps its precision); extrema and
+constraint crossings are read from the per-step monitor values. No trajectory is kept unless
+``record=True``.
+
+Metrics (per corner unless stated), over the measured window after ``warmup``:
+
+* ``power_mean_W``: mean of F_d v_d, the harvestable mean damper power;
+* ``power_rms_W``: sqrt(mean((F_d v_d)^2)), the RMS of the instantaneous power (not a power);
+* ``power_electrical_W``: mean power delivered to the electrical load (generator dampers);
+* ``tyre_power_W``: mean power the tyre feeds into the wheel (= road power when stationary);
+* ``damper_velocity_rms_m_s``, ``stroke_rms_m``, ``stroke_min_m``, ``stroke_max_m``;
+* ``xi_rms``, ``xi_max``: road-holding index k_T (z_u - z_g) / W (eq. 20);
+* ``awz_m_s2``: ISO 2631 weighted RMS vertical acceleration at the CoG and above each corner.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import warnings
+from collections.abc import Sequence
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float
+
+from .comfort import COMFORT_LIMIT_M_S2, WK_KINDS, WkFilter, wk_filter
+from .road import DEFAULT_CUTOFF, Road, envelope_steps, history_length, seed_keys
+from .solver import RK4
+from .validate import (
+    InputError,
+    check_choice,
+    check_int,
+    check_nonnegative,
+    check_positive,
+    check_roughness,
+    rk4_stable_dt,
+)
+from .vehicle import (
+    CornerModel,
+    FullCar,
+    QuarterCar,
+    RideState,
+    check_vehicle,
+    corner_model,
+    equilibrium,
+    linear_matrices,
+    ride_accelerations,
+    ride_forces,
+)
+
+PER_CORNER = (
+    "power_mean_W",
+    "power_rms_W",
+    "power_electrical_W",
+    "tyre_power_W",
+    "damper_velocity_rms_m_s",
+    "stroke_rms_m",
+    "stroke_min_m",
+    "stroke_max_m",
+    "xi_rms",
+    "xi_max",
+)
+CONSTRAINTS = ("none", "xi", "stroke", "awz")
+
+
+class Settings(eqx.Module):
+    """Static settings of one compiled run (all fields static)."""
+
+    dt: float = eqx.field(static=True)
+    chunk: int = eqx.field(static=True)
+    n_warm_chunks: int = eqx.field(static=True)
+    n_chunks: int = eqx.field(static=True)
+    remainder: int = eqx.field(static=True)
+    history: int = eqx.field(static=True)
+    contact_loss: bool = eqx.field(static=True)
+    record: bool = eqx.field(static=True)
+
+    @property
+    def n_steps(self) -> int:
+        return self.n_chunks * self.chunk + self.remainder
+
+    @property
+    def warm_steps(self) -> int:
+        return self.n_warm_chunks * self.chunk
+
+
+class _Y(eqx.Module):
+    ride: RideState
+    wk: Array  # (nw, nb, n)
+    acc: dict
+
+
+def _zero_acc(model: CornerModel, n: int, dtype):
+    nc, nb = model.n_corners, model.n_body
+    z = jnp.zeros((nc, n), dtype)
+    keys = ("power", "power_sq", "vd_sq", "xi_sq", "stroke_sq", "tyre_power")
+    acc = {k: z for k in keys}
+    acc["aw"] = jnp.zeros((nb, nb, n), dtype)
+    return acc
+
+
+def _lerp(zg, t):
+    """Road heights at time t (in steps) from the grid values zg (nc, L+1, n)."""
+    i = jnp.clip(jnp.floor(t).astype(jnp.int32), 0, zg.shape[1] - 2)
+    frac = (t - i).astype(zg.dtype)
+    z0 = jax.lax.dynamic_index_in_dim(zg, i, axis=1, keepdims=False)
+    z1 = jax.lax.dynamic_index_in_dim(zg, i + 1, axis=1, keepdims=False)
+    return z0 + frac * (z1 - z0)
+
+
+def _make_vf(dt: float, contact_loss: bool):
+    def vf(t, y: _Y, args):
+        model, wk, zg = args
+        f = ride_forces(model, y.ride, _lerp(zg, t), contact_loss)
+        ab, au = ride_accelerations(model, f)
+        aw = wk.output(y.wk)  # (nb, n)
+        nb = model.n_body
+        p = f["fd"] * f["vd"]
+        d_acc = dict(
+            power=p,
+            power_sq=p**2,
+            vd_sq=f["vd"] ** 2,
+            xi_sq=f["xi"] ** 2,
+            stroke_sq=f["stroke"] ** 2,
+            tyre_power=f["ft"] * y.ride.v[nb:],
+            aw=aw[:, None] * aw[None, :],
+        )
+        dy = _Y(
+            ride=RideState(q=y.ride.v, v=jnp.concatenate([ab, au], axis=0)),
+            wk=wk.derivative(y.wk, ab),
+            acc=d_acc,
+        )
+        return jax.tree.map(lambda x: dt * x, dy)  # time is counted in steps
+
+    return vf
+
+
+def _monitor(contact_loss: bool, record: bool):
+    def fn(t, y: _Y, args):
+        model, wk, zg = args
+        zgt = _lerp(zg, t)
+        f = ride_forces(model, y.ride, zgt, contact_loss)
+        out = dict(xi=f["xi"], stroke=f["stroke"])
+        if record:
+            ab, au = ride_accelerations(model, f)
+            out.update(
+                vd=f["vd"], fd=f["fd"], power=f["fd"] * f["vd"], zg=zgt, ft=f["ft"],
+                body_acc=ab, wheel_acc=au, aw=wk.output(y.wk), q=y.ride.q,
+            )
+        return out
+
+    return fn
+
+
+class _Stats(eqx.Module):
+    acc: dict
+    xi_max: Array
+    stroke_min: Array
+    stroke_max: Array
+    first_xi: Array  # step (1-based, after warm-up) of the first xi >= 1, inf if none
+    first_stroke: Array
+    finite: Array
+
+
+def _init_stats(model, n, dtype):
+    nc = model.n_corners
+    inf = jnp.full((nc, n), jnp.inf, dtype)
+    return _Stats(
+        acc=_zero_acc(model, n, dtype),
+        xi_max=-inf,
+        stroke_min=inf,
+        stroke_max=-inf,
+        first_xi=jnp.full((n,), jnp.inf, dtype),
+        first_stroke=jnp.full((n,), jnp.inf, dtype),
+        finite=jnp.ones((n,), bool),
+    )
+
+
+def _chunk(carry, k0, measuring, length, model, wk, road, cfg: Settings):
+    """Integrate ``length`` steps from step k0; fold the chunk into the running statistics."""
+    y, rs, stats = carry
+    n = y.wk.shape[-1]
+    dtype = y.wk.dtype
+    rs, front, rear = road.advance(rs, k0, length, cfg.dt)
+    zg = jnp.stack([(rear if r else front)[tr] for tr, r in zip(model.tracks, model.rear)])
+    y = _Y(y.ride, y.wk, _zero_acc(model, n, dtype))
+    saveat = diffrax.SaveAt(
+        subs=[diffrax.SubSaveAt(t1=True), diffrax.SubSaveAt(steps=True, fn=_monitor(cfg.contact_loss, cfg.record))]
+    )
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(_make_vf(cfg.dt, cfg.contact_loss)),
+        RK4(),
+        t0=0.0,
+        t1=float(length),
+        dt0=1.0,
+        y0=y,
+        args=(model, wk, zg),
+        saveat=saveat,
+        stepsize_controller=diffrax.ConstantStepSize(),
+        adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=length),
+        max_steps=length,
+        throw=False,
+    )
+    y1 = jax.tree.map(lambda x: x[0], sol.ys[0])
+    mon = sol.ys[1]
+    m = jnp.asarray(measuring)
+    finite = jnp.all(
+        jnp.stack([jnp.all(jnp.isfinite(x.reshape(-1, n)), axis=0) for x in jax.tree.leaves(y1)]), axis=0
+    )
+    finite = finite & (sol.result == diffrax.RESULTS.successful)
+    offset = (k0 - cfg.warm_steps).astype(dtype) if hasattr(k0, "astype") else float(k0 - cfg.warm_steps)
+
+    def first(viol, prev):
+        hit = jnp.any(viol, axis=0)
+        step = jnp.argmax(viol, axis=0).astype(dtype) + 1 + offset
+        return jnp.where(m & hit, jnp.minimum(prev, step), prev)
+
+    xi, st = mon["xi"], mon["stroke"]
+    st_viol = jnp.any((st > model.stroke_compression_limit) | (st < -model.stroke_extension_limit), axis=1)
+    new = _Stats(
+        acc=jax.tree.map(lambda a, b: a + jnp.where(m, b, 0.0), stats.acc, y1.acc),
+        xi_max=jnp.where(m, jnp.maximum(stats.xi_max, jnp.max(xi, axis=0)), stats.xi_max),
+        stroke_min=jnp.where(m, jnp.minimum(stats.stroke_min, jnp.min(st, axis=0)), stats.stroke_min),
+        stroke_max=jnp.where(m, jnp.maximum(stats.stroke_max, jnp.max(st, axis=0)), stats.stroke_max),
+        first_xi=first(jnp.any(xi >= 1.0, axis=1), stats.first_xi),
+        first_stroke=first(st_viol, stats.first_stroke),
+        finite=stats.finite & finite,
+    )
+    return (y1, rs, new), (mon if cfg.record else None)
+
+
+@eqx.filter_jit
+def _run(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
+    """One batch of columns: returns the statistics (and the record when asked)."""
+    dtype = model.tyre_rate.dtype
+    n = road.keys.shape[0]
+    rs = road.init(cfg.history, cfg.dt, dtype)
+    zg0 = jnp.stack([(rs.bridge if r else rs.front)[tr, -1] for tr, r in zip(model.tracks, model.rear)])
+    q0 = equilibrium(model, zg0).astype(dtype)
+    nb = model.n_body
+    y = _Y(RideState(q0, jnp.zeros_like(q0)), jnp.zeros((wk.n_states, nb, n), dtype), _zero_acc(model, n, dtype))
+    stats = _init_stats(model, n, dtype)
+    step = lambda carry, i: _chunk(  # noqa: E731
+        carry, i * cfg.chunk, i >= cfg.n_warm_chunks, cfg.chunk, model, wk, road, cfg
+    )
+    carry, rec = jax.lax.scan(step, (y, rs, stats), jnp.arange(cfg.n_warm_chunks + cfg.n_chunks))
+    recs = [] if rec is None else [jax.tree.map(lambda x: x[cfg.n_warm_chunks :].reshape((-1,) + x.shape[2:]), rec)]
+    if cfg.remainder:
+        k0 = (cfg.n_warm_chunks + cfg.n_chunks) * cfg.chunk
+        carry, rec = _chunk(carry, jnp.asarray(k0), True, cfg.remainder, model, wk, road, cfg)
+        if rec is not None:
+            recs.append(rec)
+    stats = carry[2]
+    # corner a_wz^2 from the weighted (heave, pitch, roll) second moments; electrical power
+    kin = jnp.broadcast_to(model.kinematics, model.kinematics.shape[:2] + (n,))
+    acc = dict(stats.acc)
+    acc["aw_corner"] = jnp.einsum("cin,ijn,cjn->cn", kin, acc["aw"], kin)
+    acc["power_elec"] = acc["power"] * model.per_corner(lambda d: d.load_fraction())
+    stats = eqx.tree_at(lambda s: s.acc, stats, acc)
+    record = None
+    if recs:
+        record = jax.tree.map(lambda *xs: jnp.concatenate(xs, axis=0), *recs)
+    return stats, record
+
+
+# --------------------------------------------------------------------------------------
+# Public entry point
+
+
+@dataclasses.dataclass
+class SimResult:
+    """Per-column metrics of a Monte Carlo run.
+
+    ``metrics[name]`` has shape ``batch_shape + (n_seeds, n_corners)`` for per-corner
+    metrics and ``batch_shape + (n_seeds, 1 + n_corners)`` for ``awz_m_s2`` (CoG first),
+    where ``batch_shape`` is () for one parameter set or (P,) for P sets. ``failed`` marks
+    seeds whose state became non-finite; their metrics are NaN and every summary omits them.
+    ``violation`` names the first constraint broken ("none", "xi", "stroke", "awz") and
+    ``violation_time_s`` when (s after warm-up; the end of the run for a_wz, which is an
+    RMS over the run; inf when none).
+    """
+
+    metrics: dict[str, np.ndarray]
+    corners: tuple[str, ...]
+    seeds: np.ndarray
+    failed: np.ndarray
+    violation: np.ndarray
+    violation_time_s: np.ndarray
+    inputs: dict
+    record: dict | None = None
+
+    @property
+    def awz_points(self) -> tuple[str, ...]:
+        return ("CoG",) + self.corners if len(self.corners) > 1 else self.corners
+
+    def points(self, name: str) -> tuple[str, ...]:
+        return self.awz_points if name == "awz_m_s2" else self.corners
+
+    def mean(self, name: str) -> np.ndarray:
+        """Mean over the seeds that did not fail, shape batch_shape + (points,)."""
+        x = self.metrics[name]
+        ok = ~self.failed[..., None]
+        return np.sum(np.where(ok, x, 0.0), axis=-2) / np.maximum(np.sum(ok, axis=-2), 1)
+
+    def sem(self, name: str) -> np.ndarray:
+        """Standard error of the mean over the seeds that did not fail (0 for one seed)."""
+        x = self.metrics[name]
+        ok = ~self.failed[..., None]
+        n = np.sum(ok, axis=-2)
+        mu = self.mean(name)
+        var = np.sum(np.where(ok, (x - mu[..., None, :]) ** 2, 0.0), axis=-2) / np.maximum(n - 1, 1)
+        return np.sqrt(var / np.maximum(n, 1)) * (n > 1)
+
+    def summary(self) -> dict:
+        """``{metric: {point: {"mean": m, "sem": s}}}`` (one parameter set), JSON-ready."""
+        if self.failed.ndim != 1:
+            raise ValueError("summary() is for a single parameter set; index the result first")
+        out = {}
+        for name in self.metrics:
+            mu, se = self.mean(name), self.sem(name)
+            out[name] = {p: {"mean": float(mu[i]), "sem": float(se[i])} for i, p in enumerate(self.points(name))}
+        return out
+
+    def __getitem__(self, i) -> "SimResult":
+        """The result of parameter set i of a batched run."""
+        return SimResult(
+            metrics={k: v[i] for k, v in self.metrics.items()},
+            corners=self.corners,
+            seeds=self.seeds,
+            failed=self.failed[i],
+            violation=self.violation[i],
+            violation_time_s=self.violation_time_s[i],
+            inputs=self.inputs,
+            record=None if self.record is None else {k: v[i] for k, v in self.record.items()},
+        )
+
+    def to_json(self) -> dict:
+        """The JSON document written by the CLI: inputs, summary, failures, violations."""
+        viol = {c: int(np.sum((self.violation == c) & ~self.failed)) for c in CONSTRAINTS}
+        return {
+            "inputs": self.inputs,
+            "metrics": self.summary(),
+            "n_seeds": int(self.failed.size),
+            "n_failed": int(np.sum(self.failed)),
+            "first_violation_counts": viol,
+        }
+
+
+def _as_columns(vehicle, n_sets: int):
+    """Stack a list of vehicles into one Module with a leading batch axis (or keep one)."""
+    if isinstance(vehicle, (list, tuple)):
+        for v in vehicle:
+            check_vehicle(v)
+        return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *vehicle), len(vehicle)
+    check_vehicle(vehicle)
+    return vehicle, None
+
+
+def _repeat_columns(tree, p: int | None, n_seeds: int, n_cols: int):
+    """Leaves (P, ...) -> batch-last (..., P*N); unbatched leaves get a trailing axis of 1."""
+    if p is None:
+        return tree
+
+    def f(x):
+        x = jnp.asarray(x)
+        x = jnp.repeat(x, n_seeds, axis=0)  # (P*N, ...)
+        return jnp.moveaxis(x, 0, -1)
+
+    return jax.tree.map(f, tree)
+
+
+def max_abs_eigenvalue(model: CornerModel) -> float:
+    """Largest |eigenvalue| (rad/s) of the linearised ride model over all columns.
+
+    Nonlinear dampers enter with their largest slope, the stiffest case.
+    """
+    m, c, k, _ = linear_matrices(model, bound=True)
+    m, c, k = (np.asarray(x, dtype=np.float64) for x in (m, c, k))
+    nq, n = m.shape[0], max(m.shape[-1], c.shape[-1], k.shape[-1])
+    out = 0.0
+    for j in range(n):
+        mi = 1.0 / m[:, min(j, m.shape[-1] - 1)]
+        a = np.block(
+            [[np.zeros((nq, nq)), np.eye(nq)],
+             [-mi[:, None] * k[:, :, min(j, k.shape[-1] - 1)], -mi[:, None] * c[:, :, min(j, c.shape[-1] - 1)]]]
+        )
+        out = max(out, float(np.max(np.abs(np.linalg.eigvals(a)))))
+    return out
+
+
+def simulate(
+    vehicle: FullCar | QuarterCar | Sequence[FullCar | QuarterCar],
+    speed: Float[ArrayLike, "*p"],
+    gd: Float[ArrayLike, "*p"],
+    *,
+    seeds: int | Sequence[int] = 16,
+    seed: int = 0,
+    duration: float = 100.0,
+    dt: float = 1e-3,
+    warmup: float = 2.0,
+    wk: str = "iso2631",
+    cutoff: float = DEFAULT_CUTOFF,
+    contact_loss: bool = False,
+    envelope: bool = False,
+    awz_limit: float = COMFORT_LIMIT_M_S2,
+    dtype: str = "float32",
+    batch_size: int = 256,
+    chunk: int = 1000,
+    record: bool = False,
+) -> SimResult:
+    """Simulate a vehicle over ISO 8608 roads for many road seeds at once.
+
+    **Arguments** (SI units):
+
+    - ``vehicle``: a ``FullCar`` or ``QuarterCar``, or a list of P of them (parameter sets).
+    - ``speed``: vehicle speed, m/s; scalar or (P,).
+    - ``gd``: ISO 8608 roughness Gd(n0), m^3; scalar or (P,).
+    - ``seeds``: number of road seeds N (seeds ``seed .. seed+N-1``) or explicit seed ids.
+    - ``duration``: measured time per run, s, after ``warmup`` s that are simulated but not
+      measured (rounded up to whole chunks); ``dt``: step, s (aligned with the road grid).
+    - ``wk``: Wk filter for a_wz, one of ``WK_KINDS``; ``cutoff``: shape-filter cut-off,
+      cycles/m; ``contact_loss``: the tyre cannot pull; ``envelope``: average the profile over
+      the tyre contact length; ``awz_limit``: comfort limit, m/s^2, for the constraint check.
+    - ``dtype``: "float32" (default) or "float64"; ``batch_size``: columns per compiled
+      batch (memory bound); ``chunk``: steps per chunk; ``record``: keep time histories.
+
+    Returns a ``SimResult``. The same seed gives the same road and result whatever the
+    batch, chunk and number of seeds.
+    """
+    check_choice("wk", wk, WK_KINDS)
+    check_choice("dtype", dtype, ("float32", "float64"))
+    check_positive("duration", duration, "s")
+    check_positive("dt", dt, "s")
+    check_nonnegative("warmup", warmup, "s")
+    check_positive("cutoff", cutoff, "cycles/m")
+    check_positive("awz_limit", awz_limit, "m/s^2")
+    batch_size = check_int("batch_size", batch_size)
+    chunk = check_int("chunk", chunk)
+    speed = np.asarray(check_positive("speed", speed, "m/s"), dtype=float)
+    gd = np.asarray(check_roughness(gd), dtype=float)
+    if isinstance(seeds, (int, np.integer)):
+        n_seeds = check_int("seeds", seeds)
+        seed = check_int("seed", seed, lo=0)
+        seed_ids = np.arange(seed, seed + n_seeds)
+    else:
+        seed_ids = np.asarray(seeds)
+        if seed_ids.ndim != 1 or seed_ids.size == 0 or np.any(seed_ids < 0) or np.any(seed_ids != np.round(seed_ids)):
+            raise InputError(f"seeds must be a positive count or a list of integer ids >= 0; got {seeds!r}")
+        seed_ids = seed_ids.astype(np.int64)
+    n_seeds = seed_ids.size
+    n_steps = int(round(duration / dt))
+    if n_steps < 1 or not math.isclose(n_steps * dt, duration, rel_tol=1e-9, abs_tol=1e-12):
+        raise InputError(f"duration must be a positive multiple of dt = {dt:g} s; got {duration!r}")
+
+    vehicle, p = _as_columns(vehicle, None)
+    shapes = {np.shape(speed), np.shape(gd)} - {()}
+    if p is not None:
+        shapes.add((p,))
+    if len(shapes) > 1 or any(len(s) != 1 for s in shapes):
+        raise InputError(f"speed, gd and the vehicle list must be scalars or share one length P; got shapes {sorted(shapes)}")
+    p_sets = next(iter(shapes))[0] if shapes else None
+    if p_sets is not None and p is None:
+        vehicle = jax.tree.map(lambda x: jnp.broadcast_to(jnp.asarray(x), (p_sets,) + jnp.shape(x)), vehicle)
+        p = p_sets
+
+    with jax.enable_x64(dtype == "float64"):
+        jdt = jnp.float64 if dtype == "float64" else jnp.float32
+        wkf = wk_filter(wk, jdt)
+        probe = corner_model(jax.tree.map(lambda x: x[0], vehicle) if p else vehicle, jdt)
+        lam = max(max_abs_eigenvalue(corner_model(vehicle, jdt)), float(wkf.max_abs_eigenvalue))
+        if dt > rk4_stable_dt(lam):
+            raise InputError(
+                f"dt = {dt:g} s is too large for the stiffest mode (|lambda| = {lam:.4g} rad/s, "
+                f"{lam / (2 * np.pi):.4g} Hz): RK4 needs dt <= {rk4_stable_dt(lam):.3g} s"
+            )
+        n_sets = p or 1
+        n_cols = n_sets * n_seeds
+        speed_c = np.broadcast_to(speed, (n_sets,)).repeat(n_seeds)
+        gd_c = np.broadcast_to(gd, (n_sets,)).repeat(n_seeds)
+        seed_c = np.tile(seed_ids, n_sets)
+        wheelbase = np.broadcast_to(np.asarray(vehicle.wheelbase, dtype=float), (n_sets,)).repeat(n_seeds)
+        contact = np.broadcast_to(np.asarray(vehicle.contact_length, dtype=float), (n_sets,)).repeat(n_seeds)
+        if not envelope:
+            contact = np.zeros_like(contact)
+        env = envelope_steps(contact, float(np.min(speed_c)), dt) if envelope else 0
+        hist = history_length(float(np.max(wheelbase / speed_c)), dt, env)
+        chunk_eff = min(chunk, n_steps)
+        n_warm = int(math.ceil(round(warmup / dt, 6) / chunk_eff)) if warmup > 0 else 0
+        cfg = Settings(
+            dt=float(dt), chunk=chunk_eff, n_warm_chunks=n_warm, n_chunks=n_steps // chunk_eff,
+            remainder=n_steps % chunk_eff, history=hist, contact_loss=bool(contact_loss), record=bool(record),
+        )
+        width = min(batch_size, n_cols)
+        outs, recs = [], []
+        for start in range(0, n_cols, width):
+            sl = np.arange(start, start + width).clip(max=n_cols - 1)  # pad the last batch
+            veh = vehicle
+            if p is not None:
+                veh = jax.tree.map(lambda x: jnp.moveaxis(jnp.asarray(x)[np.minimum(sl // n_seeds, n_sets - 1)], 0, -1), vehicle)
+            model = corner_model(veh, jdt)
+            road = Road(
+                speed=jnp.asarray(speed_c[sl], jdt),
+                gd=jnp.asarray(gd_c[sl], jdt),
+                cutoff=jnp.asarray(cutoff, jdt),
+                delay=jnp.asarray(wheelbase[sl] / speed_c[sl], jdt),
+                contact_length=jnp.asarray(contact[sl], jdt),
+                keys=seed_keys(seed_c[sl]),
+                envelope_steps_max=env,
+            )
+            stats, rec = _run(model, wkf, road, cfg)
+            keep = start + width - max(0, start + width - n_cols)
+            take = slice(0, keep - start)
+            outs.append(jax.tree.map(lambda x: np.asarray(x)[..., take], stats))
+            if rec is not None:
+                recs.append(jax.tree.map(lambda x: np.asarray(x)[..., take], rec))
+        metrics, failed, viol, tviol = _finish(outs, probe, cfg, awz_limit)
+    shape = (p, n_seeds) if p else (n_seeds,)
+    reshape = lambda x: x.reshape(shape + x.shape[1:])  # noqa: E731
+    record_out = None
+    if recs:
+        record_out = {k: np.concatenate([r[k] for r in recs], axis=-1) for k in recs[0]}
+        record_out = {k: np.moveaxis(v, -1, 0).reshape(shape + v.shape[:-1]) for k, v in record_out.items()}
+        record_out["t_s"] = (np.arange(1, cfg.n_steps + 1)) * dt
+    inputs = dict(
+        speed_m_s=speed.tolist(), gd_m3=gd.tolist(), seeds=int(n_seeds), seed=int(seed_ids[0]),
+        duration_s=float(duration), dt_s=float(dt), warmup_s=float(cfg.warm_steps * dt), wk=wk,
+        cutoff_cycles_m=float(cutoff), contact_loss=bool(contact_loss), envelope=bool(envelope),
+        awz_limit_m_s2=float(awz_limit), dtype=dtype, model="full" if isinstance(vehicle, FullCar) else "quarter",
+    )
+    return SimResult(
+        metrics={k: reshape(v) for k, v in metrics.items()},
+        corners=probe.corners,
+        seeds=seed_ids,
+        failed=reshape(failed),
+        violation=reshape(viol),
+        violation_time_s=reshape(tviol),
+        inputs=inputs,
+        record=record_out,
+    )
+
+
+def _finish(outs, model: CornerModel, cfg: Settings, awz_limit: float):
+    """Per-column metrics (columns first) from the batches' statistics."""
+    stats = jax.tree.map(lambda *xs: np.concatenate(xs, axis=-1), *outs)
+    T = cfg.n_steps * cfg.dt
+    a = {k: np.asarray(v, dtype=float) / T for k, v in stats.acc.items()}
+    awz = np.concatenate([a["aw"][0:1, 0], a["aw_corner"]], axis=0) if model.n_corners > 1 else a["aw_corner"]
+    m = {
+        "power_mean_W": a["power"],
+        "power_rms_W": np.sqrt(np.maximum(a["power_sq"], 0)),
+        "power_electrical_W": a["power_elec"],
+        "tyre_power_W": a["tyre_power"],
+        "damper_velocity_rms_m_s": np.sqrt(np.maximum(a["vd_sq"], 0)),
+        "stroke_rms_m": np.sqrt(np.maximum(a["stroke_sq"], 0)),
+        "stroke_min_m": stats.stroke_min,
+        "stroke_max_m": stats.stroke_max,
+        "xi_rms": np.sqrt(np.maximum(a["xi_sq"], 0)),
+        "xi_max": stats.xi_max,
+        "awz_m_s2": np.sqrt(np.maximum(awz, 0)),
+    }
+    failed = ~stats.finite
+    for k in m:
+        m[k] = np.where(failed[None], np.nan, m[k]).T.astype(float)  # (n, points)
+    t_xi = stats.first_xi * cfg.dt
+    t_st = stats.first_stroke * cfg.dt
+    awz_cog = m["awz_m_s2"][:, 0]
+    t_aw = np.where(awz_cog > awz_limit, T, np.inf)
+    times = np.stack([t_xi, t_st, t_aw])
+    first = np.argmin(times, axis=0)
+    tmin = np.min(times, axis=0)
+    names = np.array(CONSTRAINTS[1:])
+    viol = np.where(np.isfinite(tmin), names[first], "none")
+    viol = np.where(failed, "failed", viol)
+    return m, failed, viol, np.where(failed, np.nan, tmin)

@@ -1,0 +1,105 @@
+"""Input validation: every public entry point checks its inputs here, so bad input gives a
+``ValueError`` that names the parameter, its value and the allowed range."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+
+class InputError(ValueError):
+    """A user input is outside its allowed range (the CLI turns it into exit code 2)."""
+
+
+def _traced(value) -> bool:
+    """True for JAX tracers and pytrees of them: values only known at run time are not checked."""
+    import jax
+
+    return any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves(value))
+
+
+def _values(value):
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    return arr
+
+
+def _fmt(value) -> str:
+    arr = np.asarray(value)
+    return repr(arr.item()) if arr.size == 1 else np.array2string(arr, threshold=8)
+
+
+def check_finite(name: str, value):
+    if _traced(value):
+        return value
+    arr = _values(value)
+    if arr is None:
+        raise InputError(f"{name} must be a number; got {value!r}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} must be finite; got {_fmt(value)}")
+    return value
+
+
+def check_positive(name: str, value, unit: str = ""):
+    if _traced(value):
+        return value
+    check_finite(name, value)
+    if not np.all(np.asarray(value, dtype=float) > 0):
+        raise InputError(f"{name} must be > 0{(' ' + unit) if unit else ''}; got {_fmt(value)}")
+    return value
+
+
+def check_nonnegative(name: str, value, unit: str = ""):
+    if _traced(value):
+        return value
+    check_finite(name, value)
+    if not np.all(np.asarray(value, dtype=float) >= 0):
+        raise InputError(f"{name} must be >= 0{(' ' + unit) if unit else ''}; got {_fmt(value)}")
+    return value
+
+
+def check_range(name: str, value, lo: float, hi: float, unit: str = ""):
+    if _traced(value):
+        return value
+    check_finite(name, value)
+    arr = np.asarray(value, dtype=float)
+    if not np.all((arr >= lo) & (arr <= hi)):
+        raise InputError(f"{name} must be in [{lo:g}, {hi:g}]{(' ' + unit) if unit else ''}; got {_fmt(value)}")
+    return value
+
+
+def check_choice(name: str, value, choices):
+    if value not in choices:
+        raise InputError(f"{name} must be one of {', '.join(map(str, choices))}; got {value!r}")
+    return value
+
+
+def check_int(name: str, value, lo: int = 1):
+    if isinstance(value, bool) or not float(value).is_integer() or int(value) < lo:
+        raise InputError(f"{name} must be an integer >= {lo}; got {value!r}")
+    return int(value)
+
+
+def check_roughness(gd):
+    """gd (m^3): error when negative or not finite, warning outside ISO 8608 classes A-H."""
+    check_nonnegative("roughness gd", gd, "m^3")
+    arr = np.asarray(gd, dtype=float)
+    if np.any(arr > 262144e-6 * 2) or np.any(arr == 0):
+        warnings.warn(
+            f"roughness gd = {_fmt(gd)} m^3 is outside the ISO 8608 classes A-H (0, 5.2e-1]",
+            stacklevel=3,
+        )
+    return gd
+
+
+def rk4_stable_dt(max_abs_eig: float) -> float:
+    """Largest step (s) for which classical RK4 is stable for a mode at |lambda| (rad/s).
+
+    RK4's stability region reaches 2.78 on the negative real axis and 2.83 on the imaginary
+    axis; we keep a margin and require |lambda| dt <= 2.5.
+    """
+    return 2.5 / max_abs_eig if max_abs_eig > 0 else math.inf
