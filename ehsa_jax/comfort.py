@@ -200,6 +200,9 @@ class WkFilter(eqx.Module):
     C: Float[Array, " n"]
     kind: str = eqx.field(static=True)
     block_sizes: tuple[int, ...] = eqx.field(static=True)
+    pattern: tuple[tuple[int, ...], ...] = eqx.field(static=True, default=())
+    """Column indices of the structural non-zeros of each row of [A | B] (B is column n)."""
+    output_mask: tuple[bool, ...] = eqx.field(static=True, default=())
 
     @property
     def n_states(self) -> int:
@@ -208,11 +211,22 @@ class WkFilter(eqx.Module):
     def derivative(self, x: Float[Array, "n *batch"], a: Float[ArrayLike, "*batch"]) -> Float[Array, "n *batch"]:
         """dx/dt for states x (n, ...) and input acceleration a (...) in m/s^2."""
         a = jnp.asarray(a)
-        return jnp.tensordot(self.A, x, axes=1) + self.B.reshape((-1,) + (1,) * a.ndim) * a[None]
+        if not self.pattern:
+            return jnp.tensordot(self.A, x, axes=1) + self.B.reshape((-1,) + (1,) * a.ndim) * a[None]
+        # sparse, unrolled: the cascade has ~2 non-zeros per row (cheap inside the RK4 loop)
+        n = self.n_states
+        rows = []
+        for i, cols in enumerate(self.pattern):
+            terms = [(self.A[i, j] * x[j]) if j < n else (self.B[i] * a) for j in cols]
+            rows.append(sum(terms[1:], terms[0]) if terms else jnp.zeros_like(x[0]))
+        return jnp.stack(rows)
 
     def output(self, x: Float[Array, "n *batch"]) -> Float[Array, "*batch"]:
         """Weighted acceleration a_w = C x (m/s^2)."""
-        return jnp.tensordot(self.C, x, axes=1)
+        if not self.pattern:
+            return jnp.tensordot(self.C, x, axes=1)
+        cols = [j for j in range(self.n_states) if self.output_mask[j]]
+        return sum((self.C[j] * x[j] for j in cols[1:]), self.C[cols[0]] * x[cols[0]])
 
     def response(self, f_hz: Float[ArrayLike, "*f"]) -> Complex[Array, "*f"]:
         """C (j 2 pi f I - A)^-1 B at f_hz (Hz, any shape)."""
@@ -260,8 +274,16 @@ def wk_filter(kind: str, dtype=jnp.float32) -> WkFilter:
         cy, dy = np.concatenate([d_k * cy, c_k]), d_k * dy
         sizes.append(m)
     assert dy == 0.0, "Wk realisation must be strictly proper (D = 0)"
+    AB = np.concatenate([A, B[:, None]], axis=1)
+    pattern = tuple(tuple(int(j) for j in np.flatnonzero(row)) for row in AB)
     return WkFilter(
-        A=jnp.asarray(A, dtype), B=jnp.asarray(B, dtype), C=jnp.asarray(cy, dtype), kind=kind, block_sizes=tuple(sizes)
+        A=jnp.asarray(A, dtype),
+        B=jnp.asarray(B, dtype),
+        C=jnp.asarray(cy, dtype),
+        kind=kind,
+        block_sizes=tuple(sizes),
+        pattern=pattern,
+        output_mask=tuple(bool(c != 0) for c in cy),
     )
 
 

@@ -111,11 +111,13 @@ class TableDamper(AbstractDamper):
         return jnp.max(jnp.abs(slopes), axis=0)
 
     def force(self, v):
-        vk, fk = self.velocity, self.force_values
+        vk, fk = self.velocity, self.force_values  # (m,) or batch-last (m, n)
         slopes = (fk[1:] - fk[:-1]) / (vk[1:] - vk[:-1])
         out = fk[0] + slopes[0] * (v - vk[0])
-        for k in range(1, vk.shape[0] - 1):
-            out = out + (slopes[k] - slopes[k - 1]) * jnp.maximum(v - vk[k], 0.0)
+        if vk.shape[0] > 2:
+            expand = lambda x: x.reshape(x.shape[:1] + (1,) * (jnp.ndim(v) - (vk.ndim - 1)) + x.shape[1:])  # noqa: E731
+            hinge = jnp.maximum(v[None] - expand(vk[1:-1]), 0.0)
+            out = out + jnp.sum(expand(slopes[1:] - slopes[:-1]) * hinge, axis=0)
         return out
 
 

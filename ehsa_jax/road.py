@@ -16,8 +16,8 @@ Conventions (see ``docs/conventions.md``):
   the same track delayed by tau = wheelbase / u; the rear sample at t_k is drawn from the
   exact Ornstein-Uhlenbeck bridge between the two front samples that bracket t_k - tau, so
   front and rear inputs are exact samples of one continuous profile for any speed.
-* Random numbers are a pure function of (seed, track, step): a seed gives the same road
-  whatever the batch, chunk length or device it is simulated on.
+* Random numbers are a pure function of (seed, track, step) (counter-based Threefry-2x32):
+  a seed gives the same road whatever the batch, chunk length or device it runs on.
 """
 
 from __future__ import annotations
@@ -51,9 +51,6 @@ ISO_CLASSES: dict[str, tuple[float, float, float]] = {
     "H": (131072e-6, 262144e-6, math.inf),
 }
 
-# The noise of the road is drawn in fixed blocks of steps, keyed by (seed, stream, block).
-NOISE_BLOCK = 256
-_STREAM_FORWARD, _STREAM_BACKWARD, _STREAM_BRIDGE_FWD, _STREAM_BRIDGE_BWD, _STREAM_INIT = range(5)
 
 
 def iso_class_gd(letter: str) -> float:
@@ -124,36 +121,61 @@ def road_velocity_intensity(speed: ArrayLike, gd: ArrayLike) -> Array:
 
 
 # --------------------------------------------------------------------------------------
-# Step-indexed noise
+# Step-indexed noise: a counter-based generator (Threefry-2x32, the same function as
+# jax.random's default) evaluated directly on (step, stream, track) counters. Written in
+# plain uint32 arithmetic it fuses and vectorises on the CPU (5x faster than jax.random.bits
+# there) and needs no key splitting: every normal is a pure function of its coordinates.
+
+_ROTATIONS = ((13, 15, 26, 6), (17, 29, 16, 24))
 
 
-def seed_keys(seeds: Int[ArrayLike, " n"]) -> Array:
-    """PRNG keys of integer road seeds (one key per seed)."""
-    seeds = jnp.asarray(seeds, dtype=jnp.uint32)
-    return jax.vmap(jax.random.key)(seeds)
+def _threefry(k0, k1, c0, c1):
+    """Threefry-2x32 with 20 rounds (Salmon et al. 2011) on uint32 arrays (broadcasting)."""
+    rotl = lambda x, r: (x << jnp.uint32(r)) | (x >> jnp.uint32(32 - r))  # noqa: E731
+    ks = (k0, k1, k0 ^ k1 ^ jnp.uint32(0x1BD11BDA))
+    x0, x1 = c0 + k0, c1 + k1
+    for i in range(5):
+        for r in _ROTATIONS[i % 2]:
+            x0 = x0 + x1
+            x1 = rotl(x1, r) ^ x0
+        x0 = x0 + ks[(i + 1) % 3]
+        x1 = x1 + ks[(i + 2) % 3] + jnp.uint32(i + 1)
+    return x0, x1
 
 
-def _noise(keys, stream: int, track: int, start, length: int) -> Float[Array, "length n"]:
-    """Standard normals for steps start .. start+length-1 (start >= 0), batch-last.
+def _to_normal(bits):
+    """uint32 -> standard normal (float32) by the inverse CDF; |z| <= 5.4."""
+    m = (bits >> jnp.uint32(9)).astype(jnp.int32)
+    v = (2 * m + 1 - (1 << 23)).astype(jnp.float32) * jnp.float32(2.0**-23)  # odd/2^23 in (-1, 1)
+    return jnp.float32(np.sqrt(2.0)) * jax.lax.erf_inv(v)
 
-    Drawn in float32 whatever the working precision, so float32 and float64 runs see the
-    same road.
+
+def seed_keys(seeds: Int[ArrayLike, " n"]) -> Int[Array, "2 n"]:
+    """Per-seed generator keys (two uint32 words each, batch-last) of integer road seeds."""
+    seeds = np.asarray(seeds, dtype=np.int64)
+    if np.any(seeds < 0) or np.any(seeds >= 2**32):
+        raise ValueError(f"seeds must be integers in [0, 2^32); got {seeds}")
+    s = jnp.asarray(seeds.astype(np.uint32))
+    return jnp.stack(_threefry(s, jnp.uint32(0x5EED5EED), jnp.uint32(0x0E45A), jnp.uint32(0)))
+
+
+def _noise(keys, stream: int, start, length: int):
+    """Two standard normals (grid, bridge) per track for steps start .. start+length-1.
+
+    Returns (grid, bridge), each (length, 2, n) float32, whatever the working precision, so
+    float32 and float64 runs see the same road. ``start`` may be traced.
     """
-    n_blocks = length // NOISE_BLOCK + 2
-    first = start // NOISE_BLOCK
+    step = (jnp.asarray(start, jnp.uint32) + jnp.arange(length, dtype=jnp.uint32))[:, None, None]
+    lane = (jnp.uint32(stream) << jnp.uint32(8)) + jnp.arange(2, dtype=jnp.uint32)[None, :, None]
+    x0, x1 = _threefry(keys[0][None, None], keys[1][None, None], step, lane)
+    return _to_normal(x0), _to_normal(x1)
 
-    def one(key):
-        key = jax.random.fold_in(jax.random.fold_in(key, stream), track)
-        blocks = first + jnp.arange(n_blocks)
-        ks = jax.vmap(lambda b: jax.random.fold_in(key, b))(blocks)
-        e = jax.vmap(lambda k: jax.random.normal(k, (NOISE_BLOCK,), jnp.float32))(ks)
-        return jax.lax.dynamic_slice(e.reshape(-1), (start - first * NOISE_BLOCK,), (length,))
 
-    return jax.vmap(one, out_axes=1)(keys)
+_STREAM_FORWARD, _STREAM_BACKWARD, _STREAM_INIT = range(3)
 
 
 def _ou_run(z0, a, s, e):
-    """z[k+1] = a z[k] + s e[k] for the rows of e (k = 0..len-1); returns z[1..len]."""
+    """z[k+1] = a z[k] + s e[k] along the leading axis of e; returns z[1..len]."""
 
     def step(z, ek):
         z = a * z + s * ek
@@ -219,17 +241,12 @@ class Road(eqx.Module):
         value at step 0 with its own noise stream; it does not depend on ``history``.
         """
         a, s, sigma, _, a1, a2 = self.constants(dt)
-        fronts, bridges = [], []
-        for tr in range(2):
-            z0 = sigma * _noise(self.keys, _STREAM_INIT, tr, 0, 1)[0].astype(dtype)
-            e = _noise(self.keys, _STREAM_BACKWARD, tr, 0, history).astype(dtype)
-            past = _ou_run(z0, a, s, e)  # steps -1, -2, ..., -history
-            z = jnp.concatenate([past[::-1], z0[None]], axis=0)  # steps -history .. 0
-            eb = _noise(self.keys, _STREAM_BRIDGE_BWD, tr, 0, history).astype(dtype)[::-1]
-            br = self._bridges(z[:-1], z[1:], eb, a1, a2, sigma)  # intervals ending at -h+1..0
-            fronts.append(z[1:])
-            bridges.append(br)
-        return RoadState(jnp.stack(fronts), jnp.stack(bridges))
+        z0 = sigma * _noise(self.keys, _STREAM_INIT, 0, 1)[0][0].astype(dtype)  # (2, n)
+        e, eb = _noise(self.keys, _STREAM_BACKWARD, 0, history)
+        past = _ou_run(z0, a, s, e.astype(dtype))  # steps -1, -2, ..., -history
+        z = jnp.concatenate([past[::-1], z0[None]], axis=0)  # steps -history .. 0
+        bridge = self._bridges(z[:-1], z[1:], eb[::-1].astype(dtype), a1, a2, sigma)
+        return RoadState(jnp.moveaxis(z[1:], 0, 1), jnp.moveaxis(bridge, 0, 1))
 
     def advance(self, state: RoadState, k0, length: int, dt: float):
         """Generate steps k0+1 .. k0+length (k0 = index of the last generated step).
@@ -241,16 +258,12 @@ class Road(eqx.Module):
         a, s, sigma, d_int, a1, a2 = self.constants(dt)
         dtype = state.front.dtype
         h = state.front.shape[1]
-        new_f, new_b = [], []
-        for tr in range(2):
-            e = _noise(self.keys, _STREAM_FORWARD, tr, k0, length).astype(dtype)
-            z = _ou_run(state.front[tr, -1], a, s, e)
-            eb = _noise(self.keys, _STREAM_BRIDGE_FWD, tr, k0, length).astype(dtype)
-            prev = jnp.concatenate([state.front[tr, -1:], z[:-1]], axis=0)
-            new_f.append(z)
-            new_b.append(self._bridges(prev, z, eb, a1, a2, sigma))
-        front_all = jnp.concatenate([state.front, jnp.stack(new_f)], axis=1)  # (2, h+L, n)
-        bridge_all = jnp.concatenate([state.bridge, jnp.stack(new_b)], axis=1)
+        e, eb = _noise(self.keys, _STREAM_FORWARD, k0, length)
+        z = _ou_run(state.front[:, -1], a, s, e.astype(dtype))  # (L, 2, n)
+        prev = jnp.concatenate([state.front[:, -1][None], z[:-1]], axis=0)
+        br = self._bridges(prev, z, eb.astype(dtype), a1, a2, sigma)
+        front_all = jnp.concatenate([state.front, jnp.moveaxis(z, 0, 1)], axis=1)  # (2, h+L, n)
+        bridge_all = jnp.concatenate([state.bridge, jnp.moveaxis(br, 0, 1)], axis=1)
         # positions (in front_all) of steps k0 .. k0+length are h-1 .. h-1+length
         pad = 0 if self.envelope_steps_max == 0 else self.envelope_steps_max + 1
         idx = jnp.arange(h - 1 - pad, h + length)

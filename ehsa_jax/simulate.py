@@ -37,7 +37,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from .comfort import COMFORT_LIMIT_M_S2, WK_KINDS, WkFilter, wk_filter
 from .road import DEFAULT_CUTOFF, Road, envelope_steps, history_length, seed_keys
-from .solver import RK4
+from .solver import RK4, Monitored
 from .validate import (
     InputError,
     check_choice,
@@ -98,17 +98,7 @@ class Settings(eqx.Module):
 
 class _Y(eqx.Module):
     ride: RideState
-    wk: Array  # (nw, nb, n)
-    acc: dict
-
-
-def _zero_acc(model: CornerModel, n: int, dtype):
-    nc, nb = model.n_corners, model.n_body
-    z = jnp.zeros((nc, n), dtype)
-    keys = ("power", "power_sq", "vd_sq", "xi_sq", "stroke_sq", "tyre_power")
-    acc = {k: z for k in keys}
-    acc["aw"] = jnp.zeros((nb, nb, n), dtype)
-    return acc
+    wk: Array  # (nw, nb, n) Wk filter states of the heave, pitch, roll accelerations
 
 
 def _lerp(zg, t):
@@ -121,137 +111,132 @@ def _lerp(zg, t):
 
 
 def _make_vf(dt: float, contact_loss: bool):
+    """Vector field of the ride model and the Wk filters; time is counted in steps."""
+
     def vf(t, y: _Y, args):
         model, wk, zg = args
         f = ride_forces(model, y.ride, _lerp(zg, t), contact_loss)
         ab, au = ride_accelerations(model, f)
-        aw = wk.output(y.wk)  # (nb, n)
-        nb = model.n_body
-        p = f["fd"] * f["vd"]
-        d_acc = dict(
-            power=p,
-            power_sq=p**2,
-            vd_sq=f["vd"] ** 2,
-            xi_sq=f["xi"] ** 2,
-            stroke_sq=f["stroke"] ** 2,
-            tyre_power=f["ft"] * y.ride.v[nb:],
-            aw=aw[:, None] * aw[None, :],
-        )
-        dy = _Y(
-            ride=RideState(q=y.ride.v, v=jnp.concatenate([ab, au], axis=0)),
-            wk=wk.derivative(y.wk, ab),
-            acc=d_acc,
-        )
-        return jax.tree.map(lambda x: dt * x, dy)  # time is counted in steps
+        dy = _Y(ride=RideState(q=y.ride.v, v=jnp.concatenate([ab, au], axis=0)), wk=wk.derivative(y.wk, ab))
+        return jax.tree.map(lambda x: dt * x, dy)
 
     return vf
 
 
-def _monitor(contact_loss: bool, record: bool):
-    def fn(t, y: _Y, args):
+def _make_monitor(contact_loss: bool):
+    """Step-end outputs folded into the run statistics by ``Monitored``."""
+
+    def monitor(t, y: _Y, args):
         model, wk, zg = args
+        f = ride_forces(model, y.ride, _lerp(zg, t), contact_loss)
+        p = f["fd"] * f["vd"]
+        aw = wk.output(y.wk)  # (nb, n) weighted heave, pitch, roll accelerations
+        lim_c, lim_e = model.stroke_compression_limit, model.stroke_extension_limit
+        return {
+            "sum": dict(
+                power=p,
+                power_sq=p**2,
+                vd_sq=f["vd"] ** 2,
+                xi_sq=f["xi"] ** 2,
+                stroke_sq=f["stroke"] ** 2,
+                tyre_power=f["ft"] * y.ride.v[model.n_body :],
+                aw=aw[:, None] * aw[None, :],
+            ),
+            "max": dict(xi=f["xi"], stroke=f["stroke"]),
+            "min": dict(stroke=f["stroke"]),
+            "first": dict(
+                xi=jnp.any(f["xi"] >= 1.0, axis=0),
+                stroke=jnp.any((f["stroke"] > lim_c) | (f["stroke"] < -lim_e), axis=0),
+            ),
+        }
+
+    return monitor
+
+
+def _make_recorder(contact_loss: bool):
+    def fn(t, ya, args):
+        model, wk, zg = args
+        y = ya[0]
         zgt = _lerp(zg, t)
         f = ride_forces(model, y.ride, zgt, contact_loss)
-        out = dict(xi=f["xi"], stroke=f["stroke"])
-        if record:
-            ab, au = ride_accelerations(model, f)
-            out.update(
-                vd=f["vd"], fd=f["fd"], power=f["fd"] * f["vd"], zg=zgt, ft=f["ft"],
-                body_acc=ab, wheel_acc=au, aw=wk.output(y.wk), q=y.ride.q,
-            )
-        return out
+        ab, au = ride_accelerations(model, f)
+        return dict(
+            stroke=f["stroke"], xi=f["xi"], vd=f["vd"], fd=f["fd"], power=f["fd"] * f["vd"], zg=zgt,
+            ft=f["ft"], body_acc=ab, wheel_acc=au, aw=wk.output(y.wk), q=y.ride.q,
+        )
 
     return fn
 
 
 class _Stats(eqx.Module):
+    """Running statistics over the measured window (time in steps after warm-up)."""
+
     acc: dict
-    xi_max: Array
-    stroke_min: Array
-    stroke_max: Array
-    first_xi: Array  # step (1-based, after warm-up) of the first xi >= 1, inf if none
-    first_stroke: Array
     finite: Array
 
 
-def _init_stats(model, n, dtype):
-    nc = model.n_corners
-    inf = jnp.full((nc, n), jnp.inf, dtype)
-    return _Stats(
-        acc=_zero_acc(model, n, dtype),
-        xi_max=-inf,
-        stroke_min=inf,
-        stroke_max=-inf,
-        first_xi=jnp.full((n,), jnp.inf, dtype),
-        first_stroke=jnp.full((n,), jnp.inf, dtype),
-        finite=jnp.ones((n,), bool),
+def _merge(stats: _Stats, acc: dict, offset, measuring) -> _Stats:
+    m = jnp.asarray(measuring)
+    keep = lambda old, new: jnp.where(m, new, old)  # noqa: E731
+    merged = dict(
+        sum=jax.tree.map(lambda a, b: a + jnp.where(m, b, 0.0), stats.acc["sum"], acc["sum"]),
+        max=jax.tree.map(lambda a, b: keep(a, jnp.maximum(a, b)), stats.acc["max"], acc["max"]),
+        min=jax.tree.map(lambda a, b: keep(a, jnp.minimum(a, b)), stats.acc["min"], acc["min"]),
+        first=jax.tree.map(lambda a, b: keep(a, jnp.minimum(a, b + offset)), stats.acc["first"], acc["first"]),
     )
+    return _Stats(merged, stats.finite)
 
 
 def _chunk(carry, k0, measuring, length, model, wk, road, cfg: Settings):
     """Integrate ``length`` steps from step k0; fold the chunk into the running statistics."""
     y, rs, stats = carry
     n = y.wk.shape[-1]
-    dtype = y.wk.dtype
     rs, front, rear = road.advance(rs, k0, length, cfg.dt)
     zg = jnp.stack([(rear if r else front)[tr] for tr, r in zip(model.tracks, model.rear)])
-    y = _Y(y.ride, y.wk, _zero_acc(model, n, dtype))
-    saveat = diffrax.SaveAt(
-        subs=[diffrax.SubSaveAt(t1=True), diffrax.SubSaveAt(steps=True, fn=_monitor(cfg.contact_loss, cfg.record))]
-    )
+    args = (model, wk, zg)
+    monitor = _make_monitor(cfg.contact_loss)
+    acc0 = Monitored.empty(jax.eval_shape(monitor, 0.0, y, args))
+    if cfg.record:
+        saveat = diffrax.SaveAt(subs=[diffrax.SubSaveAt(t1=True), diffrax.SubSaveAt(steps=True, fn=_make_recorder(cfg.contact_loss))])
+    else:
+        saveat = diffrax.SaveAt(t1=True)
     sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(_make_vf(cfg.dt, cfg.contact_loss)),
-        RK4(),
+        Monitored.term(_make_vf(cfg.dt, cfg.contact_loss)),
+        Monitored(RK4(), monitor),
         t0=0.0,
         t1=float(length),
         dt0=1.0,
-        y0=y,
-        args=(model, wk, zg),
+        y0=(y, acc0),
+        args=args,
         saveat=saveat,
         stepsize_controller=diffrax.ConstantStepSize(),
         adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=length),
         max_steps=length,
         throw=False,
     )
-    y1 = jax.tree.map(lambda x: x[0], sol.ys[0])
-    mon = sol.ys[1]
-    m = jnp.asarray(measuring)
-    finite = jnp.all(
-        jnp.stack([jnp.all(jnp.isfinite(x.reshape(-1, n)), axis=0) for x in jax.tree.leaves(y1)]), axis=0
-    )
+    ys = sol.ys[0] if cfg.record else sol.ys
+    y1, acc = jax.tree.map(lambda x: x[0], ys)
+    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x.reshape(-1, n)), axis=0) for x in jax.tree.leaves(y1)]), axis=0)
     finite = finite & (sol.result == diffrax.RESULTS.successful)
-    offset = (k0 - cfg.warm_steps).astype(dtype) if hasattr(k0, "astype") else float(k0 - cfg.warm_steps)
-
-    def first(viol, prev):
-        hit = jnp.any(viol, axis=0)
-        step = jnp.argmax(viol, axis=0).astype(dtype) + 1 + offset
-        return jnp.where(m & hit, jnp.minimum(prev, step), prev)
-
-    xi, st = mon["xi"], mon["stroke"]
-    st_viol = jnp.any((st > model.stroke_compression_limit) | (st < -model.stroke_extension_limit), axis=1)
-    new = _Stats(
-        acc=jax.tree.map(lambda a, b: a + jnp.where(m, b, 0.0), stats.acc, y1.acc),
-        xi_max=jnp.where(m, jnp.maximum(stats.xi_max, jnp.max(xi, axis=0)), stats.xi_max),
-        stroke_min=jnp.where(m, jnp.minimum(stats.stroke_min, jnp.min(st, axis=0)), stats.stroke_min),
-        stroke_max=jnp.where(m, jnp.maximum(stats.stroke_max, jnp.max(st, axis=0)), stats.stroke_max),
-        first_xi=first(jnp.any(xi >= 1.0, axis=1), stats.first_xi),
-        first_stroke=first(st_viol, stats.first_stroke),
-        finite=stats.finite & finite,
-    )
-    return (y1, rs, new), (mon if cfg.record else None)
+    offset = jnp.asarray(k0 - cfg.warm_steps, y.wk.dtype)
+    stats = _merge(stats, acc, offset, measuring)
+    stats = _Stats(stats.acc, stats.finite & finite)
+    return (y1, rs, stats), (sol.ys[1] if cfg.record else None)
 
 
 @eqx.filter_jit
 def _run(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
     """One batch of columns: returns the statistics (and the record when asked)."""
     dtype = model.tyre_rate.dtype
-    n = road.keys.shape[0]
+    n = road.keys.shape[-1]
     rs = road.init(cfg.history, cfg.dt, dtype)
     zg0 = jnp.stack([(rs.bridge if r else rs.front)[tr, -1] for tr, r in zip(model.tracks, model.rear)])
     q0 = equilibrium(model, zg0).astype(dtype)
     nb = model.n_body
-    y = _Y(RideState(q0, jnp.zeros_like(q0)), jnp.zeros((wk.n_states, nb, n), dtype), _zero_acc(model, n, dtype))
-    stats = _init_stats(model, n, dtype)
+    y = _Y(RideState(q0, jnp.zeros_like(q0)), jnp.zeros((wk.n_states, nb, n), dtype))
+    zg0b = jnp.zeros((model.n_corners, 2, n), dtype)  # shapes only
+    acc = Monitored.empty(jax.eval_shape(_make_monitor(cfg.contact_loss), 0.0, y, (model, wk, zg0b)))
+    stats = _Stats(acc, jnp.ones((n,), bool))
     step = lambda carry, i: _chunk(  # noqa: E731
         carry, i * cfg.chunk, i >= cfg.n_warm_chunks, cfg.chunk, model, wk, road, cfg
     )
@@ -265,10 +250,10 @@ def _run(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
     stats = carry[2]
     # corner a_wz^2 from the weighted (heave, pitch, roll) second moments; electrical power
     kin = jnp.broadcast_to(model.kinematics, model.kinematics.shape[:2] + (n,))
-    acc = dict(stats.acc)
-    acc["aw_corner"] = jnp.einsum("cin,ijn,cjn->cn", kin, acc["aw"], kin)
-    acc["power_elec"] = acc["power"] * model.per_corner(lambda d: d.load_fraction())
-    stats = eqx.tree_at(lambda s: s.acc, stats, acc)
+    sums = dict(stats.acc["sum"])
+    sums["aw_corner"] = jnp.einsum("cin,ijn,cjn->cn", kin, sums["aw"], kin)
+    sums["power_elec"] = sums["power"] * model.per_corner(lambda d: d.load_fraction())
+    stats = _Stats(dict(stats.acc, sum=sums), stats.finite)
     record = None
     if recs:
         record = jax.tree.map(lambda *xs: jnp.concatenate(xs, axis=0), *recs)
@@ -416,7 +401,7 @@ def simulate(
     envelope: bool = False,
     awz_limit: float = COMFORT_LIMIT_M_S2,
     dtype: str = "float32",
-    batch_size: int = 256,
+    batch_size: int = 128,
     chunk: int = 1000,
     record: bool = False,
 ) -> SimResult:
@@ -555,7 +540,7 @@ def _finish(outs, model: CornerModel, cfg: Settings, awz_limit: float):
     """Per-column metrics (columns first) from the batches' statistics."""
     stats = jax.tree.map(lambda *xs: np.concatenate(xs, axis=-1), *outs)
     T = cfg.n_steps * cfg.dt
-    a = {k: np.asarray(v, dtype=float) / T for k, v in stats.acc.items()}
+    a = {k: np.asarray(v, dtype=float) * cfg.dt / T for k, v in stats.acc["sum"].items()}  # sums are in steps
     awz = np.concatenate([a["aw"][0:1, 0], a["aw_corner"]], axis=0) if model.n_corners > 1 else a["aw_corner"]
     m = {
         "power_mean_W": a["power"],
@@ -564,17 +549,17 @@ def _finish(outs, model: CornerModel, cfg: Settings, awz_limit: float):
         "tyre_power_W": a["tyre_power"],
         "damper_velocity_rms_m_s": np.sqrt(np.maximum(a["vd_sq"], 0)),
         "stroke_rms_m": np.sqrt(np.maximum(a["stroke_sq"], 0)),
-        "stroke_min_m": stats.stroke_min,
-        "stroke_max_m": stats.stroke_max,
+        "stroke_min_m": stats.acc["min"]["stroke"],
+        "stroke_max_m": stats.acc["max"]["stroke"],
         "xi_rms": np.sqrt(np.maximum(a["xi_sq"], 0)),
-        "xi_max": stats.xi_max,
+        "xi_max": stats.acc["max"]["xi"],
         "awz_m_s2": np.sqrt(np.maximum(awz, 0)),
     }
     failed = ~stats.finite
     for k in m:
         m[k] = np.where(failed[None], np.nan, m[k]).T.astype(float)  # (n, points)
-    t_xi = stats.first_xi * cfg.dt
-    t_st = stats.first_stroke * cfg.dt
+    t_xi = stats.acc["first"]["xi"] * cfg.dt
+    t_st = stats.acc["first"]["stroke"] * cfg.dt
     awz_cog = m["awz_m_s2"][:, 0]
     t_aw = np.where(awz_cog > awz_limit, T, np.inf)
     times = np.stack([t_xi, t_st, t_aw])

@@ -5,7 +5,6 @@ from pathlib import Path
 
 import jax
 
-jax.config.update("jax_enable_x64", True)  # TODO(lead): move to conftest
 
 import jax.numpy as jnp
 import numpy as np
