@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from .validate import InputError, check_finite, check_nonnegative, check_positive, check_range
+from .validate import InputError, _traced, check_finite, check_nonnegative, check_positive, check_range
 
 # The report's Table 6 (Bilstein dynamometer, multilinear fit), velocity cm/s -> force N.
 SUNSWIFT_FRONT_TABLE = (
@@ -84,6 +84,9 @@ class TableDamper(AbstractDamper):
     force_values: Float[Array, " m"]
 
     def __init__(self, velocity: ArrayLike, force: ArrayLike):
+        if _traced((velocity, force)):  # inside jit/grad: checked by the caller's entry point
+            self.velocity, self.force_values = jnp.asarray(velocity), jnp.asarray(force)
+            return
         v = np.asarray(velocity, dtype=float)
         f = np.asarray(force, dtype=float)
         check_finite("damper table velocity", v)
@@ -111,6 +114,7 @@ class TableDamper(AbstractDamper):
         return jnp.max(jnp.abs(slopes), axis=0)
 
     def force(self, v):
+        v = jnp.asarray(v)
         vk, fk = self.velocity, self.force_values  # (m,) or batch-last (m, n)
         slopes = (fk[1:] - fk[:-1]) / (vk[1:] - vk[:-1])
         out = fk[0] + slopes[0] * (v - vk[0])

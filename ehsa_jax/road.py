@@ -350,6 +350,7 @@ def profile(
     )
     hist = history_length(wheelbase / speed, dt, env)
     st = road.init(hist, dt, dtype)
-    _, front, rear = jax.jit(road.advance, static_argnums=(2, 3))(st, 0, n_steps, dt)
+    gen = eqx.filter_jit(lambda road, st: road.advance(st, 0, n_steps, dt))
+    _, front, rear = gen(road, st)
     t = np.arange(n_steps + 1) * dt
     return t, np.asarray(front), np.asarray(rear)

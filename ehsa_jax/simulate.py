@@ -80,20 +80,20 @@ class Settings(eqx.Module):
 
     dt: float = eqx.field(static=True)
     chunk: int = eqx.field(static=True)
-    n_warm_chunks: int = eqx.field(static=True)
-    n_chunks: int = eqx.field(static=True)
-    remainder: int = eqx.field(static=True)
+    warm_steps: int = eqx.field(static=True)
+    n_steps: int = eqx.field(static=True)
     history: int = eqx.field(static=True)
     contact_loss: bool = eqx.field(static=True)
     record: bool = eqx.field(static=True)
 
     @property
-    def n_steps(self) -> int:
-        return self.n_chunks * self.chunk + self.remainder
+    def n_chunks(self) -> int:
+        """Whole chunks of the run (warm-up + measured steps)."""
+        return (self.warm_steps + self.n_steps) // self.chunk
 
     @property
-    def warm_steps(self) -> int:
-        return self.n_warm_chunks * self.chunk
+    def remainder(self) -> int:
+        return (self.warm_steps + self.n_steps) % self.chunk
 
 
 class _Y(eqx.Module):
@@ -114,7 +114,7 @@ def _make_vf(dt: float, contact_loss: bool):
     """Vector field of the ride model and the Wk filters; time is counted in steps."""
 
     def vf(t, y: _Y, args):
-        model, wk, zg = args
+        model, wk, zg, _ = args
         f = ride_forces(model, y.ride, _lerp(zg, t), contact_loss)
         ab, au = ride_accelerations(model, f)
         dy = _Y(ride=RideState(q=y.ride.v, v=jnp.concatenate([ab, au], axis=0)), wk=wk.derivative(y.wk, ab))
@@ -127,12 +127,12 @@ def _make_monitor(contact_loss: bool):
     """Step-end outputs folded into the run statistics by ``Monitored``."""
 
     def monitor(t, y: _Y, args):
-        model, wk, zg = args
+        model, wk, zg, start = args
         f = ride_forces(model, y.ride, _lerp(zg, t), contact_loss)
         p = f["fd"] * f["vd"]
         aw = wk.output(y.wk)  # (nb, n) weighted heave, pitch, roll accelerations
         lim_c, lim_e = model.stroke_compression_limit, model.stroke_extension_limit
-        return {
+        out = {
             "sum": dict(
                 power=p,
                 power_sq=p**2,
@@ -149,20 +149,28 @@ def _make_monitor(contact_loss: bool):
                 stroke=jnp.any((f["stroke"] > lim_c) | (f["stroke"] < -lim_e), axis=0),
             ),
         }
+        # only the measured window counts: steps before ``start`` (the warm-up) are masked
+        m = t >= start
+        return {
+            "sum": jax.tree.map(lambda x: jnp.where(m, x, 0.0), out["sum"]),
+            "max": jax.tree.map(lambda x: jnp.where(m, x, -jnp.inf), out["max"]),
+            "min": jax.tree.map(lambda x: jnp.where(m, x, jnp.inf), out["min"]),
+            "first": jax.tree.map(lambda x: x & m, out["first"]),
+        }
 
     return monitor
 
 
 def _make_recorder(contact_loss: bool):
     def fn(t, ya, args):
-        model, wk, zg = args
+        model, wk, zg, _ = args
         y = ya[0]
         zgt = _lerp(zg, t)
         f = ride_forces(model, y.ride, zgt, contact_loss)
         ab, au = ride_accelerations(model, f)
         return dict(
             stroke=f["stroke"], xi=f["xi"], vd=f["vd"], fd=f["fd"], power=f["fd"] * f["vd"], zg=zgt,
-            ft=f["ft"], body_acc=ab, wheel_acc=au, aw=wk.output(y.wk), q=y.ride.q,
+            ft=f["ft"], body_acc=ab, wheel_acc=au, aw=wk.output(y.wk), q=y.ride.q, v=y.ride.v,
         )
 
     return fn
@@ -175,25 +183,24 @@ class _Stats(eqx.Module):
     finite: Array
 
 
-def _merge(stats: _Stats, acc: dict, offset, measuring) -> _Stats:
-    m = jnp.asarray(measuring)
-    keep = lambda old, new: jnp.where(m, new, old)  # noqa: E731
+def _merge(stats: _Stats, acc: dict, offset) -> _Stats:
+    """Fold a chunk's accumulator (times in chunk steps) into the run statistics."""
     merged = dict(
-        sum=jax.tree.map(lambda a, b: a + jnp.where(m, b, 0.0), stats.acc["sum"], acc["sum"]),
-        max=jax.tree.map(lambda a, b: keep(a, jnp.maximum(a, b)), stats.acc["max"], acc["max"]),
-        min=jax.tree.map(lambda a, b: keep(a, jnp.minimum(a, b)), stats.acc["min"], acc["min"]),
-        first=jax.tree.map(lambda a, b: keep(a, jnp.minimum(a, b + offset)), stats.acc["first"], acc["first"]),
+        sum=jax.tree.map(jnp.add, stats.acc["sum"], acc["sum"]),
+        max=jax.tree.map(jnp.maximum, stats.acc["max"], acc["max"]),
+        min=jax.tree.map(jnp.minimum, stats.acc["min"], acc["min"]),
+        first=jax.tree.map(lambda a, b: jnp.minimum(a, b + offset), stats.acc["first"], acc["first"]),
     )
     return _Stats(merged, stats.finite)
 
 
-def _chunk(carry, k0, measuring, length, model, wk, road, cfg: Settings):
+def _chunk(carry, k0, length, model, wk, road, cfg: Settings):
     """Integrate ``length`` steps from step k0; fold the chunk into the running statistics."""
     y, rs, stats = carry
     n = y.wk.shape[-1]
     rs, front, rear = road.advance(rs, k0, length, cfg.dt)
     zg = jnp.stack([(rear if r else front)[tr] for tr, r in zip(model.tracks, model.rear)])
-    args = (model, wk, zg)
+    args = (model, wk, zg, jnp.asarray(cfg.warm_steps - k0, y.wk.dtype))
     monitor = _make_monitor(cfg.contact_loss)
     acc0 = Monitored.empty(jax.eval_shape(monitor, 0.0, y, args))
     if cfg.record:
@@ -219,7 +226,7 @@ def _chunk(carry, k0, measuring, length, model, wk, road, cfg: Settings):
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x.reshape(-1, n)), axis=0) for x in jax.tree.leaves(y1)]), axis=0)
     finite = finite & (sol.result == diffrax.RESULTS.successful)
     offset = jnp.asarray(k0 - cfg.warm_steps, y.wk.dtype)
-    stats = _merge(stats, acc, offset, measuring)
+    stats = _merge(stats, acc, offset)
     stats = _Stats(stats.acc, stats.finite & finite)
     return (y1, rs, stats), (sol.ys[1] if cfg.record else None)
 
@@ -235,16 +242,16 @@ def _run(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
     nb = model.n_body
     y = _Y(RideState(q0, jnp.zeros_like(q0)), jnp.zeros((wk.n_states, nb, n), dtype))
     zg0b = jnp.zeros((model.n_corners, 2, n), dtype)  # shapes only
-    acc = Monitored.empty(jax.eval_shape(_make_monitor(cfg.contact_loss), 0.0, y, (model, wk, zg0b)))
+    acc = Monitored.empty(jax.eval_shape(_make_monitor(cfg.contact_loss), 0.0, y, (model, wk, zg0b, 0.0)))
     stats = _Stats(acc, jnp.ones((n,), bool))
     step = lambda carry, i: _chunk(  # noqa: E731
-        carry, i * cfg.chunk, i >= cfg.n_warm_chunks, cfg.chunk, model, wk, road, cfg
+        carry, i * cfg.chunk, cfg.chunk, model, wk, road, cfg
     )
-    carry, rec = jax.lax.scan(step, (y, rs, stats), jnp.arange(cfg.n_warm_chunks + cfg.n_chunks))
-    recs = [] if rec is None else [jax.tree.map(lambda x: x[cfg.n_warm_chunks :].reshape((-1,) + x.shape[2:]), rec)]
+    carry, rec = jax.lax.scan(step, (y, rs, stats), jnp.arange(cfg.n_chunks))
+    recs = [] if rec is None else [jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:]), rec)]
     if cfg.remainder:
-        k0 = (cfg.n_warm_chunks + cfg.n_chunks) * cfg.chunk
-        carry, rec = _chunk(carry, jnp.asarray(k0), True, cfg.remainder, model, wk, road, cfg)
+        k0 = cfg.n_chunks * cfg.chunk
+        carry, rec = _chunk(carry, jnp.asarray(k0), cfg.remainder, model, wk, road, cfg)
         if rec is not None:
             recs.append(rec)
     stats = carry[2]
@@ -255,8 +262,8 @@ def _run(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
     sums["power_elec"] = sums["power"] * model.per_corner(lambda d: d.load_fraction())
     stats = _Stats(dict(stats.acc, sum=sums), stats.finite)
     record = None
-    if recs:
-        record = jax.tree.map(lambda *xs: jnp.concatenate(xs, axis=0), *recs)
+    if recs:  # keep the measured window
+        record = jax.tree.map(lambda *xs: jnp.concatenate(xs, axis=0)[cfg.warm_steps :], *recs)
     return stats, record
 
 
@@ -346,8 +353,14 @@ class SimResult:
 def _as_columns(vehicle, n_sets: int):
     """Stack a list of vehicles into one Module with a leading batch axis (or keep one)."""
     if isinstance(vehicle, (list, tuple)):
+        if not vehicle:
+            raise InputError("vehicle list must not be empty")
         for v in vehicle:
             check_vehicle(v)
+        structures = {jax.tree.structure(v) for v in vehicle}
+        shapes = {tuple(np.shape(x) for x in jax.tree.leaves(v)) for v in vehicle}
+        if len(structures) > 1 or len(shapes) > 1:
+            raise InputError("all vehicles of a list must share one structure (model, damper kinds, table sizes)")
         return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *vehicle), len(vehicle)
     check_vehicle(vehicle)
     return vehicle, None
@@ -481,11 +494,10 @@ def simulate(
             contact = np.zeros_like(contact)
         env = envelope_steps(contact, float(np.min(speed_c)), dt) if envelope else 0
         hist = history_length(float(np.max(wheelbase / speed_c)), dt, env)
-        chunk_eff = min(chunk, n_steps)
-        n_warm = int(math.ceil(round(warmup / dt, 6) / chunk_eff)) if warmup > 0 else 0
+        chunk_eff = min(chunk, n_steps + int(round(warmup / dt)))
         cfg = Settings(
-            dt=float(dt), chunk=chunk_eff, n_warm_chunks=n_warm, n_chunks=n_steps // chunk_eff,
-            remainder=n_steps % chunk_eff, history=hist, contact_loss=bool(contact_loss), record=bool(record),
+            dt=float(dt), chunk=chunk_eff, warm_steps=int(round(warmup / dt)), n_steps=n_steps,
+            history=hist, contact_loss=bool(contact_loss), record=bool(record),
         )
         width = min(batch_size, n_cols)
         outs, recs = [], []

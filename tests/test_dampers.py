@@ -1,0 +1,71 @@
+"""Damper force laws: Table 6 lookup, linear, electromagnetic generator (eqs. 1-4)."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from ehsa_jax.dampers import (
+    SUNSWIFT_FRONT_TABLE,
+    SUNSWIFT_REAR_TABLE,
+    GeneratorDamper,
+    LinearDamper,
+    TableDamper,
+    sunswift_table,
+)
+
+
+@pytest.mark.parametrize("table", [SUNSWIFT_FRONT_TABLE, SUNSWIFT_REAR_TABLE])
+def test_table_interpolates_and_extrapolates_linearly(table):
+    v = np.asarray(table[0]) / 100
+    f = np.asarray(table[1])
+    d = TableDamper(v, f)
+    np.testing.assert_allclose(d.force(jnp.asarray(v)), f, atol=1e-9)
+    x = np.linspace(v[0], v[-1], 1001)
+    np.testing.assert_allclose(d.force(jnp.asarray(x)), np.interp(x, v, f), atol=1e-9)
+    # beyond the tested +-55 cm/s: the end segments continue with the same gradient
+    s_lo = (f[1] - f[0]) / (v[1] - v[0])
+    s_hi = (f[-1] - f[-2]) / (v[-1] - v[-2])
+    assert np.isclose(float(d.force(v[0] - 0.3)), f[0] - 0.3 * s_lo)
+    assert np.isclose(float(d.force(v[-1] + 0.5)), f[-1] + 0.5 * s_hi)
+
+
+def test_table_rejects_bad_tables():
+    with pytest.raises(ValueError, match="strictly increasing"):
+        TableDamper([0.0, 0.1, 0.1], [0, 1, 2])
+    with pytest.raises(ValueError, match="at least 2"):
+        TableDamper([0.0], [0.0])
+    with pytest.raises(ValueError, match="finite"):
+        TableDamper([0.0, np.nan], [0, 1])
+
+
+def test_table_batch_last_and_gradient():
+    d = sunswift_table("front")
+    batched = TableDamper.__new__(TableDamper)
+    object.__setattr__(batched, "velocity", jnp.stack([d.velocity] * 3, axis=-1))
+    object.__setattr__(batched, "force_values", jnp.stack([d.force_values * s for s in (1, 2, 3)], axis=-1))
+    v = jnp.full((2, 3), 0.1)
+    out = np.asarray(batched.force(v))
+    np.testing.assert_allclose(out[0], float(d.force(0.1)) * np.array([1, 2, 3]))
+    g = jax.grad(lambda fv: TableDamper(d.velocity, fv).force(jnp.asarray(0.1)))(d.force_values)
+    assert np.isclose(float(jnp.sum(g)), 1.0)  # force is linear in the table values
+
+
+def test_generator_equations_1_to_4():
+    g = GeneratorDamper(torque_constant=0.2, emf_constant=0.15, internal_resistance=0.4, external_resistance=1.6,
+                        inductance=2e-3, pole_pairs=5, transmission_ratio=500.0, efficiency=0.8)
+    r = 2.0
+    c = 500.0**2 * 0.2 * 0.15 / (r * 0.8)
+    assert np.isclose(float(g.low_speed_coefficient), c)
+    assert np.isclose(float(g.force(1e-5)) / 1e-5, c, rtol=1e-6)  # eq. (2)-(3) viscous limit
+    v = 0.3
+    omega = 500.0 * v
+    torque = 0.2 * 0.15 * omega / (r * (1 + (5 * omega / (r / 2e-3)) ** 2))  # eq. (1), wp = R/L
+    assert np.isclose(float(g.force(v)), 500.0 * torque / 0.8)
+    assert np.isclose(float(g.load_fraction()), 0.8 * 1.6 / 2.0)
+    # passive viscous dampers deliver nothing to a load
+    assert float(LinearDamper(1000.0).load_fraction()) == 0.0
+    with pytest.raises(ValueError, match="efficiency"):
+        GeneratorDamper(efficiency=1.5)
+    with pytest.raises(ValueError, match="damping coefficient"):
+        LinearDamper(-1.0)
