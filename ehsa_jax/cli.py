@@ -12,7 +12,8 @@ Bad input gives a one-line message on stderr naming the option, its value and th
 range, and exit status 2. JAX compilations are cached on disk (``~/.cache/ehsa-jax/jax``, or
 ``$EHSA_JAX_CACHE_DIR``; set that to ``off`` to disable) so that repeated runs start fast.
 
-JAX is imported only when a subcommand runs, so ``ehsa-jax --help`` stays fast.
+This module imports JAX and the simulator only when a subcommand runs, so building the
+parser and ``--help`` cost nothing here (the package's ``__init__`` still imports JAX).
 """
 
 from __future__ import annotations
@@ -65,7 +66,13 @@ class _Parser(argparse.ArgumentParser):
     """ArgumentParser whose errors are one line (no usage dump) and do not exit."""
 
     def error(self, message):
-        raise CliError(f"{message} (see '{self.prog} --help')")
+        if message.endswith("expected one argument"):  # argparse takes "-1e-4" for an option
+            message += " (write a value that starts with '-' as --option=VALUE)"
+        raise _UsageError(f"{self.prog}: error: {message} (see '{self.prog} --help')")
+
+
+class _UsageError(CliError):
+    """An argparse error; the message carries its own "prog: error:" prefix."""
 
 
 def _number(desc: str, *, lo=None, lo_open=False, hi=None, integer=False):
@@ -146,7 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--damper", choices=DAMPER_CHOICES, default="table", help="damper definition from the vehicle file (default table)")
     p.add_argument("--wk", choices=WK_CHOICES, default="iso2631", help="Wk weighting filter for a_wz (default iso2631)")
     p.add_argument("--corner", choices=CORNER_CHOICES, default="front", help="corner of the quarter car (default front)")
-    p.add_argument("--warmup", metavar="S", type=_nonneg("s"), default=2.0, help="simulated but unmeasured start, s (default 2; rounded up to whole chunks)")
+    p.add_argument("--warmup", metavar="S", type=_nonneg("s"), default=2.0, help="simulated but unmeasured start, s (default 2)")
     p.add_argument("--contact-loss", action="store_true", help="the tyre cannot pull on the road (wheel lift-off)")
     p.add_argument("--envelope", action="store_true", help="average the road over the tyre contact patch")
     p.add_argument("--float64", action="store_true", help="integrate in double precision (default float32)")
@@ -227,8 +234,10 @@ def _check_output(option: str, path: str | None, suffixes=None) -> Path | None:
     if p.is_dir():
         raise CliError(f"{option} {path!r}: is a directory, not a file name")
     parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
+    if not parent.exists():
         raise CliError(f"{option} {path!r}: directory {str(parent)!r} does not exist")
+    if not parent.is_dir():
+        raise CliError(f"{option} {path!r}: {str(parent)!r} is not a directory")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise CliError(f"{option} {path!r}: directory {str(parent)!r} is not writable")
     return p
@@ -270,13 +279,30 @@ def _check_steps(args) -> None:
         raise CliError(f"--dt {args.dt:g}: must be <= --duration ({args.duration:g} s)")
 
 
-def _load_vehicle(spec: str, damper: str | None = None, option: str = "--vehicle"):
+def _load_vehicle(spec: str, damper: str | None = None, option: str | None = "--vehicle"):
+    """load_vehicle; its errors (which name the file or value) are prefixed with ``option``."""
     from . import load_vehicle
 
     try:
         return load_vehicle(spec, damper=damper)
     except ValueError as e:
-        raise CliError(f"{option} {spec!r}: {e}") from None
+        raise CliError(f"{option}: {e}" if option else str(e)) from None
+
+
+# The library's messages start with the parameter's name; the options that set them:
+_LIBRARY_NAMES = {
+    "dt": "--dt", "duration": "--duration", "warmup": "--warmup", "seeds": "--seeds", "seed": "--seed",
+    "speed": "--speed-kmh", "wk": "--wk", "roughness": "--roughness", "gd": "--roughness",
+    "vehicle": "--vehicle", "corner": "--corner", "damper": "--damper", "dtype": "--float64",
+}
+
+
+def _with_option(e: ValueError) -> CliError:
+    """A library input error with the command-line option it concerns put in front."""
+    msg = str(e)
+    first = msg.replace("=", " ").split()[0] if msg.split() else ""
+    option = _LIBRARY_NAMES.get(first)
+    return CliError(f"{option}: {msg}" if option else msg)
 
 
 def _json_safe(obj):
@@ -364,19 +390,11 @@ def format_simulation(doc: dict) -> str:
 # subcommands
 
 
-def cmd_simulate(args) -> int:
-    json_path = _check_output("--json", args.json)
-    gd, letter = _roughness(args)
-    _check_seeds(args)
-    _check_steps(args)
-    _enable_compilation_cache()
-    from . import QuarterCar, simulate
-    from .road import classify
+def run_simulation(vehicle, args, gd: float):
+    """``ehsa_jax.simulate`` with the options of ``ehsa-jax simulate`` (speed in m/s)."""
+    from .simulate import simulate
 
-    car = _load_vehicle(args.vehicle, damper=args.damper)
-    vehicle = QuarterCar.from_full(car, args.corner) if args.model == "quarter" else car
-    t0 = time.perf_counter()
-    result = simulate(
+    return simulate(
         vehicle,
         speed=args.speed_kmh / 3.6,
         gd=gd,
@@ -390,6 +408,24 @@ def cmd_simulate(args) -> int:
         envelope=args.envelope,
         dtype="float64" if args.float64 else "float32",
     )
+
+
+def cmd_simulate(args) -> int:
+    json_path = _check_output("--json", args.json)
+    gd, letter = _roughness(args)
+    _check_seeds(args)
+    _check_steps(args)
+    _enable_compilation_cache()
+    from .road import classify
+    from .vehicle import QuarterCar
+
+    car = _load_vehicle(args.vehicle, damper=args.damper)
+    vehicle = QuarterCar.from_full(car, args.corner) if args.model == "quarter" else car
+    t0 = time.perf_counter()
+    try:
+        result = run_simulation(vehicle, args, gd)
+    except ValueError as e:
+        raise _with_option(e) from None
     elapsed = time.perf_counter() - t0
     doc = result.to_json()
     doc["inputs"].update(
@@ -431,8 +467,11 @@ def cmd_road(args) -> int:
         wheelbase = float(_load_vehicle(args.vehicle).wheelbase)
     speed = args.speed_kmh / 3.6
     seeds = np.arange(args.seed, args.seed + args.seeds)
-    with jax.enable_x64(True):  # profile() works in float64
-        t, front, rear = profile(seeds, speed, gd, args.duration, args.dt, wheelbase)
+    try:
+        with jax.enable_x64(True):  # profile() works in float64
+            t, front, rear = profile(seeds, speed, gd, args.duration, args.dt, wheelbase)
+    except ValueError as e:
+        raise _with_option(e) from None
     t = np.asarray(t, dtype=float)
     x = speed * t
     cols = [t, x, front[0, :, 0], front[1, :, 0]]
@@ -494,11 +533,11 @@ def cmd_vehicle(args) -> int:
         return 0
     import tomllib
 
-    car = _load_vehicle(name, option="vehicle")  # validates the file with its default damper
+    car = _load_vehicle(name, option=None)  # validates the file with its default damper
     data = tomllib.loads(Path(name).read_text())
     kinds = [k for k in data["front"]["damper"] if k in data["rear"].get("damper", {})]
     for k in kinds:  # every damper the file defines for both axles must load too
-        _load_vehicle(name, damper=k if k in DAMPER_CHOICES else None, option="vehicle")
+        _load_vehicle(name, damper=k if k in DAMPER_CHOICES else None, option=None)
     default = data.get("damper", next(iter(data["front"]["damper"])))
     f = lambda x: f"{float(x):g}"  # noqa: E731
     print(f"vehicle   {name}" + (f" (name = {data['name']!r})" if isinstance(data.get("name"), str) else "") + ": valid")
@@ -552,7 +591,7 @@ def main(argv=None) -> int:
     try:
         args = parser.parse_args(argv)
     except CliError as e:
-        print(f"{PROG}: error: {_one_line(e)}", file=sys.stderr)
+        print(_one_line(e), file=sys.stderr)
         return 2
     except SystemExit as e:  # --help
         return e.code if isinstance(e.code, int) else 0
@@ -565,7 +604,7 @@ def main(argv=None) -> int:
             print(f"{PROG} (version unknown)")
         return 0
     if args.command is None:
-        parser.print_help(sys.stderr)
+        print(f"{PROG}: error: a command is required: simulate, road, vehicle or wk (see '{PROG} --help')", file=sys.stderr)
         return 2
     prefix = f"{PROG} {args.command}: error:"
     debug = os.environ.get("EHSA_JAX_DEBUG", "") not in _CACHE_OFF
@@ -573,6 +612,9 @@ def main(argv=None) -> int:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
             return int(args.func(args))
+    except _UsageError as e:
+        print(_one_line(e), file=sys.stderr)
+        return 2
     except CliError as e:
         print(f"{prefix} {_one_line(e)}", file=sys.stderr)
         return 2

@@ -336,21 +336,28 @@ def profile(
     check_nonnegative("gd", gd)
     check_positive("duration", duration)
     check_positive("dt", dt)
+    check_nonnegative("wheelbase", wheelbase, "m")
+    check_nonnegative("contact_length", contact_length, "m")
     seeds = np.atleast_1d(np.asarray(seeds))
     n_steps = int(round(duration / dt))
     env = envelope_steps(contact_length, speed, dt)
-    road = Road(
-        speed=jnp.asarray(speed, dtype),
-        gd=jnp.asarray(gd, dtype),
-        cutoff=jnp.asarray(cutoff, dtype),
-        delay=jnp.asarray(wheelbase / speed, dtype),
-        contact_length=jnp.asarray(contact_length, dtype),
-        keys=seed_keys(seeds),
-        envelope_steps_max=env,
-    )
     hist = history_length(wheelbase / speed, dt, env)
-    st = road.init(hist, dt, dtype)
-    gen = eqx.filter_jit(lambda road, st: road.advance(st, 0, n_steps, dt))
-    _, front, rear = gen(road, st)
+    keys = seed_keys(seeds)
+    with jax.enable_x64(jnp.dtype(dtype) == jnp.float64):
+
+        @jax.jit
+        def gen(keys):
+            road = Road(
+                speed=jnp.asarray(speed, dtype),
+                gd=jnp.asarray(gd, dtype),
+                cutoff=jnp.asarray(cutoff, dtype),
+                delay=jnp.asarray(wheelbase / speed, dtype),
+                contact_length=jnp.asarray(contact_length, dtype),
+                keys=keys,
+                envelope_steps_max=env,
+            )
+            return road.advance(road.init(hist, dt, dtype), 0, n_steps, dt)[1:]
+
+        front, rear = gen(keys)
     t = np.arange(n_steps + 1) * dt
     return t, np.asarray(front), np.asarray(rear)

@@ -304,7 +304,9 @@ class SimResult:
         """Mean over the seeds that did not fail, shape batch_shape + (points,)."""
         x = self.metrics[name]
         ok = ~self.failed[..., None]
-        return np.sum(np.where(ok, x, 0.0), axis=-2) / np.maximum(np.sum(ok, axis=-2), 1)
+        n = np.sum(ok, axis=-2)
+        with np.errstate(invalid="ignore"):
+            return np.where(n > 0, np.sum(np.where(ok, x, 0.0), axis=-2) / np.maximum(n, 1), np.nan)
 
     def sem(self, name: str) -> np.ndarray:
         """Standard error of the mean over the seeds that did not fail (0 for one seed)."""
@@ -313,7 +315,7 @@ class SimResult:
         n = np.sum(ok, axis=-2)
         mu = self.mean(name)
         var = np.sum(np.where(ok, (x - mu[..., None, :]) ** 2, 0.0), axis=-2) / np.maximum(n - 1, 1)
-        return np.sqrt(var / np.maximum(n, 1)) * (n > 1)
+        return np.where(n > 0, np.sqrt(var / np.maximum(n, 1)) * (n > 1), np.nan)
 
     def summary(self) -> dict:
         """``{metric: {point: {"mean": m, "sem": s}}}`` (one parameter set), JSON-ready."""
@@ -473,6 +475,10 @@ def simulate(
         vehicle = jax.tree.map(lambda x: jnp.broadcast_to(jnp.asarray(x), (p_sets,) + jnp.shape(x)), vehicle)
         p = p_sets
 
+    if isinstance(vehicle, FullCar):
+        wheelbase_p = np.asarray(vehicle.l_front, dtype=float) + np.asarray(vehicle.l_rear, dtype=float)
+    else:
+        wheelbase_p = np.zeros(np.shape(vehicle.sprung_mass))
     with jax.enable_x64(dtype == "float64"):
         jdt = jnp.float64 if dtype == "float64" else jnp.float32
         wkf = wk_filter(wk, jdt)
@@ -488,7 +494,7 @@ def simulate(
         speed_c = np.broadcast_to(speed, (n_sets,)).repeat(n_seeds)
         gd_c = np.broadcast_to(gd, (n_sets,)).repeat(n_seeds)
         seed_c = np.tile(seed_ids, n_sets)
-        wheelbase = np.broadcast_to(np.asarray(vehicle.wheelbase, dtype=float), (n_sets,)).repeat(n_seeds)
+        wheelbase = np.broadcast_to(wheelbase_p, (n_sets,)).repeat(n_seeds)
         contact = np.broadcast_to(np.asarray(vehicle.contact_length, dtype=float), (n_sets,)).repeat(n_seeds)
         if not envelope:
             contact = np.zeros_like(contact)

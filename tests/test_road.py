@@ -90,8 +90,10 @@ def test_rear_is_an_exact_bridge_sample_of_the_front_path():
 def test_same_seed_same_road_regardless_of_batch():
     _, f1, r1 = R.profile([5], SPEED, 16e-6, 2.0, wheelbase=3.12)
     _, f2, r2 = R.profile([1, 5, 9], SPEED, 16e-6, 2.0, wheelbase=3.12)
-    np.testing.assert_array_equal(f1[..., 0], f2[..., 1])
-    np.testing.assert_array_equal(r1[..., 0], r2[..., 1])
+    # identical up to the last bit of float64 (XLA may fuse multiply-adds differently per width)
+    np.testing.assert_allclose(f1[..., 0], f2[..., 1], rtol=1e-13, atol=1e-18)
+    np.testing.assert_allclose(r1[..., 0], r2[..., 1], rtol=1e-13, atol=1e-18)
+    assert not np.allclose(f2[..., 0], f2[..., 1])
 
 
 def test_enveloping_filter_is_the_contact_patch_average():
