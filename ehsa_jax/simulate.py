@@ -23,10 +23,10 @@ Metrics (per corner unless stated), over the measured window after ``warmup``:
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-import warnings
+import os
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import diffrax
 import equinox as eqx
@@ -368,19 +368,6 @@ def _as_columns(vehicle, n_sets: int):
     return vehicle, None
 
 
-def _repeat_columns(tree, p: int | None, n_seeds: int, n_cols: int):
-    """Leaves (P, ...) -> batch-last (..., P*N); unbatched leaves get a trailing axis of 1."""
-    if p is None:
-        return tree
-
-    def f(x):
-        x = jnp.asarray(x)
-        x = jnp.repeat(x, n_seeds, axis=0)  # (P*N, ...)
-        return jnp.moveaxis(x, 0, -1)
-
-    return jax.tree.map(f, tree)
-
-
 def max_abs_eigenvalue(model: CornerModel) -> float:
     """Largest |eigenvalue| (rad/s) of the linearised ride model over all columns.
 
@@ -419,6 +406,7 @@ def simulate(
     batch_size: int = 128,
     chunk: int = 1000,
     record: bool = False,
+    workers: int | None = None,
 ) -> SimResult:
     """Simulate a vehicle over ISO 8608 roads for many road seeds at once.
 
@@ -427,14 +415,17 @@ def simulate(
     - ``vehicle``: a ``FullCar`` or ``QuarterCar``, or a list of P of them (parameter sets).
     - ``speed``: vehicle speed, m/s; scalar or (P,).
     - ``gd``: ISO 8608 roughness Gd(n0), m^3; scalar or (P,).
-    - ``seeds``: number of road seeds N (seeds ``seed .. seed+N-1``) or explicit seed ids.
+    - ``seeds``: number of road seeds N (seeds ``seed .. seed+N-1``), explicit seed ids (N,),
+      or one row of ids per parameter set (P, N) (e.g. a per-seed root search).
     - ``duration``: measured time per run, s, after ``warmup`` s that are simulated but not
       measured (rounded up to whole chunks); ``dt``: step, s (aligned with the road grid).
     - ``wk``: Wk filter for a_wz, one of ``WK_KINDS``; ``cutoff``: shape-filter cut-off,
       cycles/m; ``contact_loss``: the tyre cannot pull; ``envelope``: average the profile over
       the tyre contact length; ``awz_limit``: comfort limit, m/s^2, for the constraint check.
     - ``dtype``: "float32" (default) or "float64"; ``batch_size``: columns per compiled
-      batch (memory bound); ``chunk``: steps per chunk; ``record``: keep time histories.
+      batch (128 keeps a batch's state in the CPU caches); ``chunk``: steps per chunk;
+      ``record``: keep time histories; ``workers``: threads running batches in parallel
+      (default: the CPU count).
 
     Returns a ``SimResult``. The same seed gives the same road and result whatever the
     batch, chunk and number of seeds.
@@ -456,10 +447,10 @@ def simulate(
         seed_ids = np.arange(seed, seed + n_seeds)
     else:
         seed_ids = np.asarray(seeds)
-        if seed_ids.ndim != 1 or seed_ids.size == 0 or np.any(seed_ids < 0) or np.any(seed_ids != np.round(seed_ids)):
+        if seed_ids.ndim not in (1, 2) or seed_ids.size == 0 or np.any(seed_ids < 0) or np.any(seed_ids != np.round(seed_ids)):
             raise InputError(f"seeds must be a positive count or a list of integer ids >= 0; got {seeds!r}")
         seed_ids = seed_ids.astype(np.int64)
-    n_seeds = seed_ids.size
+    n_seeds = seed_ids.shape[-1]
     n_steps = int(round(duration / dt))
     if n_steps < 1 or not math.isclose(n_steps * dt, duration, rel_tol=1e-9, abs_tol=1e-12):
         raise InputError(f"duration must be a positive multiple of dt = {dt:g} s; got {duration!r}")
@@ -493,7 +484,12 @@ def simulate(
         n_cols = n_sets * n_seeds
         speed_c = np.broadcast_to(speed, (n_sets,)).repeat(n_seeds)
         gd_c = np.broadcast_to(gd, (n_sets,)).repeat(n_seeds)
-        seed_c = np.tile(seed_ids, n_sets)
+        if seed_ids.ndim == 2:  # one row of seed ids per parameter set
+            if seed_ids.shape[0] != n_sets:
+                raise InputError(f"seeds of shape {seed_ids.shape} needs {seed_ids.shape[0]} parameter sets; got {n_sets}")
+            seed_c = seed_ids.reshape(-1)
+        else:
+            seed_c = np.tile(seed_ids, n_sets)
         wheelbase = np.broadcast_to(wheelbase_p, (n_sets,)).repeat(n_seeds)
         contact = np.broadcast_to(np.asarray(vehicle.contact_length, dtype=float), (n_sets,)).repeat(n_seeds)
         if not envelope:
@@ -506,13 +502,13 @@ def simulate(
             history=hist, contact_loss=bool(contact_loss), record=bool(record),
         )
         width = min(batch_size, n_cols)
-        outs, recs = [], []
-        for start in range(0, n_cols, width):
+        x64 = dtype == "float64"
+
+        def inputs(start):
             sl = np.arange(start, start + width).clip(max=n_cols - 1)  # pad the last batch
             veh = vehicle
             if p is not None:
                 veh = jax.tree.map(lambda x: jnp.moveaxis(jnp.asarray(x)[np.minimum(sl // n_seeds, n_sets - 1)], 0, -1), vehicle)
-            model = corner_model(veh, jdt)
             road = Road(
                 speed=jnp.asarray(speed_c[sl], jdt),
                 gd=jnp.asarray(gd_c[sl], jdt),
@@ -522,12 +518,25 @@ def simulate(
                 keys=seed_keys(seed_c[sl]),
                 envelope_steps_max=env,
             )
-            stats, rec = _run(model, wkf, road, cfg)
-            keep = start + width - max(0, start + width - n_cols)
-            take = slice(0, keep - start)
-            outs.append(jax.tree.map(lambda x: np.asarray(x)[..., take], stats))
-            if rec is not None:
-                recs.append(jax.tree.map(lambda x: np.asarray(x)[..., take], rec))
+            return corner_model(veh, jdt), wkf, road, cfg
+
+        starts = list(range(0, n_cols, width))
+        batches = [inputs(st) for st in starts]
+        compiled = _run.lower(*batches[0]).compile()  # XLA:CPU runs one batch on one core:
+
+        def run(i):  # so the batches run on a pool of threads, one per core
+            out = compiled(*batches[i])
+            take = slice(0, min(width, n_cols - starts[i]))
+            return jax.tree.map(lambda x: np.asarray(x)[..., take], out)
+
+        n_workers = min(max(1, workers or os.cpu_count() or 1), len(starts))
+        if n_workers > 1:
+            with ThreadPoolExecutor(n_workers) as pool:
+                done = list(pool.map(run, range(len(starts))))
+        else:
+            done = [run(i) for i in range(len(starts))]
+        outs = [d[0] for d in done]
+        recs = [d[1] for d in done if d[1] is not None]
         metrics, failed, viol, tviol = _finish(outs, probe, cfg, awz_limit)
     shape = (p, n_seeds) if p else (n_seeds,)
     reshape = lambda x: x.reshape(shape + x.shape[1:])  # noqa: E731
@@ -537,7 +546,7 @@ def simulate(
         record_out = {k: np.moveaxis(v, -1, 0).reshape(shape + v.shape[:-1]) for k, v in record_out.items()}
         record_out["t_s"] = (np.arange(1, cfg.n_steps + 1)) * dt
     inputs = dict(
-        speed_m_s=speed.tolist(), gd_m3=gd.tolist(), seeds=int(n_seeds), seed=int(seed_ids[0]),
+        speed_m_s=speed.tolist(), gd_m3=gd.tolist(), seeds=int(n_seeds), seed=int(seed_ids.flat[0]),
         duration_s=float(duration), dt_s=float(dt), warmup_s=float(cfg.warm_steps * dt), wk=wk,
         cutoff_cycles_m=float(cutoff), contact_loss=bool(contact_loss), envelope=bool(envelope),
         awz_limit_m_s2=float(awz_limit), dtype=dtype, model="full" if isinstance(vehicle, FullCar) else "quarter",

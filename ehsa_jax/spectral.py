@@ -1,0 +1,433 @@
+"""Exact stationary statistics of the linear ride models, in the frequency domain.
+
+With linear dampers and linear tyres the full car and the quarter car are linear
+time-invariant systems M q'' + C q' + K q = B z_g(t) (``vehicle.linear_matrices``) driven by
+two independent ISO 8608 tracks (left = track 0, right = track 1). Every output y used by the
+simulator's ``ride_forces`` is a linear functional of the state and the input, with frequency
+response H_{y,c}(f) to the road height under corner c. A rear corner sees its track delayed by
+tau = (L_F + L_B) / u, a factor T_c = exp(-j 2 pi f tau). The (co)variance of outputs x, y is
+
+    E[x y] = int_0^inf  sum_tracks Re[ (sum_c H_{x,c} T_c) conj(sum_c H_{y,c} T_c) ] G(f) df
+
+with G the one-sided temporal PSD of the shape-filter road, G(f) = 2 b^2 / (w0^2 + (2 pi f)^2)
+(``road.shape_filter``; ``cutoff = 0`` gives the pure ISO law gd N0^2 u / f^2), times
+sinc^2(f l / u) with contact-patch enveloping. Per track, with a = sum of the front and b = sum
+of the rear responses, the integrand is
+
+    Re(a_x a_y* + b_x b_y*) G  +  Re[(a_x b_y* + a_y b_x*) G e^{j 2 pi f tau}],
+
+a smooth part and an oscillatory part (for x = y: |a|^2 + |b|^2 and 2 Re(a b* e^{j w tau})).
+
+Numerics:
+
+* Log-spaced grid from 1e-3 cutoff u (Hz; 1e-3 x the default cut-off when ``cutoff = 0``) to
+  ``F_MAX_HZ`` = 1e4 Hz. The smooth part is integrated with the trapezoid rule in ln f: the
+  integrand f S(f) is analytic in ln f and decays like a power of f (exponentially in ln f) at
+  both ends, so the rule converges exponentially. The oscillatory part is integrated with a
+  Filon rule: on each grid interval the amplitude is interpolated linearly in f and the
+  complex exponential is integrated exactly, so a long delay (tau ~ 1 s at 10 km/h) needs no
+  dense grid. Both are jit-able and differentiable (also with respect to tau and the grid).
+* High-frequency tail: xi contains the road itself (xi -> -k_t z_g / W above wheel hop), so its
+  integrand decays only like f^-2; its tail beyond F_MAX_HZ is added from the exact asymptote
+  (see ``_xi_tail``). All other outputs decay at least like f^-4 (damper velocity ~ w H_u,
+  H_u ~ k_t / (m_u w^2); stroke f^-6; tyre power f^-4; a_w f^-10), so their tails beyond
+  1e4 Hz are below 1e-7 of the totals and are not added.
+
+Metrics have the simulator's names and definitions (per corner, and a_wz at the CoG and above
+each corner; quarter car: one point "Q"): ``power_mean_W`` = c_d sigma_vd^2, ``power_rms_W`` =
+sqrt(3) c_d sigma_vd^2 (Gaussian velocity), ``power_electrical_W`` (load fraction x mean; 0 for
+a passive damper), ``tyre_power_W`` = E[F_t v_u], ``damper_velocity_rms_m_s``,
+``stroke_rms_m``, ``xi_rms``, ``awz_m_s2``. Extremes (xi_max, stroke min/max) are not
+stationary second-order statistics and are omitted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import jax.scipy.special
+import numpy as np
+from jaxtyping import Array, ArrayLike, Complex, Float
+
+from .comfort import WK_KINDS, wk_response
+from .road import DEFAULT_CUTOFF, shape_filter
+from .validate import InputError, check_choice, check_int, check_nonnegative, check_positive, check_roughness
+from .vehicle import FullCar, QuarterCar, check_vehicle, corner_model, linear_matrices
+
+__all__ = [
+    "N_FREQ",
+    "F_MAX_HZ",
+    "SPECTRAL_METRICS",
+    "SpectralResult",
+    "frequency_grid",
+    "spectral",
+    "spectral_metrics",
+]
+
+N_FREQ = 4096
+"""Default number of frequency points (converged to < 1e-4: tests/test_spectral.py)."""
+
+F_MAX_HZ = 1e4
+"""Upper end of the frequency grid, Hz (the xi tail above it is added analytically)."""
+
+F_LO_FACTOR = 1e-3
+"""The grid starts at F_LO_FACTOR x cutoff x u (Hz), three decades below the road cut-off."""
+
+SPECTRAL_METRICS = (
+    "power_mean_W",
+    "power_rms_W",
+    "power_electrical_W",
+    "tyre_power_W",
+    "damper_velocity_rms_m_s",
+    "stroke_rms_m",
+    "xi_rms",
+    "awz_m_s2",
+)
+"""Metric names (the simulator's, less the extremes xi_max, stroke_min_m, stroke_max_m)."""
+
+_SERIES_TERMS = 17  # |x| < 1: truncation (1/17!) < 3e-15
+
+
+# --------------------------------------------------------------------------------------
+# Quadrature
+
+
+def frequency_grid(
+    speed: Float[ArrayLike, ""], cutoff: Float[ArrayLike, ""] = DEFAULT_CUTOFF, n_freq: int = N_FREQ
+) -> tuple[Float[Array, " nf"], Float[Array, ""]]:
+    """Log-spaced grid (Hz) from F_LO_FACTOR cutoff u to F_MAX_HZ and its step in ln f.
+
+    ``speed`` in m/s, ``cutoff`` in cycles/m (0: the default cut-off sets the lower end).
+    """
+    speed = jnp.asarray(speed)
+    cutoff = jnp.asarray(cutoff, speed.dtype)
+    ref = jnp.where(cutoff > 0, cutoff, DEFAULT_CUTOFF)
+    f_lo = F_LO_FACTOR * ref * speed
+    span = jnp.log(F_MAX_HZ / f_lo)
+    s = jnp.linspace(0.0, 1.0, n_freq, dtype=speed.dtype)
+    return f_lo * jnp.exp(s * span), span / (n_freq - 1)
+
+
+def _trapezoid_log_weights(f: Float[Array, " nf"], h: Float[Array, ""]) -> Float[Array, " nf"]:
+    """Weights w_i with sum w_i S(f_i) = trapezoid rule in ln f of f S(f)."""
+    w = jnp.ones_like(f).at[0].set(0.5).at[-1].set(0.5)
+    return h * w * f
+
+
+def _phi(x: Float[Array, "..."]) -> tuple[Complex[Array, "..."], Complex[Array, "..."]]:
+    """E1 = int_0^1 e^{jxt} dt and E2 = int_0^1 t e^{jxt} dt (series for |x| < 1; grad-safe)."""
+    small = jnp.abs(x) < 1.0
+    xs = jnp.where(small, x, 0.0)
+    xl = jnp.where(small, 1.0, x)
+    # series: E1 = sum (jx)^k / (k+1)!, E2 = sum (jx)^k / (k! (k+2))  (Horner in jx)
+    z = 1j * xs
+    e1s = jnp.zeros_like(z)
+    e2s = jnp.zeros_like(z)
+    for k in range(_SERIES_TERMS, -1, -1):
+        e1s = e1s * z + 1.0 / math.factorial(k + 1)
+        e2s = e2s * z + 1.0 / (math.factorial(k) * (k + 2))
+    ex = jnp.exp(1j * xl)
+    e1l = (ex - 1.0) / (1j * xl)
+    e2l = ex / (1j * xl) + (ex - 1.0) / xl**2
+    return jnp.where(small, e1s, e1l), jnp.where(small, e2s, e2l)
+
+
+def _filon_weights(f: Float[Array, " nf"], theta: Float[Array, ""]) -> Complex[Array, " nf"]:
+    """Complex weights W_i with Re(sum W_i A_i) = int Re(A(f) e^{j theta f}) df over the grid,
+    A interpolated linearly in f on each interval and the exponential integrated exactly."""
+    f0, f1 = f[:-1], f[1:]
+    hf = f1 - f0
+    e1, e2 = _phi(theta * hf)
+    ph = jnp.exp(1j * theta * f0) * hf
+    left, right = ph * (e1 - e2), ph * e2
+    zero = jnp.zeros((1,), left.dtype)
+    return jnp.concatenate([left, zero]) + jnp.concatenate([zero, right])
+
+
+HANDOVER_PHASE = 0.05
+"""Phase step theta f h (rad per grid step) at the middle of the trapezoid -> Filon hand-over."""
+
+_HANDOVER_WIDTH = 0.5
+
+
+def _resolved_fraction(phase_step: Float[Array, " nf"]) -> Float[Array, " nf"]:
+    """Smooth partition of unity: 1 where the grid resolves the delay phase, 0 where it does not.
+
+    0.5 erfc(ln(x / x0) / 0.5): 1 - 1e-8 at x = x0/7.4 and 1e-8 at x = 7.4 x0 = 0.37 rad per
+    step (17 points per period), an entire function of ln f, so the trapezoid rule stays
+    exponentially accurate across the hand-over.
+    """
+    return 0.5 * jax.scipy.special.erfc(jnp.log(phase_step / HANDOVER_PHASE) / _HANDOVER_WIDTH)
+
+
+def _xi_tail(b, w0, f_max, contact, speed, envelope: bool):
+    """int_{f_max}^inf of the xi integrand per unit (k_t/W)^2: the exact shape-filter PSD tail.
+
+    Above wheel hop the wheel stands still (H_u ~ -k_t/(m_u w^2)), so xi -> -(k_t/W) z_g and
+    the integrand is (k_t/W)^2 G(f) (1 + O(k_t/(m_u w^2))); at 1e4 Hz the correction is
+    ~ 2 k_t/(m_u w^2) < 1e-4 of a tail that is itself ~1e-3 of xi's variance, so it is
+    dropped. int_F^inf 2 b^2/(w0^2 + (2 pi f)^2) df = b^2/(2 pi^2 F) atan(y)/y, y = w0/(2 pi F).
+    With enveloping the PSD is multiplied by sinc^2(f l/u), which averages 1/(2 pi^2 x^2)
+    (x = f l/u) at large x: the tail is divided by 1 + 6 pi^2 (F l/u)^2, exact in both limits
+    (l -> 0 and F l/u >> 1; realistic contact lengths have F l/u > 30).
+    """
+    y = w0 / (2.0 * jnp.pi * f_max)
+    big = y > 1e-4
+    ys = jnp.where(big, y, 1.0)
+    ratio = jnp.where(big, jnp.arctan(ys) / ys, 1.0 - y**2 / 3.0)
+    tail = b**2 / (2.0 * jnp.pi**2 * f_max) * ratio
+    if envelope:
+        x = f_max * contact / speed
+        tail = tail / (1.0 + 6.0 * jnp.pi**2 * x**2)
+    return tail
+
+
+# --------------------------------------------------------------------------------------
+# Frequency responses
+
+
+def _first(x):
+    """Drop the CornerModel's trailing batch column (length 1 for one vehicle)."""
+    return x[..., 0]
+
+
+def _responses(model, f, wk: str):
+    """Frequency responses to the road height under each corner, (nf, n_out, nc), and the
+    row ranges of each output group."""
+    m, c, k, b = (_first(x) for x in linear_matrices(model))
+    nb, nc = model.n_body, model.n_corners
+    w = 2.0 * jnp.pi * f
+    cdt = jnp.result_type(f.dtype, jnp.complex64)
+    z = (k[None] - (w**2)[:, None, None] * jnp.diag(m)[None]).astype(cdt) + (1j * w)[:, None, None] * c[None]
+    hq = jnp.linalg.solve(z, jnp.broadcast_to(b.astype(cdt), (f.shape[0],) + b.shape))  # (nf, nq, nc)
+    kin = _first(model.kinematics)  # (nc, nb)
+    mr, kt, load = _first(model.motion_ratio), _first(model.tyre_rate), _first(model.static_load)
+    hb, hu = hq[:, :nb], hq[:, nb:]
+    hc = jnp.einsum("cj,fjk->fck", kin, hb)  # body above each corner
+    jw = (1j * w)[:, None, None]
+    eye = jnp.eye(nc, dtype=cdt)[None]
+    stroke = (hu - hc) / mr[None, :, None]
+    vd = jw * stroke
+    xi = (kt / load)[None, :, None] * (hu - eye)
+    ft = kt[None, :, None] * (eye - hu)
+    vu = jw * hu
+    aw = (wk_response(wk, f).astype(cdt) * -(w**2))[:, None, None] * hb  # Wk-weighted body DOF acc.
+    if nc > 1:
+        points = jnp.concatenate([jnp.eye(nb, dtype=kin.dtype)[:1], kin], axis=0)  # CoG heave, corners
+    else:
+        points = kin
+    awp = jnp.einsum("pj,fjk->fpk", points.astype(cdt), aw)
+    groups = dict(vd=vd, stroke=stroke, xi=xi, awz=awp, ft=ft, vu=vu)
+    rows, start = {}, 0
+    for name, g in groups.items():
+        rows[name] = (start, start + g.shape[1])
+        start += g.shape[1]
+    return jnp.concatenate(list(groups.values()), axis=1), rows
+
+
+def _covariances(vehicle, model, speed, gd, wk: str, cutoff, envelope: bool, n_freq: int):
+    """Variances of vd, stroke, xi (per corner) and a_w (per point), and E[F_t v_u] per corner."""
+    dtype = model.tyre_rate.dtype
+    speed = jnp.asarray(speed, dtype)
+    gd = jnp.asarray(gd, dtype)
+    cutoff = jnp.asarray(cutoff, dtype)
+    f, h = frequency_grid(speed, cutoff, n_freq)
+    w0, b, _ = shape_filter(speed, gd, cutoff)
+    psd = 2.0 * b**2 / (w0**2 + (2.0 * jnp.pi * f) ** 2)  # one-sided, m^2/Hz
+    contact = jnp.asarray(vehicle.contact_length, dtype)
+    if envelope:
+        psd = psd * jnp.sinc(f * contact / speed) ** 2
+    y, rows = _responses(model, f, wk)
+    ntr = max(model.tracks) + 1
+    front = np.zeros((model.n_corners, ntr))
+    rear = np.zeros((model.n_corners, ntr))
+    for ci, (tr, r) in enumerate(zip(model.tracks, model.rear)):
+        (rear if r else front)[ci, tr] = 1.0
+    a = jnp.einsum("fyc,ct->fyt", y, front.astype(y.dtype))  # front corners of each track
+    bb = jnp.einsum("fyc,ct->fyt", y, rear.astype(y.dtype))  # rear corners (delayed input)
+    # pairs (x, y): variances of vd, stroke, xi, a_w; covariance of F_t with v_u
+    auto = [i for g in ("vd", "stroke", "xi", "awz") for i in range(*rows[g])]
+    ix = np.array(auto + list(range(*rows["ft"])))
+    iy = np.array(auto + list(range(*rows["vu"])))
+    ax, ay, bx, by = a[:, ix], a[:, iy], bb[:, ix], bb[:, iy]
+    smooth = jnp.sum(jnp.real(ax * jnp.conj(ay) + bx * jnp.conj(by)), axis=-1) * psd[:, None]
+    total = jnp.einsum("f,fp->p", _trapezoid_log_weights(f, h), smooth)
+    if any(model.rear):
+        theta = 2.0 * jnp.pi * jnp.asarray(vehicle.wheelbase, dtype) / speed  # w tau = theta f
+        osc = jnp.sum(ax * jnp.conj(by) + ay * jnp.conj(bx), axis=-1) * psd[:, None]
+        # Where the grid resolves the phase theta f (low f), the smooth and the oscillatory
+        # parts nearly cancel (|a + b e^{-j w tau}|^2 -> 0 when the rear repeats the front):
+        # there the whole integrand is summed pointwise (trapezoid in ln f); where it does not
+        # (high f), the oscillatory part goes to the Filon rule. The hand-over is a smooth
+        # partition of unity in ln(theta f h) (theta f h = phase advance per grid step).
+        chi = _resolved_fraction(theta * f * h)[:, None]
+        wave = jnp.real(osc * jnp.exp(1j * theta * f)[:, None])
+        total = total + jnp.einsum("f,fp->p", _trapezoid_log_weights(f, h), chi * wave)
+        total = total + jnp.real(jnp.einsum("f,fp->p", _filon_weights(f, theta), (1.0 - chi) * osc))
+    out, i = {}, 0
+    for name, g in (("vd", "vd"), ("stroke", "stroke"), ("xi", "xi"), ("awz", "awz"), ("ftvu", "ft")):
+        width = rows[g][1] - rows[g][0]
+        out[name] = total[i : i + width]
+        i += width
+    kt, load = _first(model.tyre_rate), _first(model.static_load)
+    out["xi"] = out["xi"] + (kt / load) ** 2 * _xi_tail(b, w0, f[-1], contact, speed, envelope)
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# Public API
+
+
+def _check_linear(vehicle) -> None:
+    """InputError naming the first damper that makes the model nonlinear."""
+    for name in ("damper_front", "damper_rear", "damper"):
+        d = getattr(vehicle, name, None)
+        if d is not None and not d.is_linear:
+            raise InputError(
+                f"vehicle.{name} is a {type(d).__name__}, which is nonlinear: the spectral engine needs "
+                "linear dampers (LinearDamper: damper 'linear', --damper linear); use simulate for this one"
+            )
+
+
+def spectral_metrics(
+    vehicle: FullCar | QuarterCar,
+    speed: Float[ArrayLike, ""],
+    gd: Float[ArrayLike, ""],
+    wk: str = "iso2631",
+    cutoff: Float[ArrayLike, ""] = DEFAULT_CUTOFF,
+    envelope: bool = False,
+    n_freq: int = N_FREQ,
+    dtype=None,
+) -> dict[str, Float[Array, " points"]]:
+    """Exact stationary metrics of a linear vehicle: pure, jit-able and differentiable.
+
+    ``vehicle`` with linear dampers (a nonlinear damper raises InputError while tracing),
+    ``speed`` in m/s, ``gd`` = Gd(n0) in m^3, ``cutoff`` in cycles/m (0: pure ISO 8608 law),
+    ``envelope``: contact-patch filter sinc(f l/u); ``wk``, ``envelope``, ``n_freq`` are static.
+    ``dtype`` defaults to JAX's default float (float64 needs jax x64 enabled). No input
+    validation is done here (see :func:`spectral`).
+
+    Returns ``{name: array}`` for the names in ``SPECTRAL_METRICS``: per corner (FL, FR, RL,
+    RR or Q), and ``awz_m_s2`` at the CoG then each corner (quarter car: Q). Units: W, m/s, m,
+    -, m/s^2.
+    """
+    dtype = jnp.result_type(float) if dtype is None else dtype
+    model = corner_model(vehicle, dtype)
+    cov = _covariances(vehicle, model, speed, gd, wk, cutoff, envelope, n_freq)
+    coeff = _first(model.per_corner(lambda d: d.linear_rate()))
+    load_fraction = _first(model.per_corner(lambda d: d.load_fraction()))
+    mean_power = coeff * cov["vd"]
+    return {
+        "power_mean_W": mean_power,
+        "power_rms_W": jnp.sqrt(3.0) * mean_power,  # E[(c v^2)^2] = 3 c^2 sigma^4 (Gaussian v)
+        "power_electrical_W": (load_fraction * mean_power).astype(mean_power.dtype),
+        "tyre_power_W": cov["ftvu"],
+        "damper_velocity_rms_m_s": jnp.sqrt(cov["vd"]),
+        "stroke_rms_m": jnp.sqrt(cov["stroke"]),
+        "xi_rms": jnp.sqrt(cov["xi"]),
+        "awz_m_s2": jnp.sqrt(cov["awz"]),
+    }
+
+
+@dataclasses.dataclass
+class SpectralResult:
+    """Exact stationary metrics of a linear vehicle (the frequency-domain engine).
+
+    ``metrics[name]`` has shape (points,): per corner, and for ``awz_m_s2`` the CoG then each
+    corner (quarter car: "Q"). Same names, units and JSON layout as ``SimResult``, with a
+    standard error of 0.
+    """
+
+    metrics: dict[str, np.ndarray]
+    corners: tuple[str, ...]
+    inputs: dict
+
+    @property
+    def awz_points(self) -> tuple[str, ...]:
+        return ("CoG",) + self.corners if len(self.corners) > 1 else self.corners
+
+    def points(self, name: str) -> tuple[str, ...]:
+        return self.awz_points if name == "awz_m_s2" else self.corners
+
+    def mean(self, name: str) -> np.ndarray:
+        """The metric (an exact expectation), shape (points,)."""
+        return self.metrics[name]
+
+    def sem(self, name: str) -> np.ndarray:
+        """Zeros: the values are exact, not estimates."""
+        return np.zeros_like(self.metrics[name])
+
+    def summary(self) -> dict:
+        """``{metric: {point: {"mean": value, "sem": 0.0}}}``, JSON-ready."""
+        return {
+            name: {p: {"mean": float(v[i]), "sem": 0.0} for i, p in enumerate(self.points(name))}
+            for name, v in self.metrics.items()
+        }
+
+    def to_json(self) -> dict:
+        """``{"inputs": ..., "metrics": summary()}`` (the layout of ``SimResult.to_json``)."""
+        return {"inputs": self.inputs, "metrics": self.summary()}
+
+
+def spectral(
+    vehicle: FullCar | QuarterCar,
+    speed: Float[ArrayLike, ""],
+    gd: Float[ArrayLike, ""],
+    *,
+    wk: str = "iso2631",
+    cutoff: float = DEFAULT_CUTOFF,
+    envelope: bool = False,
+    contact_loss: bool = False,
+    n_freq: int = N_FREQ,
+    dtype: str = "float64",
+) -> SpectralResult:
+    """Exact stationary ride metrics of a vehicle with linear dampers and tyres.
+
+    **Arguments** (SI units): ``vehicle`` a ``FullCar`` or ``QuarterCar`` with linear dampers;
+    ``speed`` in m/s; ``gd`` the ISO 8608 roughness Gd(n0) in m^3; ``wk`` one of ``WK_KINDS``;
+    ``cutoff`` the shape-filter cut-off in cycles/m (as ``simulate``; 0 allowed here: the pure
+    ISO law); ``envelope``: contact-patch averaging; ``contact_loss=True`` is rejected (a tyre
+    that cannot pull is nonlinear); ``n_freq`` frequency points; ``dtype`` "float64" (default)
+    or "float32".
+
+    Returns a ``SpectralResult`` with the metrics of ``SPECTRAL_METRICS`` (standard error 0).
+    Raises InputError for bad input, a nonlinear damper or ``contact_loss=True``.
+    """
+    check_choice("wk", wk, WK_KINDS)
+    check_choice("dtype", dtype, ("float32", "float64"))
+    check_nonnegative("cutoff", cutoff, "cycles/m")
+    n_freq = check_int("n_freq", n_freq, lo=16)
+    check_positive("speed", speed, "m/s")
+    check_roughness(gd)
+    if np.ndim(speed) or np.ndim(gd):
+        raise InputError(
+            f"speed and gd must be scalars for spectral; got shapes {np.shape(speed)} and {np.shape(gd)} "
+            "(use jax.vmap over spectral_metrics for batches)"
+        )
+    check_vehicle(vehicle)
+    if contact_loss:
+        raise InputError(
+            "contact_loss=True makes the tyre force nonlinear (it cannot pull): the spectral engine "
+            "is linear; use simulate for contact loss"
+        )
+    _check_linear(vehicle)
+    if any(np.ndim(x) for x in jax.tree.leaves(vehicle)):
+        raise InputError("spectral takes one vehicle (scalar parameters); use jax.vmap over spectral_metrics for batches")
+    with jax.enable_x64(dtype == "float64"):
+        jdt = jnp.float64 if dtype == "float64" else jnp.float32
+        out = _spectral_jit(vehicle, float(speed), float(gd), wk=wk, cutoff=float(cutoff), envelope=bool(envelope),
+                 n_freq=n_freq, dtype=jdt)
+        metrics = {k: np.asarray(out[k], dtype=float) for k in SPECTRAL_METRICS}
+    corners = ("FL", "FR", "RL", "RR") if isinstance(vehicle, FullCar) else ("Q",)
+    inputs = dict(
+        engine="spectral", speed_m_s=float(speed), gd_m3=float(gd), wk=wk, cutoff_cycles_m=float(cutoff),
+        contact_loss=bool(contact_loss), envelope=bool(envelope), dtype=dtype, n_freq=int(n_freq),
+        model="full" if isinstance(vehicle, FullCar) else "quarter",
+    )
+    return SpectralResult(metrics=metrics, corners=corners, inputs=inputs)
+
+
+_spectral_jit = jax.jit(spectral_metrics, static_argnames=("wk", "envelope", "n_freq", "dtype"))
