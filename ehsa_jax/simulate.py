@@ -368,6 +368,22 @@ def _as_columns(vehicle, n_sets: int):
     return vehicle, None
 
 
+def _shard(x, mesh, width: int):
+    """Place a leaf on the mesh: split its trailing column axis, replicate it otherwise.
+
+    The mesh axis must be of type Auto: diffrax's loops reject jax's default Explicit axes.
+    """
+    from jax.sharding import NamedSharding, PartitionSpec
+
+    if not isinstance(x, jax.Array):
+        return x
+    if x.ndim >= 1 and x.shape[-1] == width:
+        spec = PartitionSpec(*([None] * (x.ndim - 1)), "seeds")
+    else:
+        spec = PartitionSpec()
+    return jax.device_put(x, NamedSharding(mesh, spec))
+
+
 def max_abs_eigenvalue(model: CornerModel) -> float:
     """Largest |eigenvalue| (rad/s) of the linearised ride model over all columns.
 
@@ -501,8 +517,12 @@ def simulate(
             dt=float(dt), chunk=chunk_eff, warm_steps=int(round(warmup / dt)), n_steps=n_steps,
             history=hist, contact_loss=bool(contact_loss), record=bool(record),
         )
-        width = min(batch_size, n_cols)
-        x64 = dtype == "float64"
+        devices = jax.devices()
+        mesh = None
+        if len(devices) > 1:  # the seed (column) axis is sharded over all devices
+            mesh = jax.make_mesh((len(devices),), ("seeds",), axis_types=(jax.sharding.AxisType.Auto,))
+        width = batch_size * len(devices)
+        width = min(width, -(-n_cols // len(devices)) * len(devices))
 
         def inputs(start):
             sl = np.arange(start, start + width).clip(max=n_cols - 1)  # pad the last batch
@@ -518,7 +538,10 @@ def simulate(
                 keys=seed_keys(seed_c[sl]),
                 envelope_steps_max=env,
             )
-            return corner_model(veh, jdt), wkf, road, cfg
+            args = (corner_model(veh, jdt), wkf, road)
+            if mesh is not None:
+                args = jax.tree.map(lambda x: _shard(x, mesh, width), args)
+            return args + (cfg,)
 
         starts = list(range(0, n_cols, width))
         batches = [inputs(st) for st in starts]
@@ -529,7 +552,7 @@ def simulate(
             take = slice(0, min(width, n_cols - starts[i]))
             return jax.tree.map(lambda x: np.asarray(x)[..., take], out)
 
-        n_workers = min(max(1, workers or os.cpu_count() or 1), len(starts))
+        n_workers = min(max(1, workers or (os.cpu_count() or 1) // len(devices)), len(starts))
         if n_workers > 1:
             with ThreadPoolExecutor(n_workers) as pool:
                 done = list(pool.map(run, range(len(starts))))
