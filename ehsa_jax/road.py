@@ -301,8 +301,13 @@ class Road(eqx.Module):
 
 
 def history_length(delay_max_s: float, dt: float, envelope_steps: int) -> int:
-    """Number of past front samples the generator must keep (static)."""
-    return int(math.floor(delay_max_s / dt)) + envelope_steps + 3
+    """Number of past front samples the generator must keep (static).
+
+    Rounded up to a multiple of 256 so that nearby speeds share one compiled program (the
+    road does not depend on it).
+    """
+    need = int(math.floor(delay_max_s / dt)) + envelope_steps + 3
+    return -(-need // 256) * 256
 
 
 def envelope_steps(contact_length_m, speed_min_m_s, dt) -> int:

@@ -1,0 +1,67 @@
+"""Property-based tests over random valid vehicles and road settings (hypothesis)."""
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import ehsa_jax as ej
+from ehsa_jax.dampers import LinearDamper, TableDamper
+
+SETTINGS = settings(max_examples=6, deadline=None, derandomize=True,
+                    suppress_health_check=[HealthCheck.too_slow])
+
+
+@st.composite
+def vehicles(draw, symmetric=False):
+    f = lambda lo, hi: jnp.asarray(draw(st.floats(lo, hi)))  # noqa: E731
+    car = ej.sunswift_vii("table")
+    l_left = f(0.6, 0.9)
+    # a passive, monotone table: positive slopes, scaled per axle
+    scale_f, scale_r = draw(st.floats(0.5, 2.0)), draw(st.floats(0.5, 2.0))
+    return eqx.tree_at(
+        lambda c: (c.body_mass, c.pitch_inertia, c.roll_inertia, c.unsprung_mass_front, c.unsprung_mass_rear,
+                   c.spring_rate_front, c.spring_rate_rear, c.tyre_rate_front, c.tyre_rate_rear,
+                   c.l_front, c.l_rear, c.l_left, c.l_right, c.damper_front, c.damper_rear),
+        car,
+        (f(400, 1500), f(500, 2000), f(150, 600), f(8, 50), f(8, 50), f(15e3, 80e3), f(15e3, 80e3),
+         f(150e3, 350e3), f(150e3, 350e3), f(1.0, 1.8), f(1.0, 1.8), l_left,
+         l_left if symmetric else f(0.6, 0.9),
+         TableDamper(car.damper_front.velocity, car.damper_front.force_values * scale_f),
+         TableDamper(car.damper_rear.velocity, car.damper_rear.force_values * scale_r)),
+    )
+
+
+@SETTINGS
+@given(car=vehicles(), speed_kmh=st.sampled_from([30.0, 80.0]), gd=st.floats(4e-6, 256e-6))
+def test_passive_damper_power_nonnegative_and_metrics_finite(car, speed_kmh, gd):
+    r = ej.simulate(car, speed_kmh / 3.6, gd, seeds=3, duration=2.0, warmup=0.5)
+    assert not np.any(r.failed)
+    for name, x in r.metrics.items():
+        assert np.all(np.isfinite(x)), name
+    assert np.all(r.metrics["power_mean_W"] >= 0)  # F(v) v >= 0 at every instant
+    assert np.all(r.metrics["power_rms_W"] >= r.metrics["power_mean_W"])
+    assert np.all(r.metrics["xi_max"] >= 0) and np.all(r.metrics["stroke_min_m"] <= r.metrics["stroke_max_m"])
+
+
+@settings(max_examples=3, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(car=vehicles(symmetric=True), gd=st.floats(16e-6, 128e-6))
+def test_symmetric_vehicle_has_symmetric_left_right_statistics(car, gd):
+    r = ej.simulate(car, 60 / 3.6, gd, seeds=24, duration=10.0)
+    for name in ("power_mean_W", "damper_velocity_rms_m_s", "xi_rms"):
+        m, s = r.mean(name), r.sem(name)
+        for left, right in ((0, 1), (2, 3)):  # FL vs FR, RL vs RR
+            diff = abs(m[left] - m[right])
+            assert diff < 4 * np.hypot(s[left], s[right]) + 1e-12, (name, m, s)
+
+
+@SETTINGS
+@given(c_front=st.floats(500.0, 8000.0), c_rear=st.floats(500.0, 8000.0), gd=st.floats(4e-6, 256e-6))
+def test_linear_metrics_scale_exactly_with_roughness(c_front, c_rear, gd):
+    car = eqx.tree_at(lambda c: (c.damper_front, c.damper_rear), ej.sunswift_vii("linear"),
+                      (LinearDamper(c_front), LinearDamper(c_rear)))
+    a = ej.simulate(car, 50 / 3.6, gd, seeds=2, duration=2.0, dtype="float64")
+    b = ej.simulate(car, 50 / 3.6, 9 * gd, seeds=2, duration=2.0, dtype="float64")
+    np.testing.assert_allclose(b.metrics["power_mean_W"], 9 * a.metrics["power_mean_W"], rtol=1e-9)
+    np.testing.assert_allclose(b.metrics["awz_m_s2"], 3 * a.metrics["awz_m_s2"], rtol=1e-9)
