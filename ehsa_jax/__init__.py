@@ -6,6 +6,7 @@ from .dampers import GeneratorDamper, LinearDamper, TableDamper, sunswift_damper
 from .road import ISO_CLASSES, N0, classify, gd_from_iri, iri_from_gd, iso_class_gd, iso_psd, profile
 from .simulate import SimResult, simulate
 from .solver import RK4
+from .spectral import SpectralResult, spectral, spectral_metrics
 from .validate import InputError
 from .vehicle import FullCar, QuarterCar, load_vehicle, preset_text, static_equilibrium, sunswift_vii
 

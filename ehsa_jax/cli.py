@@ -3,6 +3,7 @@
 Subcommands::
 
     ehsa-jax simulate  Monte Carlo ride simulation: damper power, comfort, road holding
+    ehsa-jax spectral  the same metrics, exact, for linear dampers (frequency domain)
     ehsa-jax road      ISO 8608 road profiles to CSV, with an optional profile/PSD figure
     ehsa-jax vehicle   print a preset's TOML, or check and summarise a vehicle TOML file
     ehsa-jax wk        table (and figure) of the ISO 2631-1 Wk weighting filters
@@ -133,6 +134,24 @@ def _add_road_options(p: argparse.ArgumentParser, *, seeds_default: int, duratio
     )
 
 
+def _add_simulate_options(
+    p: argparse.ArgumentParser,
+    damper_default: str = "table",
+    float64_help: str = "integrate in double precision (default float32)",
+):
+    """The options of ``simulate`` (shared with ``spectral``)."""
+    _add_road_options(p, seeds_default=16, duration_default=100.0)
+    p.add_argument("--model", choices=MODEL_CHOICES, default="full", help="full car (7 DOF) or quarter car (default full)")
+    p.add_argument("--damper", choices=DAMPER_CHOICES, default=damper_default, help=f"damper definition from the vehicle file (default {damper_default})")
+    p.add_argument("--wk", choices=WK_CHOICES, default="iso2631", help="Wk weighting filter for a_wz (default iso2631)")
+    p.add_argument("--corner", choices=CORNER_CHOICES, default="front", help="corner of the quarter car (default front)")
+    p.add_argument("--warmup", metavar="S", type=_nonneg("s"), default=2.0, help="simulated but unmeasured start, s (default 2)")
+    p.add_argument("--contact-loss", action="store_true", help="the tyre cannot pull on the road (wheel lift-off)")
+    p.add_argument("--envelope", action="store_true", help="average the road over the tyre contact patch")
+    p.add_argument("--float64", action="store_true", help=float64_help)
+    p.add_argument("--json", metavar="PATH", help="also write the inputs and metrics as JSON (written atomically)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog=PROG,
@@ -148,17 +167,23 @@ def build_parser() -> argparse.ArgumentParser:
         description="Simulate the vehicle over N random ISO 8608 roads and report per-corner damper "
         "power, stroke, road holding (xi) and ISO 2631 comfort (a_wz), mean +- standard error over seeds.",
     )
-    _add_road_options(p, seeds_default=16, duration_default=100.0)
-    p.add_argument("--model", choices=MODEL_CHOICES, default="full", help="full car (7 DOF) or quarter car (default full)")
-    p.add_argument("--damper", choices=DAMPER_CHOICES, default="table", help="damper definition from the vehicle file (default table)")
-    p.add_argument("--wk", choices=WK_CHOICES, default="iso2631", help="Wk weighting filter for a_wz (default iso2631)")
-    p.add_argument("--corner", choices=CORNER_CHOICES, default="front", help="corner of the quarter car (default front)")
-    p.add_argument("--warmup", metavar="S", type=_nonneg("s"), default=2.0, help="simulated but unmeasured start, s (default 2)")
-    p.add_argument("--contact-loss", action="store_true", help="the tyre cannot pull on the road (wheel lift-off)")
-    p.add_argument("--envelope", action="store_true", help="average the road over the tyre contact patch")
-    p.add_argument("--float64", action="store_true", help="integrate in double precision (default float32)")
-    p.add_argument("--json", metavar="PATH", help="also write the inputs and metrics as JSON (written atomically)")
+    _add_simulate_options(p)
     p.set_defaults(func=cmd_simulate)
+
+    # spectral -----------------------------------------------------------------------
+    p = sub.add_parser(
+        "spectral", help="exact stationary statistics of the linear car (frequency domain)",
+        description="Exact stationary per-corner damper power, stroke, road holding (xi) and ISO 2631 "
+        "comfort (a_wz) of the car with linear dampers, from its frequency response (no road seeds). "
+        "Takes the options of 'simulate' and writes the same JSON (sem = 0); --seeds, --seed, "
+        "--duration, --dt and --warmup are accepted and have no effect. Nonlinear dampers and "
+        "--contact-loss are rejected.",
+    )
+    _add_simulate_options(
+        p, damper_default="linear",
+        float64_help="accepted for compatibility; the spectral engine always computes in double precision",
+    )
+    p.set_defaults(func=cmd_spectral)
 
     # road ---------------------------------------------------------------------------
     p = sub.add_parser(
@@ -450,6 +475,84 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def format_spectral(doc: dict) -> str:
+    """The human-readable report of ``ehsa-jax spectral`` from its JSON document."""
+    from .comfort import comfort_rating
+
+    inp, metrics = doc["inputs"], doc["metrics"]
+    points = list(metrics["awz_m_s2"])
+    corners = list(metrics["power_mean_W"])
+    cols = points if set(corners) <= set(points) else corners + [p for p in points if p not in corners]
+    model = f"quarter car ({inp.get('corner')} corner)" if inp.get("model") == "quarter" else "full car"
+    lines = [
+        f"vehicle   {inp.get('vehicle')}, {model}, damper {inp.get('damper')}",
+        f"road      ISO 8608 Gd(n0) = {inp['gd_m3']:.4g} m^3 (class {inp.get('iso_class')}), "
+        f"speed {inp.get('speed_kmh'):.4g} km/h = {inp['speed_m_s']:.4g} m/s",
+        f"engine    spectral (exact stationary statistics, {inp['n_freq']} frequencies, {inp['dtype']}), "
+        f"Wk {inp['wk']}" + (", enveloping" if inp.get("envelope") else ""),
+        "",
+    ]
+    header = ["metric (exact)"] + cols
+    rows = [[name] + [format_pm(per[c]["mean"], 0.0) if c in per else "" for c in cols] for name, per in metrics.items()]
+    widths = [max(len(r[i]) for r in rows + [header]) for i in range(len(header))]
+    fmt_row = lambda r: "  ".join(  # noqa: E731
+        (cell.ljust(w) if i == 0 else cell.rjust(w)) for i, (cell, w) in enumerate(zip(r, widths))
+    )
+    lines += [fmt_row(header), "  ".join("-" * w for w in widths)] + [fmt_row(r) for r in rows]
+    lines += ["", "ISO 2631-1 comfort (a_wz):"]
+    for p in points:
+        m = metrics["awz_m_s2"][p]["mean"]
+        lines.append(f"  {p:<4} a_wz = {format_pm(m, 0.0)} m/s^2: {comfort_rating(m)}")
+    return "\n".join(lines)
+
+
+def cmd_spectral(args) -> int:
+    json_path = _check_output("--json", args.json)
+    gd, letter = _roughness(args)
+    _check_seeds(args)
+    _check_steps(args)
+    if args.contact_loss:
+        raise CliError("--contact-loss: the spectral engine is linear and cannot model a tyre that lifts off; use 'ehsa-jax simulate'")
+    if args.damper != "linear":
+        raise CliError(
+            f"--damper {args.damper}: the {args.damper} damper is nonlinear; the spectral engine needs "
+            "--damper linear (use 'ehsa-jax simulate' for nonlinear dampers)"
+        )
+    _enable_compilation_cache()
+    from .road import classify
+    from .spectral import spectral
+    from .vehicle import QuarterCar
+
+    car = _load_vehicle(args.vehicle, damper=args.damper)
+    vehicle = QuarterCar.from_full(car, args.corner) if args.model == "quarter" else car
+    t0 = time.perf_counter()
+    try:
+        result = spectral(
+            vehicle, speed=args.speed_kmh / 3.6, gd=gd, wk=args.wk, envelope=args.envelope,
+            contact_loss=args.contact_loss, dtype="float64",
+        )
+    except ValueError as e:
+        raise _with_option(e) from None
+    elapsed = time.perf_counter() - t0
+    doc = result.to_json()
+    doc["inputs"].update(
+        vehicle=args.vehicle,
+        model=args.model,
+        damper=args.damper,
+        speed_kmh=float(args.speed_kmh),
+        roughness_m3=gd,
+        iso_class=classify(gd),
+        iso_class_option=letter,
+        corner=args.corner if args.model == "quarter" else None,
+    )
+    doc = _json_safe(doc)
+    if json_path is not None:
+        _atomic_write(json_path, lambda fh: (json.dump(doc, fh, indent=2, allow_nan=False), fh.write("\n")))
+    print(format_spectral(doc))
+    print(f"\n({elapsed:.2f} s{'; JSON written to ' + str(json_path) if json_path else ''})")
+    return 0
+
+
 def cmd_road(args) -> int:
     csv_path = _check_output("--csv", args.csv)
     plot_path = _check_output("--plot", args.plot, PLOT_SUFFIXES)
@@ -604,7 +707,7 @@ def main(argv=None) -> int:
             print(f"{PROG} (version unknown)")
         return 0
     if args.command is None:
-        print(f"{PROG}: error: a command is required: simulate, road, vehicle or wk (see '{PROG} --help')", file=sys.stderr)
+        print(f"{PROG}: error: a command is required: simulate, spectral, road, vehicle or wk (see '{PROG} --help')", file=sys.stderr)
         return 2
     prefix = f"{PROG} {args.command}: error:"
     debug = os.environ.get("EHSA_JAX_DEBUG", "") not in _CACHE_OFF

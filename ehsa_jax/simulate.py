@@ -231,9 +231,14 @@ def _chunk(carry, k0, length, model, wk, road, cfg: Settings):
     return (y1, rs, stats), (sol.ys[1] if cfg.record else None)
 
 
-@eqx.filter_jit
-def _run(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
-    """One batch of columns: returns the statistics (and the record when asked)."""
+def run_columns(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
+    """Simulate one batch of columns; pure, jit-able and differentiable.
+
+    Returns ``(metrics, stats, record)``: ``metrics[name]`` of shape (points, n) (see the
+    module docstring; a_wz points CoG then corners), the raw statistics (extrema, first
+    violation steps, ``finite`` flags) and the time histories when ``cfg.record``.
+    Gradients flow through diffrax (checkpointed per chunk, memory bounded by one chunk).
+    """
     dtype = model.tyre_rate.dtype
     n = road.keys.shape[-1]
     rs = road.init(cfg.history, cfg.dt, dtype)
@@ -244,9 +249,7 @@ def _run(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
     zg0b = jnp.zeros((model.n_corners, 2, n), dtype)  # shapes only
     acc = Monitored.empty(jax.eval_shape(_make_monitor(cfg.contact_loss), 0.0, y, (model, wk, zg0b, 0.0)))
     stats = _Stats(acc, jnp.ones((n,), bool))
-    step = lambda carry, i: _chunk(  # noqa: E731
-        carry, i * cfg.chunk, cfg.chunk, model, wk, road, cfg
-    )
+    step = jax.checkpoint(lambda carry, i: _chunk(carry, i * cfg.chunk, cfg.chunk, model, wk, road, cfg))
     carry, rec = jax.lax.scan(step, (y, rs, stats), jnp.arange(cfg.n_chunks))
     recs = [] if rec is None else [jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:]), rec)]
     if cfg.remainder:
@@ -255,16 +258,37 @@ def _run(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
         if rec is not None:
             recs.append(rec)
     stats = carry[2]
-    # corner a_wz^2 from the weighted (heave, pitch, roll) second moments; electrical power
-    kin = jnp.broadcast_to(model.kinematics, model.kinematics.shape[:2] + (n,))
-    sums = dict(stats.acc["sum"])
-    sums["aw_corner"] = jnp.einsum("cin,ijn,cjn->cn", kin, sums["aw"], kin)
-    sums["power_elec"] = sums["power"] * model.per_corner(lambda d: d.load_fraction())
-    stats = _Stats(dict(stats.acc, sum=sums), stats.finite)
     record = None
     if recs:  # keep the measured window
         record = jax.tree.map(lambda *xs: jnp.concatenate(xs, axis=0)[cfg.warm_steps :], *recs)
-    return stats, record
+    return _metrics(model, stats, cfg), stats, record
+
+
+def _metrics(model: CornerModel, stats: _Stats, cfg: Settings) -> dict:
+    """Per-point metrics (points, n) from the accumulated statistics (sums are in steps)."""
+    n = stats.finite.shape[-1]
+    a = jax.tree.map(lambda v: v / cfg.n_steps, stats.acc["sum"])
+    # corner a_wz^2 from the weighted (heave, pitch, roll) second moments
+    kin = jnp.broadcast_to(model.kinematics, model.kinematics.shape[:2] + (n,))
+    aw_corner = jnp.einsum("cin,ijn,cjn->cn", kin, a["aw"], kin)
+    awz2 = jnp.concatenate([a["aw"][0:1, 0], aw_corner], axis=0) if model.n_corners > 1 else aw_corner
+    rms = lambda x: jnp.sqrt(jnp.maximum(x, 0.0))  # noqa: E731
+    return {
+        "power_mean_W": a["power"],
+        "power_rms_W": rms(a["power_sq"]),
+        "power_electrical_W": a["power"] * model.per_corner(lambda d: d.load_fraction()),
+        "tyre_power_W": a["tyre_power"],
+        "damper_velocity_rms_m_s": rms(a["vd_sq"]),
+        "stroke_rms_m": rms(a["stroke_sq"]),
+        "stroke_min_m": stats.acc["min"]["stroke"],
+        "stroke_max_m": stats.acc["max"]["stroke"],
+        "xi_rms": rms(a["xi_sq"]),
+        "xi_max": stats.acc["max"]["xi"],
+        "awz_m_s2": rms(awz2),
+    }
+
+
+_run = eqx.filter_jit(run_columns)
 
 
 # --------------------------------------------------------------------------------------
@@ -558,9 +582,9 @@ def simulate(
                 done = list(pool.map(run, range(len(starts))))
         else:
             done = [run(i) for i in range(len(starts))]
-        outs = [d[0] for d in done]
-        recs = [d[1] for d in done if d[1] is not None]
-        metrics, failed, viol, tviol = _finish(outs, probe, cfg, awz_limit)
+        outs = [d[:2] for d in done]
+        recs = [d[2] for d in done if d[2] is not None]
+        metrics, failed, viol, tviol = _finish(outs, cfg, awz_limit)
     shape = (p, n_seeds) if p else (n_seeds,)
     reshape = lambda x: x.reshape(shape + x.shape[1:])  # noqa: E731
     record_out = None
@@ -586,32 +610,15 @@ def simulate(
     )
 
 
-def _finish(outs, model: CornerModel, cfg: Settings, awz_limit: float):
-    """Per-column metrics (columns first) from the batches' statistics."""
-    stats = jax.tree.map(lambda *xs: np.concatenate(xs, axis=-1), *outs)
+def _finish(outs, cfg: Settings, awz_limit: float):
+    """Per-column metrics (columns first), failures and first violations of the batches."""
+    metrics, stats = (jax.tree.map(lambda *xs: np.concatenate(xs, axis=-1), *[o[i] for o in outs]) for i in (0, 1))
+    failed = ~np.asarray(stats.finite)
+    m = {k: np.where(failed[None], np.nan, np.asarray(v, dtype=float)).T for k, v in metrics.items()}
     T = cfg.n_steps * cfg.dt
-    a = {k: np.asarray(v, dtype=float) * cfg.dt / T for k, v in stats.acc["sum"].items()}  # sums are in steps
-    awz = np.concatenate([a["aw"][0:1, 0], a["aw_corner"]], axis=0) if model.n_corners > 1 else a["aw_corner"]
-    m = {
-        "power_mean_W": a["power"],
-        "power_rms_W": np.sqrt(np.maximum(a["power_sq"], 0)),
-        "power_electrical_W": a["power_elec"],
-        "tyre_power_W": a["tyre_power"],
-        "damper_velocity_rms_m_s": np.sqrt(np.maximum(a["vd_sq"], 0)),
-        "stroke_rms_m": np.sqrt(np.maximum(a["stroke_sq"], 0)),
-        "stroke_min_m": stats.acc["min"]["stroke"],
-        "stroke_max_m": stats.acc["max"]["stroke"],
-        "xi_rms": np.sqrt(np.maximum(a["xi_sq"], 0)),
-        "xi_max": stats.acc["max"]["xi"],
-        "awz_m_s2": np.sqrt(np.maximum(awz, 0)),
-    }
-    failed = ~stats.finite
-    for k in m:
-        m[k] = np.where(failed[None], np.nan, m[k]).T.astype(float)  # (n, points)
-    t_xi = stats.acc["first"]["xi"] * cfg.dt
-    t_st = stats.acc["first"]["stroke"] * cfg.dt
-    awz_cog = m["awz_m_s2"][:, 0]
-    t_aw = np.where(awz_cog > awz_limit, T, np.inf)
+    t_xi = np.asarray(stats.acc["first"]["xi"], dtype=float) * cfg.dt
+    t_st = np.asarray(stats.acc["first"]["stroke"], dtype=float) * cfg.dt
+    t_aw = np.where(m["awz_m_s2"][:, 0] > awz_limit, T, np.inf)
     times = np.stack([t_xi, t_st, t_aw])
     first = np.argmin(times, axis=0)
     tmin = np.min(times, axis=0)

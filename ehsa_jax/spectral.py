@@ -256,7 +256,8 @@ def _covariances(vehicle, model, speed, gd, wk: str, cutoff, envelope: bool, n_f
     smooth = jnp.sum(jnp.real(ax * jnp.conj(ay) + bx * jnp.conj(by)), axis=-1) * psd[:, None]
     total = jnp.einsum("f,fp->p", _trapezoid_log_weights(f, h), smooth)
     if any(model.rear):
-        theta = 2.0 * jnp.pi * jnp.asarray(vehicle.wheelbase, dtype) / speed  # w tau = theta f
+        wheelbase = jnp.asarray(vehicle.l_front, dtype) + jnp.asarray(vehicle.l_rear, dtype)
+        theta = 2.0 * jnp.pi * wheelbase / speed  # w tau = theta f
         osc = jnp.sum(ax * jnp.conj(by) + ay * jnp.conj(bx), axis=-1) * psd[:, None]
         # Where the grid resolves the phase theta f (low f), the smooth and the oscillatory
         # parts nearly cancel (|a + b e^{-j w tau}|^2 -> 0 when the rear repeats the front):
@@ -418,6 +419,7 @@ def spectral(
         raise InputError("spectral takes one vehicle (scalar parameters); use jax.vmap over spectral_metrics for batches")
     with jax.enable_x64(dtype == "float64"):
         jdt = jnp.float64 if dtype == "float64" else jnp.float32
+        vehicle = jax.tree.map(lambda x: jnp.asarray(x, jdt), vehicle)
         out = _spectral_jit(vehicle, float(speed), float(gd), wk=wk, cutoff=float(cutoff), envelope=bool(envelope),
                  n_freq=n_freq, dtype=jdt)
         metrics = {k: np.asarray(out[k], dtype=float) for k in SPECTRAL_METRICS}

@@ -1,0 +1,48 @@
+"""Gradients through the Monte-Carlo simulator (diffrax + Monitored RK4 + road generator)."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import ehsa_jax as ej
+from ehsa_jax.comfort import wk_filter
+from ehsa_jax.road import Road, history_length, seed_keys
+from helpers import SIM
+
+N, DT = 4, 1e-3
+CFG = SIM.Settings(dt=DT, chunk=500, warm_steps=500, n_steps=2000, history=history_length(3.12 / 10, DT, 0),
+                   contact_loss=False, record=False)
+
+
+CAR = ej.sunswift_vii("table")
+
+
+def _objective(params):
+    """Seed-averaged front mean power and CoG a_wz of the table-damper Sunswift (common seeds)."""
+    car = eqx.tree_at(lambda c: (c.tyre_rate_front, c.body_mass), CAR, (params["kt"], params["mass"]))
+    speed = params["speed"]
+    road = Road(speed=jnp.full((N,), speed), gd=jnp.full((N,), params["gd"]), cutoff=jnp.asarray(0.01),
+                delay=car.wheelbase / speed * jnp.ones(N), contact_length=jnp.zeros(N), keys=seed_keys(np.arange(N)))
+    m, _, _ = SIM.run_columns(SIM.corner_model(car, jnp.float64), wk_filter("iso2631", jnp.float64), road, CFG)
+    return jnp.mean(m["power_mean_W"][:2]), jnp.mean(m["awz_m_s2"][0])
+
+
+def test_gradients_match_central_differences_with_common_random_numbers():
+    p0 = {"kt": 262300.0, "mass": 786.0, "speed": 16.7, "gd": 64e-6}
+    jac = jax.jit(jax.jacrev(_objective))(p0)
+    f = jax.jit(_objective)
+    # speed: a small step, so that floor(wheelbase / (speed dt)) (the rear delay in whole steps)
+    # stays the same; the road is continuous in speed but has a kink where it changes
+    for name, h in [("kt", 500.0), ("mass", 2.0), ("speed", 0.005), ("gd", 1e-7)]:
+        up, dn = dict(p0), dict(p0)
+        up[name] += h
+        dn[name] -= h
+        (pu, au), (pd, ad) = f(up), f(dn)
+        for out, fd in ((0, (pu - pd) / (2 * h)), (1, (au - ad) / (2 * h))):
+            ad_value = float(jac[out][name])
+            assert abs(ad_value - fd) <= 0.02 * abs(fd) + 1e-12, (name, out, ad_value, fd)
+    # the quarter-car law in elasticity form, seen in the full car: d ln P / d ln k_t ~ 1
+    p, _ = f(p0)
+    assert abs(float(jac[0]["kt"]) * p0["kt"] / float(p) - 1.0) < 0.1
+    assert abs(float(jac[0]["gd"]) * p0["gd"] / float(p) - 1.0) < 0.05  # P proportional to Gd
