@@ -457,8 +457,9 @@ def simulate(
     - ``gd``: ISO 8608 roughness Gd(n0), m^3; scalar or (P,).
     - ``seeds``: number of road seeds N (seeds ``seed .. seed+N-1``), explicit seed ids (N,),
       or one row of ids per parameter set (P, N) (e.g. a per-seed root search).
-    - ``duration``: measured time per run, s, after ``warmup`` s that are simulated but not
-      measured (rounded up to whole chunks); ``dt``: step, s (aligned with the road grid).
+    - ``duration``: measured time per run, s (a multiple of ``dt``), after ``warmup`` s that
+      are simulated but not measured; ``dt``: step, s (the road grid; RK4 stability is
+      checked against the stiffest mode).
     - ``wk``: Wk filter for a_wz, one of ``WK_KINDS``; ``cutoff``: shape-filter cut-off,
       cycles/m; ``contact_loss``: the tyre cannot pull; ``envelope``: average the profile over
       the tyre contact length; ``awz_limit``: comfort limit, m/s^2, for the constraint check.
