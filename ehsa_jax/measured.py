@@ -1,0 +1,313 @@
+"""Logged vehicle data (the report's section 8): stroke, accelerations, speed -> damper
+velocity, force, power, histograms and ISO 2631 a_wz, and the comparison with the simulator.
+
+**Log format** (CSV): one header line, then one row per sample; comma or semicolon separated
+(detected from the header); '#' lines are comments. A column is recognised by its name, with
+an optional unit in brackets or parentheses, e.g. ``stroke_FL [mm]`` or ``speed (km/h)``:
+
+=================================  ===========================================  ==================
+name (case-insensitive)            quantity                                     units accepted
+=================================  ===========================================  ==================
+``t``, ``time``                    time, possibly irregular or with gaps        s (default), ms
+``stroke_FL`` .. ``stroke_RR``     suspension stroke, compression positive      m (default), mm
+``wheel_acc_FL`` .. ``_RR``        wheel vertical acceleration                  m/s^2 (default), g
+``chassis_acc``                    chassis vertical acceleration                m/s^2 (default), g
+``speed``                          vehicle speed                                m/s (default), km/h
+=================================  ===========================================  ==================
+
+Other names can be mapped with ``columns={"my name": "stroke_FL", ...}``. Accelerations may
+include gravity (a constant offset): the Wk band-limiting high pass removes it, and the
+summary statistics remove the mean. Stroke is taken at the damper unless
+``stroke_at="wheel"`` (then divided by the motion ratio).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from .comfort import WK_KINDS, awz_from_signal
+from .validate import InputError, check_choice, check_positive
+from .vehicle import FULL_CORNERS, FullCar
+
+G = 9.80665
+"""Standard gravity, m/s^2 (for accelerations logged in g)."""
+
+_UNITS = {
+    "t": {"s": 1.0, "ms": 1e-3},
+    "stroke": {"m": 1.0, "mm": 1e-3},
+    "acc": {"m/s^2": 1.0, "m/s2": 1.0, "ms^-2": 1.0, "g": G},
+    "speed": {"m/s": 1.0, "km/h": 1 / 3.6, "kmh": 1 / 3.6},
+}
+ROLES = ("t", "speed", "chassis_acc") + tuple(f"stroke_{c}" for c in FULL_CORNERS) + tuple(
+    f"wheel_acc_{c}" for c in FULL_CORNERS
+)
+
+
+def _kind(role: str) -> str:
+    return "stroke" if role.startswith("stroke") else "acc" if "acc" in role else role
+
+
+@dataclasses.dataclass
+class Log:
+    """A log on its original (possibly irregular) time base, SI units; ``data[role]`` (m,)."""
+
+    t: np.ndarray
+    data: dict[str, np.ndarray]
+    source: str = ""
+
+
+def read_log(path: str | Path, columns: dict[str, str] | None = None) -> Log:
+    """Read a CSV log (format in the module docstring); bad files raise InputError naming the
+    line and column."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise InputError(f"log file {str(path)!r} cannot be read: {e.strerror}") from None
+    return parse_log(text, columns, source=str(path))
+
+
+def parse_log(text: str, columns: dict[str, str] | None = None, source: str = "log") -> Log:
+    lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise InputError(f"{source}: empty file (no header line)")
+    head_no, header = lines[0]
+    delim = ";" if header.count(";") > header.count(",") else ","
+    names = next(csv.reader(io.StringIO(header), delimiter=delim))
+    mapping = {k.strip().lower(): v for k, v in (columns or {}).items()}
+    roles, scales = [], []
+    for j, raw in enumerate(names):
+        m = re.fullmatch(r"\s*([^\[\(]+?)\s*(?:[\[\(]\s*([^\]\)]*)\s*[\]\)])?\s*", raw)
+        name, unit = (m.group(1), (m.group(2) or "").strip().lower()) if m else (raw.strip(), "")
+        key = name.lower()
+        role = mapping.get(key) or mapping.get(raw.strip().lower())
+        if role is None:
+            role = {"time": "t", "t_s": "t", "speed_m_s": "speed"}.get(key, key)
+            role = next((r for r in ROLES if r.lower() == role), None)
+        if role is None:
+            roles.append(None)
+            scales.append(1.0)
+            continue
+        if role not in ROLES:
+            raise InputError(f"{source}: column mapping names unknown quantity {role!r}; allowed {', '.join(ROLES)}")
+        units = _UNITS[_kind(role)]
+        if unit and unit not in units:
+            raise InputError(
+                f"{source}: line {head_no}, column {j + 1} ({raw.strip()!r}): unit {unit!r} not one of {', '.join(units)}"
+            )
+        roles.append(role)
+        scales.append(units[unit] if unit else next(iter(units.values())))
+    if "t" not in roles:
+        raise InputError(f"{source}: missing time column (named 't' or 'time'); header was {header.strip()!r}")
+    if len([r for r in roles if r]) < 2:
+        raise InputError(f"{source}: no data columns recognised besides time; allowed {', '.join(ROLES[1:])}")
+    rows = []
+    for line_no, ln in lines[1:]:
+        cells = next(csv.reader(io.StringIO(ln), delimiter=delim))
+        if len(cells) != len(names):
+            raise InputError(f"{source}: line {line_no}: {len(cells)} cells, header has {len(names)}")
+        row = []
+        for j, (cell, role) in enumerate(zip(cells, roles)):
+            if role is None:
+                continue
+            try:
+                value = float(cell)
+            except ValueError:
+                raise InputError(f"{source}: line {line_no}, column {j + 1} ({names[j].strip()!r}): not a number: {cell!r}") from None
+            if not math.isfinite(value):
+                raise InputError(f"{source}: line {line_no}, column {j + 1} ({names[j].strip()!r}): not finite: {cell!r}")
+            row.append(value)
+        rows.append(row)
+    if len(rows) < 8:
+        raise InputError(f"{source}: only {len(rows)} data rows; need at least 8")
+    arr = np.asarray(rows)
+    used = [(r, s) for r, s in zip(roles, scales) if r]
+    data = {r: arr[:, k] * s for k, (r, s) in enumerate(used)}
+    t = data.pop("t")
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        line_no = lines[1 + bad[0] + 1][0]
+        raise InputError(f"{source}: line {line_no}: time is not strictly increasing ({t[bad[0]]:g} s then {t[bad[0] + 1]:g} s)")
+    return Log(t=t, data=data, source=source)
+
+
+def resample(log: Log, rate_hz: float | None = None, segment: tuple[float, float] | None = None):
+    """Uniform grid (linear interpolation) at ``rate_hz`` (default: 1 / median interval) over
+    ``segment`` (t0, t1) s. Returns (t, data, dt, gaps) with gaps the intervals longer than 5
+    median intervals (s)."""
+    dts = np.diff(log.t)
+    dt = 1.0 / rate_hz if rate_hz else float(np.median(dts))
+    t0, t1 = (log.t[0], log.t[-1]) if segment is None else segment
+    if not (log.t[0] <= t0 < t1 <= log.t[-1]):
+        raise InputError(f"segment must satisfy {log.t[0]:g} <= t0 < t1 <= {log.t[-1]:g} s; got {t0:g}:{t1:g}")
+    t = np.arange(t0, t1 + 0.5 * dt, dt)
+    t = t[t <= t1]
+    data = {k: np.interp(t, log.t, v) for k, v in log.data.items()}
+    gaps = [(float(log.t[i]), float(log.t[i + 1])) for i in np.flatnonzero(dts > 5 * np.median(dts))]
+    return t, data, dt, gaps
+
+
+def savgol_derivative(x: np.ndarray, dt: float, window_s: float = 0.012, order: int = 3) -> np.ndarray:
+    """Smoothing differentiator: the derivative of a local least-squares polynomial
+    (Savitzky-Golay) of ``order`` over a centred window of ``window_s`` seconds.
+
+    Noise is suppressed above roughly 1/window_s Hz while the slope of content well below
+    passes unchanged (a cubic over 12 ms keeps 30 Hz wheel hop within 0.5 %); the ends use the
+    nearest full window.
+    """
+    half = max(order // 2 + 1, int(round(window_s / dt / 2)))
+    k = np.arange(-half, half + 1, dtype=float)
+    vander = np.vander(k, order + 1, increasing=True)  # columns 1, k, k^2, ...
+    coeff = np.linalg.pinv(vander)[1] / dt  # d/dt of the fit at the centre
+    if x.size < k.size:
+        raise InputError(f"record too short for the differentiator: {x.size} samples < {k.size}")
+    y = np.convolve(x, coeff[::-1], mode="same")
+    y[:half] = y[half]
+    y[-half:] = y[-half - 1]
+    return y
+
+
+@dataclasses.dataclass
+class Analysis:
+    """Results of ``analyse``: ``summary`` (JSON-ready) and the processed series."""
+
+    summary: dict
+    t: np.ndarray
+    series: dict[str, np.ndarray]
+
+    def to_json(self) -> dict:
+        return self.summary
+
+
+def analyse(
+    log: Log,
+    vehicle: FullCar,
+    *,
+    segment: tuple[float, float] | None = None,
+    rate_hz: float | None = None,
+    stroke_at: str = "damper",
+    window_s: float = 0.012,
+    bins: int = 40,
+) -> Analysis:
+    """Damper velocity (smoothing differentiator), force and power from the vehicle's damper
+    maps (motion ratio applied), mean and RMS power, histograms, a_wz of the chassis
+    acceleration with every Wk filter, and the average speed, over ``segment`` (s)."""
+    check_choice("stroke_at", stroke_at, ("damper", "wheel"))
+    check_positive("window_s", window_s, "s")
+    t, data, dt, gaps = resample(log, rate_hz, segment)
+    series, out = {}, {"source": log.source, "segment_s": [float(t[0]), float(t[-1])], "dt_s": dt,
+                       "rate_hz": 1.0 / dt, "gaps_s": gaps, "corners": {}}
+    if "speed" in data:
+        out["speed_mean_m_s"] = float(np.mean(data["speed"]))
+        out["speed_mean_kmh"] = 3.6 * out["speed_mean_m_s"]
+    for i, c in enumerate(FULL_CORNERS):
+        key = f"stroke_{c}"
+        if key not in data:
+            continue
+        front = i < 2
+        mr = float(vehicle.motion_ratio_front if front else vehicle.motion_ratio_rear)
+        damper = vehicle.damper_front if front else vehicle.damper_rear
+        stroke = data[key] / (mr if stroke_at == "wheel" else 1.0)
+        vd = savgol_derivative(stroke, dt, window_s)
+        fd = np.asarray(damper.force(vd))
+        p = fd * vd
+        series.update({f"vd_{c}": vd, f"fd_{c}": fd, f"power_{c}": p})
+        hv, ev = np.histogram(vd, bins=bins)
+        hf, ef = np.histogram(fd, bins=bins)
+        out["corners"][c] = {
+            "damper_velocity_rms_m_s": float(np.sqrt(np.mean(vd**2))),
+            "power_mean_W": float(np.mean(p)),
+            "power_rms_W": float(np.sqrt(np.mean(p**2))),
+            "force_rms_N": float(np.sqrt(np.mean(fd**2))),
+            "stroke_min_m": float(np.min(stroke)),
+            "stroke_max_m": float(np.max(stroke)),
+            "velocity_histogram": {"edges_m_s": ev.tolist(), "counts": hv.tolist()},
+            "force_histogram": {"edges_N": ef.tolist(), "counts": hf.tolist()},
+        }
+    if "chassis_acc" in data:
+        a = data["chassis_acc"]
+        out["chassis_acc_rms_m_s2"] = float(np.std(a))
+        skip = min(3.0, 0.25 * (t[-1] - t[0]))
+        out["awz_m_s2"] = {k: float(awz_from_signal(a, dt, k, skip_s=skip)) for k in WK_KINDS}
+        series["chassis_acc"] = a
+    if not out["corners"] and "chassis_acc" not in data:
+        raise InputError(f"{log.source}: nothing to analyse: needs stroke_* or chassis_acc columns")
+    return Analysis(summary=out, t=t, series=series)
+
+
+def write_log(path: str | Path, t, columns: dict[str, np.ndarray], units: dict[str, str] | None = None, digits: int = 6):
+    """Write a log CSV in the documented format (used for examples and round-trip tests)."""
+    units = units or {}
+    names = ["t [s]"] + [f"{k} [{units[k]}]" if k in units else k for k in columns]
+    cols = [np.asarray(t)] + [np.asarray(v) for v in columns.values()]
+    with open(path, "w") as fh:
+        fh.write(",".join(names) + "\n")
+        for row in zip(*cols):
+            fh.write(",".join(f"{x:.{digits}g}" for x in row) + "\n")
+    return Path(path)
+
+
+def calibrate_roughness(
+    vehicle,
+    speed: float,
+    target: float,
+    *,
+    metric: str = "damper_velocity_rms_m_s",
+    corners: tuple[int, ...] = (0, 1),
+    seeds: int = 32,
+    duration: float = 50.0,
+    tol: float = 1e-3,
+    max_iter: int = 8,
+    **simulate_kw,
+) -> dict:
+    """Roughness Gd (m^3) at which the seed-averaged simulated ``metric`` (mean over
+    ``corners``; default the front damper velocity RMS) equals a measured ``target`` at
+    ``speed`` (m/s): the report's section 8.3 procedure, as a secant search on log Gd with
+    common road seeds (metrics scale nearly as Gd^(1/2)).
+
+    Returns ``{"gd_m3", "gd_sem_m3", "iso_class", "metric", "target", "iterations",
+    "result"}``; ``gd_sem_m3`` propagates the Monte-Carlo standard error of the metric through
+    the local slope d ln(metric) / d ln(Gd).
+    """
+    from .road import classify
+    from .simulate import simulate
+
+    check_positive("target", target)
+    check_positive("speed", speed, "m/s")
+
+    def evaluate(gd):
+        r = simulate(vehicle, speed, gd, seeds=seeds, duration=duration, **simulate_kw)
+        x = np.mean(r.metrics[metric][:, list(corners)], axis=1)  # per seed
+        ok = np.isfinite(x)
+        return float(np.mean(x[ok])), float(np.std(x[ok], ddof=1) / np.sqrt(ok.sum())), r
+
+    gd, slope = 16e-6, 0.5
+    value, sem, res = evaluate(gd)
+    it = 1
+    while True:
+        new_gd = gd * (target / value) ** (1.0 / slope)
+        new_value, new_sem, new_res = evaluate(new_gd)
+        it += 1
+        if new_gd != gd and new_value != value:
+            slope = float(np.clip(np.log(new_value / value) / np.log(new_gd / gd), 0.1, 2.0))
+        gd, value, sem, res = new_gd, new_value, new_sem, new_res
+        if abs(value / target - 1) < tol or it >= max_iter:
+            break
+    return {
+        "gd_m3": gd,
+        "gd_sem_m3": gd * sem / value / slope,
+        "iso_class": classify(gd),
+        "metric": metric,
+        "target": target,
+        "simulated": value,
+        "slope": slope,
+        "iterations": it,
+        "result": res,
+    }
