@@ -215,6 +215,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--plot", metavar="PATH.png", help="figure to write (|Wk| against frequency, log-log)")
     p.set_defaults(func=cmd_wk)
+
+    # analyse ------------------------------------------------------------------------
+    p = sub.add_parser(
+        "analyse", help="analyse a logged CSV (stroke, accelerations, speed) as in the report's section 8",
+        description="Damper velocity (Savitzky-Golay differentiator), force and power from the vehicle's "
+        "damper maps, histograms, ISO 2631 a_wz of the chassis acceleration with every Wk filter and the "
+        "average speed; with --calibrate, the roughness at which the simulator matches the measured RMS "
+        "front damper velocity (section 8.3) and the simulated metrics there. Log format: see "
+        "'python -c \"import ehsa_jax.measured as m; help(m)\"' or docs/logged_data.md.",
+    )
+    p.add_argument("log", metavar="LOG.csv", help="the logged data")
+    p.add_argument("--columns", metavar="NAME=ROLE", nargs="+", default=[], help="map CSV column names to quantities (e.g. pot_left=stroke_FL)")
+    p.add_argument("--segment", metavar="T0:T1", help="time window to analyse, s (default: all)")
+    p.add_argument("--rate-hz", metavar="HZ", type=_number("Hz", lo=0, lo_open=True), help="resampling rate (default: 1 / median interval)")
+    p.add_argument("--stroke-at", choices=("damper", "wheel"), default="damper", help="where the stroke was measured (default damper)")
+    p.add_argument("--vehicle", default="sunswift-vii", metavar="NAME|FILE.toml", help="vehicle whose damper maps give the force (default sunswift-vii)")
+    p.add_argument("--damper", choices=DAMPER_CHOICES, default=None, help="damper definition of the vehicle (default: the file's)")
+    p.add_argument("--calibrate", action="store_true", help="calibrate the road roughness to the measured RMS front damper velocity")
+    p.add_argument("--seeds", type=_number("", lo=1, integer=True), default=16, help="road seeds for --calibrate (default 16)")
+    p.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    p.add_argument("--plot", metavar="PATH.png", help="figure to write (time histories, power, histograms)")
+    p.set_defaults(func=cmd_analyse)
     return parser
 
 
@@ -677,6 +699,60 @@ def cmd_wk(args) -> int:
     return 0
 
 
+def cmd_analyse(args) -> int:
+    json_path = _check_output("--json", args.json, (".json",))
+    plot_path = _check_output("--plot", args.plot, PLOT_SUFFIXES)
+    from . import measured
+
+    columns = {}
+    for item in args.columns:
+        if "=" not in item:
+            raise CliError(f"--columns: expected NAME=ROLE, got {item!r}")
+        name, role = item.split("=", 1)
+        columns[name] = role
+    segment = None
+    if args.segment:
+        try:
+            t0, t1 = (float(x) for x in args.segment.split(":"))
+        except ValueError:
+            raise CliError(f"--segment: expected T0:T1 in s, got {args.segment!r}") from None
+        segment = (t0, t1)
+    car = _load_vehicle(args.vehicle, args.damper)
+    log = measured.read_log(args.log, columns)
+    a = measured.analyse(log, car, segment=segment, rate_hz=args.rate_hz, stroke_at=args.stroke_at)
+    s = a.summary
+    print(f"{args.log}: {s['segment_s'][0]:g}-{s['segment_s'][1]:g} s at {s['rate_hz']:.4g} Hz"
+          + (f", {len(s['gaps_s'])} gap(s) interpolated" if s["gaps_s"] else ""))
+    if "speed_mean_kmh" in s:
+        print(f"average speed {s['speed_mean_kmh']:.2f} km/h")
+    for c, d in s["corners"].items():
+        print(f"{c}: damper velocity RMS {d['damper_velocity_rms_m_s']:.4g} m/s, mean power {d['power_mean_W']:.4g} W, "
+              f"RMS power {d['power_rms_W']:.4g} W, force RMS {d['force_rms_N']:.4g} N")
+    if "awz_m_s2" in s:
+        print("a_wz (chassis): " + ", ".join(f"{k} {v:.3g} m/s^2" for k, v in s["awz_m_s2"].items()))
+    if args.calibrate:
+        front = [c for c in ("FL", "FR") if c in s["corners"]]
+        if not front or "speed_mean_m_s" not in s:
+            raise CliError("--calibrate needs front stroke (stroke_FL/stroke_FR) and speed columns")
+        target = sum(s["corners"][c]["damper_velocity_rms_m_s"] for c in front) / len(front)
+        idx = tuple(("FL", "FR").index(c) for c in front)
+        cal = measured.calibrate_roughness(car, s["speed_mean_m_s"], target, corners=idx, seeds=args.seeds)
+        res = cal.pop("result")
+        cal["simulated_metrics"] = res.summary()
+        s["calibration"] = cal
+        print(f"calibrated roughness Gd = {cal['gd_m3']:.3g} +- {cal['gd_sem_m3']:.2g} m^3 (ISO class {cal['iso_class']}); "
+              f"simulated front mean power there {res.mean('power_mean_W')[list(idx)].mean():.4g} W")
+    if json_path is not None:
+        _atomic_write(json_path, lambda fh: json.dump(_json_safe(s), fh, indent=2))
+        print(f"wrote {json_path}")
+    if plot_path is not None:
+        from .plots import plot_log
+
+        plot_log(a, plot_path)
+        print(f"wrote {plot_path}")
+    return 0
+
+
 # --------------------------------------------------------------------------------------
 
 
@@ -707,7 +783,7 @@ def main(argv=None) -> int:
             print(f"{PROG} (version unknown)")
         return 0
     if args.command is None:
-        print(f"{PROG}: error: a command is required: simulate, spectral, road, vehicle or wk (see '{PROG} --help')", file=sys.stderr)
+        print(f"{PROG}: error: a command is required: simulate, spectral, road, vehicle, wk or analyse (see '{PROG} --help')", file=sys.stderr)
         return 2
     prefix = f"{PROG} {args.command}: error:"
     debug = os.environ.get("EHSA_JAX_DEBUG", "") not in _CACHE_OFF

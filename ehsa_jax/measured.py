@@ -16,8 +16,8 @@ name (case-insensitive)            quantity                                     
 =================================  ===========================================  ==================
 
 Other names can be mapped with ``columns={"my name": "stroke_FL", ...}``. Accelerations may
-include gravity (a constant offset): the Wk band-limiting high pass removes it, and the
-summary statistics remove the mean. Stroke is taken at the damper unless
+include gravity (a constant offset): the mean over the segment is removed before weighting
+(the report's eq16/eq17 fits pass DC, only the ISO filter's band-limiting high pass blocks it). Stroke is taken at the damper unless
 ``stroke_at="wheel"`` (then divided by the motion ratio).
 """
 
@@ -232,7 +232,7 @@ def analyse(
             "force_histogram": {"edges_N": ef.tolist(), "counts": hf.tolist()},
         }
     if "chassis_acc" in data:
-        a = data["chassis_acc"]
+        a = data["chassis_acc"] - np.mean(data["chassis_acc"])  # gravity: eq16/eq17 pass DC
         out["chassis_acc_rms_m_s2"] = float(np.std(a))
         skip = min(3.0, 0.25 * (t[-1] - t[0]))
         out["awz_m_s2"] = {k: float(awz_from_signal(a, dt, k, skip_s=skip)) for k in WK_KINDS}

@@ -47,6 +47,10 @@ def test_round_trip_1khz_recovers_power_and_awz(tmp_path, run):
         sim_v = run.metrics["damper_velocity_rms_m_s"][0, i]
         assert abs(s["corners"][c]["damper_velocity_rms_m_s"] / sim_v - 1) < 0.03
     assert abs(s["awz_m_s2"]["iso2631"] / run.metrics["awz_m_s2"][0, 0] - 1) < 0.03
+    # every Wk filter, gravity in the log or not
+    for kind in ("eq17", "eq16"):
+        sim = ej.simulate(CAR, 55.44 / 3.6, 32e-6, seeds=1, duration=20.0, dtype="float64", wk=kind)
+        assert abs(s["awz_m_s2"][kind] / sim.metrics["awz_m_s2"][0, 0] - 1) < 0.03, kind
     assert abs(s["speed_mean_kmh"] - 55.44) < 0.01
     assert sum(s["corners"]["FL"]["velocity_histogram"]["counts"]) == a.t.size
 
@@ -78,6 +82,26 @@ def test_malformed_logs_give_clear_errors(tmp_path, text, match):
     p.write_text(text)
     with pytest.raises(ValueError, match=match):
         M.read_log(p)
+
+
+def test_cli_analyse_example_log(tmp_path, capsys):
+    from importlib import resources
+
+    from ehsa_jax.cli import main
+
+    log = resources.files("ehsa_jax").joinpath("data/example_log.csv")
+    out = tmp_path / "a.json"
+    assert main(["analyse", str(log), "--json", str(out), "--plot", str(tmp_path / "a.png"), "--segment", "0.5:5.5"]) == 0
+    import json
+
+    doc = json.loads(out.read_text())
+    assert set(doc["corners"]) == {"FL", "FR"} and abs(doc["speed_mean_kmh"] - 55.44) < 0.05
+    assert 0.02 < doc["corners"]["FL"]["damper_velocity_rms_m_s"] < 0.04  # made at 55.44 km/h, Gd 7e-6 m^3
+    assert (tmp_path / "a.png").stat().st_size > 10_000
+    assert main(["analyse", str(tmp_path / "missing.csv")]) == 2
+    assert main(["analyse", str(log), "--segment", "9:1"]) == 2
+    err = capsys.readouterr().err
+    assert "missing.csv" in err and "segment" in err and "Traceback" not in err
 
 
 def test_semicolon_and_header_units(tmp_path):
