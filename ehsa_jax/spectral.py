@@ -20,18 +20,26 @@ a smooth part and an oscillatory part (for x = y: |a|^2 + |b|^2 and 2 Re(a b* e^
 
 Numerics:
 
+* State response: the wheels couple only to the body, so they are eliminated exactly and one
+  3x3 (full car) or 1x1 (quarter car) complex system is solved per frequency.
 * Log-spaced grid from 1e-3 cutoff u (Hz; 1e-3 x the default cut-off when ``cutoff = 0``) to
-  ``F_MAX_HZ`` = 1e4 Hz. The smooth part is integrated with the trapezoid rule in ln f: the
-  integrand f S(f) is analytic in ln f and decays like a power of f (exponentially in ln f) at
-  both ends, so the rule converges exponentially. The oscillatory part is integrated with a
-  Filon rule: on each grid interval the amplitude is interpolated linearly in f and the
-  complex exponential is integrated exactly, so a long delay (tau ~ 1 s at 10 km/h) needs no
-  dense grid. Both are jit-able and differentiable (also with respect to tau and the grid).
+  ``F_MAX_HZ`` = 1e4 Hz. The smooth part is integrated with the trapezoid rule in ln f: f S(f)
+  is analytic in ln f and decays like a power of f (exponentially in ln f) towards both ends,
+  so only the end corrections, O(h^2) x the integrand at the ends (< 1e-7 here), are left.
+* Wheelbase delay, exactly: where the grid resolves the phase w tau (low frequencies, where
+  the smooth and oscillatory parts nearly cancel because the rear repeats the front), the whole
+  integrand is summed pointwise; above, the oscillatory part goes to a Filon rule (on each grid
+  interval the amplitude is interpolated linearly in f and the complex exponential is
+  integrated exactly), so a long delay (tau ~ 1 s at 10 km/h) needs no dense grid. A smooth
+  partition of unity in the phase step per grid interval hands one over to the other.
+  Everything is jit-able and differentiable (also with respect to tau and the grid).
 * High-frequency tail: xi contains the road itself (xi -> -k_t z_g / W above wheel hop), so its
-  integrand decays only like f^-2; its tail beyond F_MAX_HZ is added from the exact asymptote
-  (see ``_xi_tail``). All other outputs decay at least like f^-4 (damper velocity ~ w H_u,
-  H_u ~ k_t / (m_u w^2); stroke f^-6; tyre power f^-4; a_w f^-10), so their tails beyond
-  1e4 Hz are below 1e-7 of the totals and are not added.
+  integrand decays only like f^-2; its tail beyond F_MAX_HZ (~1e-3 of var(xi)) is added from
+  the exact asymptote (see ``_xi_tail``). All other outputs decay at least like f^-4 (damper
+  velocity ~ w H_u, H_u ~ k_t / (m_u w^2); stroke f^-6; tyre power f^-4; a_w f^-10), so their
+  tails beyond 1e4 Hz are below 1e-7 of the totals and are not added.
+* The default grid (``N_FREQ`` points) is converged to better than 1e-5 for the Sunswift VII
+  and a passenger car, 5-120 km/h, with and without enveloping (tests/test_spectral.py).
 
 Metrics have the simulator's names and definitions (per corner, and a_wz at the CoG and above
 each corner; quarter car: one point "Q"): ``power_mean_W`` = c_d sigma_vd^2, ``power_rms_W`` =
@@ -167,9 +175,9 @@ def _xi_tail(b, w0, f_max, contact, speed, envelope: bool):
     """int_{f_max}^inf of the xi integrand per unit (k_t/W)^2: the exact shape-filter PSD tail.
 
     Above wheel hop the wheel stands still (H_u ~ -k_t/(m_u w^2)), so xi -> -(k_t/W) z_g and
-    the integrand is (k_t/W)^2 G(f) (1 + O(k_t/(m_u w^2))); at 1e4 Hz the correction is
-    ~ 2 k_t/(m_u w^2) < 1e-4 of a tail that is itself ~1e-3 of xi's variance, so it is
-    dropped. int_F^inf 2 b^2/(w0^2 + (2 pi f)^2) df = b^2/(2 pi^2 F) atan(y)/y, y = w0/(2 pi F).
+    the integrand is (k_t/W)^2 G(f) (1 + O(k_t/(m_u w^2))); at 1e4 Hz the correction,
+    ~ 2 k_t/(m_u w^2) (1.5e-5 for the Sunswift's 9 kg front wheel), applies to a tail that is
+    itself ~1e-3 of xi's variance, so it is dropped. int_F^inf 2 b^2/(w0^2 + (2 pi f)^2) df = b^2/(2 pi^2 F) atan(y)/y, y = w0/(2 pi F).
     With enveloping the PSD is multiplied by sinc^2(f l/u), which averages 1/(2 pi^2 x^2)
     (x = f l/u) at large x: the tail is divided by 1 + 6 pi^2 (F l/u)^2, exact in both limits
     (l -> 0 and F l/u >> 1; realistic contact lengths have F l/u > 30).
@@ -194,19 +202,85 @@ def _first(x):
     return x[..., 0]
 
 
+def _mm(a, b):
+    """Batched small matrix product (..., i, j) x (..., j, k) by broadcasting (XLA:CPU runs
+    tiny complex dot products several times slower than the fused multiply-add)."""
+    terms = [a[..., :, j, None] * b[..., None, j, :] for j in range(a.shape[-1])]
+    return sum(terms[1:], terms[0])
+
+
+def _adjugate_solve(a, r):
+    """x = adj(a) r / det(a) for a batch (nf, 3, 3) of matrices and right-hand sides (nf, 3, k)."""
+    c = lambda i, j: (  # noqa: E731  cofactor C_ij
+        a[:, (i + 1) % 3, (j + 1) % 3] * a[:, (i + 2) % 3, (j + 2) % 3]
+        - a[:, (i + 1) % 3, (j + 2) % 3] * a[:, (i + 2) % 3, (j + 1) % 3]
+    )
+    cof = jnp.stack([jnp.stack([c(i, j) for j in range(3)], axis=-1) for i in range(3)], axis=-2)
+    det = jnp.sum(a[:, 0, :] * cof[:, 0, :], axis=-1)
+    return _mm(jnp.swapaxes(cof, 1, 2), r) / det[:, None, None]  # adj(a) = cof^T
+
+
+@jax.custom_jvp
+def _solve3(a, r):
+    return _adjugate_solve(a, r)
+
+
+@_solve3.defjvp
+def _solve3_jvp(primals, tangents):
+    # d x = a^-1 (d r - d a x): reuses the solve (4x cheaper gradients than differentiating
+    # through the cofactors)
+    a, r = primals
+    da, dr = tangents
+    x = _adjugate_solve(a, r)
+    return x, _adjugate_solve(a, dr - _mm(da, x))
+
+
+def _solve_small(a, r):
+    """Solve a x = r for a batch of 1x1 or 3x3 matrices (explicit adjugate: vectorises over
+    the batch, unlike a LAPACK call per matrix); other sizes use jnp.linalg.solve."""
+    n = a.shape[-1]
+    if n == 1:
+        return r / a
+    if n == 3:
+        return _solve3(a, r)
+    return jnp.linalg.solve(a, r)
+
+
+def _state_response(model, w, cdt):
+    """(nf, nq, nc) response of the state (body DOFs, wheels) to the road height under each
+    corner: (K - w^2 M + j w C) H = B.
+
+    The wheels couple only to the body (their block of the dynamic stiffness Z is diagonal,
+    d_c = k_w + k_t - w^2 m_u + j w c_w) and the road acts on the wheels only (B = [0; diag
+    k_t]), so the wheels are eliminated exactly: (Z_bb - Z_bu D^-1 Z_ub) H_b = -Z_bu D^-1 k_t,
+    H_u = D^-1 (k_t - Z_ub H_b), a 3x3 (full car) or 1x1 (quarter car) solve per frequency.
+    """
+    m, c, k, b = (_first(x) for x in linear_matrices(model))
+    nb = model.n_body
+    w2 = (w**2)[:, None, None]
+    z = (k[None] - w2 * jnp.diag(m)[None]).astype(cdt) + (1j * w)[:, None, None] * c[None]
+    zbb, zbu = z[:, :nb, :nb], z[:, :nb, nb:]
+    d = jnp.diagonal(z[:, nb:, nb:], axis1=1, axis2=2)  # (nf, nc)
+    kt = jnp.diagonal(b[nb:]).astype(cdt)  # (nc,)
+    zbu_d = zbu / d[:, None, :]
+    schur = zbb - _mm(zbu_d, jnp.swapaxes(zbu, 1, 2))
+    hb = _solve_small(schur, -zbu_d * kt[None, None, :])
+    hu = (jnp.diag(kt)[None] - _mm(jnp.swapaxes(zbu, 1, 2), hb)) / d[:, :, None]
+    return jnp.concatenate([hb, hu], axis=1)
+
+
 def _responses(model, f, wk: str):
     """Frequency responses to the road height under each corner, (nf, n_out, nc), and the
     row ranges of each output group."""
-    m, c, k, b = (_first(x) for x in linear_matrices(model))
     nb, nc = model.n_body, model.n_corners
     w = 2.0 * jnp.pi * f
     cdt = jnp.result_type(f.dtype, jnp.complex64)
-    z = (k[None] - (w**2)[:, None, None] * jnp.diag(m)[None]).astype(cdt) + (1j * w)[:, None, None] * c[None]
-    hq = jnp.linalg.solve(z, jnp.broadcast_to(b.astype(cdt), (f.shape[0],) + b.shape))  # (nf, nq, nc)
+    # the barrier keeps XLA from re-computing the solve inside every output's fusion
+    hq = jax.lax.optimization_barrier(_state_response(model, w, cdt))  # (nf, nq, nc)
     kin = _first(model.kinematics)  # (nc, nb)
     mr, kt, load = _first(model.motion_ratio), _first(model.tyre_rate), _first(model.static_load)
     hb, hu = hq[:, :nb], hq[:, nb:]
-    hc = jnp.einsum("cj,fjk->fck", kin, hb)  # body above each corner
+    hc = _mm(kin[None], hb)  # body above each corner
     jw = (1j * w)[:, None, None]
     eye = jnp.eye(nc, dtype=cdt)[None]
     stroke = (hu - hc) / mr[None, :, None]
@@ -219,7 +293,7 @@ def _responses(model, f, wk: str):
         points = jnp.concatenate([jnp.eye(nb, dtype=kin.dtype)[:1], kin], axis=0)  # CoG heave, corners
     else:
         points = kin
-    awp = jnp.einsum("pj,fjk->fpk", points.astype(cdt), aw)
+    awp = _mm(points[None], aw)
     groups = dict(vd=vd, stroke=stroke, xi=xi, awz=awp, ft=ft, vu=vu)
     rows, start = {}, 0
     for name, g in groups.items():
@@ -246,15 +320,19 @@ def _covariances(vehicle, model, speed, gd, wk: str, cutoff, envelope: bool, n_f
     rear = np.zeros((model.n_corners, ntr))
     for ci, (tr, r) in enumerate(zip(model.tracks, model.rear)):
         (rear if r else front)[ci, tr] = 1.0
-    a = jnp.einsum("fyc,ct->fyt", y, front.astype(y.dtype))  # front corners of each track
-    bb = jnp.einsum("fyc,ct->fyt", y, rear.astype(y.dtype))  # rear corners (delayed input)
+    pick = lambda sel: jnp.stack(  # noqa: E731
+        [sum(y[:, :, c] for c in range(model.n_corners) if sel[c, t]) for t in range(ntr)], axis=-1
+    )
+    a = pick(front)  # sum over the front corners of each track
+    bb = pick(rear) if any(model.rear) else jnp.zeros_like(a)  # rear corners (delayed input)
     # pairs (x, y): variances of vd, stroke, xi, a_w; covariance of F_t with v_u
     auto = [i for g in ("vd", "stroke", "xi", "awz") for i in range(*rows[g])]
     ix = np.array(auto + list(range(*rows["ft"])))
     iy = np.array(auto + list(range(*rows["vu"])))
+    a, bb = jax.lax.optimization_barrier((a, bb))
     ax, ay, bx, by = a[:, ix], a[:, iy], bb[:, ix], bb[:, iy]
     smooth = jnp.sum(jnp.real(ax * jnp.conj(ay) + bx * jnp.conj(by)), axis=-1) * psd[:, None]
-    total = jnp.einsum("f,fp->p", _trapezoid_log_weights(f, h), smooth)
+    total = jnp.sum(_trapezoid_log_weights(f, h)[:, None] * smooth, axis=0)
     if any(model.rear):
         wheelbase = jnp.asarray(vehicle.l_front, dtype) + jnp.asarray(vehicle.l_rear, dtype)
         theta = 2.0 * jnp.pi * wheelbase / speed  # w tau = theta f
@@ -266,8 +344,10 @@ def _covariances(vehicle, model, speed, gd, wk: str, cutoff, envelope: bool, n_f
         # partition of unity in ln(theta f h) (theta f h = phase advance per grid step).
         chi = _resolved_fraction(theta * f * h)[:, None]
         wave = jnp.real(osc * jnp.exp(1j * theta * f)[:, None])
-        total = total + jnp.einsum("f,fp->p", _trapezoid_log_weights(f, h), chi * wave)
-        total = total + jnp.real(jnp.einsum("f,fp->p", _filon_weights(f, theta), (1.0 - chi) * osc))
+        total = total + jnp.sum((_trapezoid_log_weights(f, h)[:, None] * chi) * wave, axis=0)
+        wf = _filon_weights(f, theta)[:, None]
+        rest = (1.0 - chi) * osc
+        total = total + jnp.sum(jnp.real(wf) * jnp.real(rest) - jnp.imag(wf) * jnp.imag(rest), axis=0)
     out, i = {}, 0
     for name, g in (("vd", "vd"), ("stroke", "stroke"), ("xi", "xi"), ("awz", "awz"), ("ftvu", "ft")):
         width = rows[g][1] - rows[g][0]
