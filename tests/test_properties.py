@@ -18,14 +18,16 @@ def vehicles(draw, symmetric=False):
     f = lambda lo, hi: jnp.asarray(draw(st.floats(lo, hi)))  # noqa: E731
     car = ej.sunswift_vii("table")
     l_left = f(0.6, 0.9)
-    # a passive, monotone table: positive slopes, scaled per axle
-    scale_f, scale_r = draw(st.floats(0.5, 2.0)), draw(st.floats(0.5, 2.0))
+    # a passive, monotone table: positive slopes, scaled per axle (ranges chosen so that
+    # dt = 1 ms stays RK4-stable: the steepest table segment over the lightest wheel, c/m,
+    # must stay below 2.5/dt; simulate rejects anything stiffer)
+    scale_f, scale_r = draw(st.floats(0.5, 1.5)), draw(st.floats(0.5, 1.5))
     return eqx.tree_at(
         lambda c: (c.body_mass, c.pitch_inertia, c.roll_inertia, c.unsprung_mass_front, c.unsprung_mass_rear,
                    c.spring_rate_front, c.spring_rate_rear, c.tyre_rate_front, c.tyre_rate_rear,
                    c.l_front, c.l_rear, c.l_left, c.l_right, c.damper_front, c.damper_rear),
         car,
-        (f(400, 1500), f(500, 2000), f(150, 600), f(8, 50), f(8, 50), f(15e3, 80e3), f(15e3, 80e3),
+        (f(400, 1500), f(500, 2000), f(150, 600), f(15, 50), f(15, 50), f(15e3, 80e3), f(15e3, 80e3),
          f(150e3, 350e3), f(150e3, 350e3), f(1.0, 1.8), f(1.0, 1.8), l_left,
          l_left if symmetric else f(0.6, 0.9),
          TableDamper(car.damper_front.velocity, car.damper_front.force_values * scale_f),
