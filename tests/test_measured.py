@@ -133,3 +133,19 @@ def test_calibration_recovers_the_roughness_of_synthetic_data():
     # the "measurement" has Monte-Carlo error of the same size as the calibration: combine both
     assert abs(cal["gd_m3"] - truth) < 3 * np.hypot(cal["gd_sem_m3"], cal["gd_sem_m3"]), (cal["gd_m3"], cal["gd_sem_m3"])
     assert cal["iso_class"] == "A" and cal["iterations"] <= 5
+
+
+def test_cli_malformed_logs_exit_2(tmp_path, capsys):
+    from ehsa_jax.cli import main
+
+    cases = {
+        "empty.csv": "",
+        "nocol.csv": "stroke_FL,speed\n" + "1,2\n" * 10,
+        "nonnum.csv": "t,stroke_FL\n" + "".join(f"{i},1\n" for i in range(5)) + "5,abc\n" + "6,1\n" * 4,
+        "nonmono.csv": "t,stroke_FL\n" + "".join(f"{i},1\n" for i in range(5)) + "3,1\n" + "".join(f"{i},1\n" for i in range(6, 10)),
+    }
+    for name, text in cases.items():
+        (tmp_path / name).write_text(text)
+        assert main(["analyse", str(tmp_path / name)]) == 2, name
+        err = capsys.readouterr().err
+        assert name in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err

@@ -67,3 +67,16 @@ def test_linear_metrics_scale_exactly_with_roughness(c_front, c_rear, gd):
     b = ej.simulate(car, 50 / 3.6, 9 * gd, seeds=2, duration=2.0, dtype="float64")
     np.testing.assert_allclose(b.metrics["power_mean_W"], 9 * a.metrics["power_mean_W"], rtol=1e-9)
     np.testing.assert_allclose(b.metrics["awz_m_s2"], 3 * a.metrics["awz_m_s2"], rtol=1e-9)
+
+
+@settings(max_examples=3, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(c_front=st.floats(1000.0, 6000.0), c_rear=st.floats(1000.0, 8000.0), mass=st.floats(500.0, 1200.0),
+       speed_kmh=st.sampled_from([40.0, 90.0]))
+def test_spectral_equals_monte_carlo_for_random_linear_cars(c_front, c_rear, mass, speed_kmh):
+    car = eqx.tree_at(lambda c: (c.damper_front, c.damper_rear, c.body_mass), ej.sunswift_vii("linear"),
+                      (LinearDamper(c_front), LinearDamper(c_rear), jnp.asarray(mass)))
+    exact = ej.spectral(car, speed_kmh / 3.6, 64e-6)
+    mc = ej.simulate(car, speed_kmh / 3.6, 64e-6, seeds=32, duration=30.0, dtype="float64")
+    for name in ("power_mean_W", "damper_velocity_rms_m_s", "xi_rms", "awz_m_s2"):
+        m, s, e = mc.mean(name), mc.sem(name), np.asarray(exact.metrics[name])
+        assert np.all(np.abs(m - e) <= 4 * s + 1e-3 * np.abs(e)), (name, m, s, e)
