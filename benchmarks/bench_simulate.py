@@ -637,8 +637,8 @@ def main(argv=None):
     med = lambda x, y: float(np.median([p / q for p, q in zip(times[x], times[y])]))  # noqa: E731
     log(f"    ratio simulate / A = {ms['simulate'] / a_ms:.3f} (best of {reps}); per-call ratios {pairs('simulate', 'A')} "
         f"(median {med('simulate', 'A'):.2f})")
-    rows.append(("simulate (diffrax + Monitored RK4)", f"{n} x {d:g} s", ms["simulate"], ms["simulate"] / a_ms))
-    rows.append((f"A: lax.scan RK4 (same model + statistics), {thr} thread(s)", f"{n} x {d:g} s", a_ms, 1.0))
+    rows.append(("simulate (diffrax + Monitored RK4)", f"{n} x {d:g} s", ms["simulate"], thr))
+    rows.append(("A: lax.scan RK4 (same model + statistics)", f"{n} x {d:g} s", a_ms, thr))
     notes.append(f"simulate / A = {ms['simulate'] / a_ms:.3f} on the best of {reps} interleaved calls; ratios of "
                  f"neighbouring calls {pairs('simulate', 'A')} (median {med('simulate', 'A'):.2f}, the statistic least "
                  f"sensitive to other jobs); both run their {-(-n // BATCH)} batches on {thr} thread(s)")
@@ -646,8 +646,8 @@ def main(argv=None):
         ms1, a1 = ms["simulate, workers=1"], ms["A, 1 thread"]
         log(f"    one batch at a time: simulate(workers=1) / A(1 thread) = {ms1 / a1:.3f}; "
             f"threads speed-up: simulate x{ms1 / ms['simulate']:.2f}, A x{a1 / a_ms:.2f}")
-        rows.append(("simulate, workers=1", f"{n} x {d:g} s", ms1, ms1 / a_ms))
-        rows.append(("A, 1 thread", f"{n} x {d:g} s", a1, a1 / a_ms))
+        rows.append(("simulate, workers=1", f"{n} x {d:g} s", ms1, 1))
+        rows.append(("A, 1 thread", f"{n} x {d:g} s", a1, 1))
         notes.append(f"one batch at a time: simulate(workers=1) / A(1 thread) = {ms1 / a1:.3f} "
                      f"(neighbouring calls {pairs('simulate, workers=1', 'A, 1 thread')}, median "
                      f"{med('simulate, workers=1', 'A, 1 thread'):.2f}); threads speed-up simulate x{ms1 / ms['simulate']:.2f}, "
@@ -664,7 +664,8 @@ def main(argv=None):
     first_b, best_b, ts_b, (_, steps_b) = timed(lambda: run_tsit5(car, nb_, db), reps)
     b_ms = per_real_ms(best_b, nb_, steps_b)
     log(f"    first call {first_b:.2f} s, then {', '.join(f'{t:.2f}' for t in ts_b)} s; {b_ms:.2f} ms / realisation (scaled)")
-    rows.append(("B: diffrax Tsit5, ConstantStepSize, no metrics", f"{nb_} x {db:g} s, scaled", b_ms, b_ms / a_ms))
+    rows.append(("B: diffrax Tsit5, ConstantStepSize, no metrics", f"{nb_} x {db:g} s, scaled", b_ms,
+                 default_workers(nb_)))
 
     # 4. baseline C
     dc = P["c_dur"]
@@ -673,7 +674,7 @@ def main(argv=None):
     c_ms = 1e3 * ci["wall_s"] * (STEPS_PER_REAL * DT) / dc
     log(f"    {ci['wall_s']:.2f} s, {ci['nfev']} RHS evaluations (~{ci['steps']} steps, success {ci['success']}); "
         f"{c_ms:.0f} ms / realisation (x{STEPS_PER_REAL * DT / dc:g})")
-    rows.append(("C: SciPy solve_ivp RK45 (NumPy, float64)", f"1 x {dc:g} s, scaled", c_ms, c_ms / a_ms))
+    rows.append(("C: SciPy solve_ivp RK45 (NumPy, float64)", f"1 x {dc:g} s, scaled", c_ms, 1))
     if not q:
         log(f"    check vs simulate(float64, record): max |stroke diff| = {ci['stroke_maxdiff_rel_rms']:.1e} x RMS, "
             f"max |a_w heave diff| = {ci['aw_heave_maxdiff_rel_rms']:.1e} x RMS")
@@ -696,7 +697,7 @@ def main(argv=None):
             f"first call {mem['first_s']:.1f} s, second {mem['second_s']:.1f} s -> compile ~{comp:.1f} s; "
             f"failed {mem['n_failed']}")
         m_ms = 1e3 * mem["second_s"] / 1024
-        rows.append(("simulate, 1024 seeds (subprocess, 1 call)", "1024 x 100 s", m_ms, m_ms / a_ms))
+        rows.append(("simulate, 1024 seeds (subprocess, 1 call)", "1024 x 100 s", m_ms, default_workers(1024)))
         notes.append(f"1024 seeds x 100 s: peak RSS {rss:.0f} MiB (target < 1024 MiB; "
                      f"{mem['hwm_import_kib'] / 1024:.0f} MiB after importing jax + ehsa_jax), compile ~{comp:.1f} s, "
                      f"run {mem['second_s']:.1f} s")
@@ -733,14 +734,13 @@ def main(argv=None):
     a1_ms, a1_name = (ms["A, 1 thread"], "A, 1 thread") if "A, 1 thread" in ms else (a_ms, "A")
     log(f"    road generator alone (Road.advance per chunk, one batch at a time): {r_ms:.2f} ms / realisation "
         f"= {r_ms / a1_ms:.0%} of {a1_name}")
-    diag.append((f"road generator alone (Road.advance per chunk, 1 thread; {r_ms / a1_ms:.0%} of {a1_name})",
-                 r_ms, r_ms / a_ms))
+    diag.append(("road generator alone (Road.advance per chunk, 1 thread)", r_ms, 1))
     if not q:
         tiny = dict(seeds=32, duration=10 * DT, warmup=0.0, wk=WK)
         _, b_h, _, _ = timed(lambda: ehsa_jax.simulate(car, SPEED, GD, **tiny), max(reps, 3))
         log(f"    fixed cost of one simulate call (32 seeds x 10 steps, compiled): {1e3 * b_h:.1f} ms")
         diag.append(("fixed cost of one simulate call (32 seeds x 10 steps; ms per call, not per realisation)",
-                     1e3 * b_h, float("nan")))
+                     1e3 * b_h, None))
     if not q:
         d2 = dsn + 1.0
         t0 = time.perf_counter()
@@ -766,17 +766,19 @@ def main(argv=None):
     spread = f"1-min load average during the run {min(loads):.1f} .. {max(loads):.1f} (2 cores, shared machine)"
     notes.append(spread)
 
-    table = ["| case | size (seeds x s) | ms per 100-s realisation | ratio to A |", "|---|---|---:|---:|"]
-    for name, size, ms, ratio in rows:
-        table.append(f"| {name} | {size} | {ms:,.2f} | {ratio:,.2f} |")
+    a1_ms = ms.get("A, 1 thread", a_ms)
+    table = [f"| case | size (seeds x s) | threads | ms per 100-s realisation | ratio to A ({thr} thread(s)) "
+             "| ratio to A, 1 thread |", "|---|---|---:|---:|---:|---:|"]
+    for name, size, t_ms, th in rows:
+        table.append(f"| {name} | {size} | {th} | {t_ms:,.2f} | {t_ms / a_ms:,.2f} | {t_ms / a1_ms:,.2f} |")
     wtable = ["| batch_size | batches | threads | simulate, ms per 100-s realisation | A, ms | simulate / A "
               "| simulate compile s |", "|---:|---:|---:|---:|---:|---:|---:|"]
     for w, nbat, th, ms_w, msa, c in scan_rows:
         wtable.append(f"| {w}{' (default)' if w == BATCH else ''} | {nbat} | {th} | {ms_w:.2f} | {msa:.2f} "
                       f"| {ms_w / msa:.2f} | {c:.1f} |")
-    dtable = ["| diagnostic | ms per 100-s realisation | ratio to A |", "|---|---:|---:|"]
-    for name, ms, ratio in diag:
-        dtable.append(f"| {name} | {ms:.2f} | {'' if math.isnan(ratio) else f'{ratio:.2f}'} |")
+    dtable = ["| diagnostic | ms per 100-s realisation | ratio to A, 1 thread |", "|---|---:|---:|"]
+    for name, t_ms, th in diag:
+        dtable.append(f"| {name} | {t_ms:.2f} | {'' if th is None else f'{t_ms / a1_ms:.2f}'} |")
     log("\n" + "\n".join(table))
     log(f"\nbatch_size scan ({ns} seeds x {dsn:g} s, scaled): fastest {best_w}\n" + "\n".join(wtable))
     log("\n" + "\n".join(dtable))

@@ -237,6 +237,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="PATH", help="write the results as JSON")
     p.add_argument("--plot", metavar="PATH.png", help="figure to write (time histories, power, histograms)")
     p.set_defaults(func=cmd_analyse)
+
+    from .cli_studies import add_parsers as _add_study_parsers  # cutoff, sweep
+
+    _add_study_parsers(sub)
     return parser
 
 
@@ -783,7 +787,7 @@ def main(argv=None) -> int:
             print(f"{PROG} (version unknown)")
         return 0
     if args.command is None:
-        print(f"{PROG}: error: a command is required: simulate, spectral, road, vehicle, wk or analyse (see '{PROG} --help')", file=sys.stderr)
+        print(f"{PROG}: error: a command is required: simulate, spectral, road, vehicle, wk, analyse, cutoff or sweep (see '{PROG} --help')", file=sys.stderr)
         return 2
     prefix = f"{PROG} {args.command}: error:"
     debug = os.environ.get("EHSA_JAX_DEBUG", "") not in _CACHE_OFF

@@ -188,8 +188,10 @@ def _ou_run(z0, a, s, e):
 class RoadState(eqx.Module):
     """Generator state: the last ``history`` front samples and bridge samples per track.
 
-    ``front[tr, j]`` is the profile at step ``k_next - history + j``; ``bridge[tr, j]`` the
-    profile at ``tau`` before it (an exact bridge sample). Shapes (2, history, n).
+    ``front[tr, j]`` is the profile at step ``k - history + 1 + j`` (k the last generated
+    step); ``bridge[tr, j]`` the exact bridge sample of the path a fraction frac(tau/dt) of a
+    step before it, so the rear wheels see ``bridge[tr, j]`` floor(tau/dt) steps later.
+    Shapes (2, history, n).
     """
 
     front: Float[Array, "2 h n"]

@@ -242,7 +242,11 @@ def run_columns(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
     dtype = model.tyre_rate.dtype
     n = road.keys.shape[-1]
     rs = road.init(cfg.history, cfg.dt, dtype)
-    zg0 = jnp.stack([(rs.bridge if r else rs.front)[tr, -1] for tr, r in zip(model.tracks, model.rear)])
+    # start at rest in static equilibrium on the road the wheels see at step 0 (the rear
+    # wheels see the bridge sample D steps back)
+    d_int = jnp.broadcast_to(road.constants(cfg.dt)[3], (n,))
+    rear0 = jnp.take_along_axis(rs.bridge, (rs.bridge.shape[1] - 1 - d_int)[None, None, :], axis=1)[:, 0]
+    zg0 = jnp.stack([rear0[tr] if r else rs.front[tr, -1] for tr, r in zip(model.tracks, model.rear)])
     q0 = equilibrium(model, zg0).astype(dtype)
     nb = model.n_body
     y = _Y(RideState(q0, jnp.zeros_like(q0)), jnp.zeros((wk.n_states, nb, n), dtype))
@@ -515,7 +519,8 @@ def simulate(
         jdt = jnp.float64 if dtype == "float64" else jnp.float32
         wkf = wk_filter(wk, jdt)
         probe = corner_model(jax.tree.map(lambda x: x[0], vehicle) if p else vehicle, jdt)
-        lam = max(max_abs_eigenvalue(corner_model(vehicle, jdt)), float(wkf.max_abs_eigenvalue))
+        batch_last = jax.tree.map(lambda x: jnp.moveaxis(jnp.asarray(x), 0, -1), vehicle) if p else vehicle
+        lam = max(max_abs_eigenvalue(corner_model(batch_last, jdt)), float(wkf.max_abs_eigenvalue))
         if dt > rk4_stable_dt(lam):
             raise InputError(
                 f"dt = {dt:g} s is too large for the stiffest mode (|lambda| = {lam:.4g} rad/s, "
@@ -542,7 +547,7 @@ def simulate(
             dt=float(dt), chunk=chunk_eff, warm_steps=int(round(warmup / dt)), n_steps=n_steps,
             history=hist, contact_loss=bool(contact_loss), record=bool(record),
         )
-        devices = jax.devices()
+        devices = jax.local_devices()  # this process's devices (several with jax.distributed)
         mesh = None
         if len(devices) > 1:  # the seed (column) axis is sharded over all devices
             mesh = jax.make_mesh((len(devices),), ("seeds",), axis_types=(jax.sharding.AxisType.Auto,))

@@ -175,3 +175,14 @@ def test_bad_input_is_rejected_with_the_parameter_name(kw, match):
     args.update(kw)
     with pytest.raises(ValueError, match=match):
         ej.simulate(ej.sunswift_vii("table"), args.pop("speed"), args.pop("gd"), **args)
+
+
+def test_run_starts_at_rest_in_equilibrium_on_the_delayed_rear_road():
+    """With no warm-up, the first step shows no start-up transient at the rear wheels either:
+    their dynamic tyre force is only what one step of road motion causes, as at the front."""
+    car = ej.sunswift_vii("linear")
+    r = ej.simulate(car, U, 64e-6, seeds=32, duration=0.01, warmup=0.0, dtype="float64", record=True)
+    model = corner_model(car, np.float64)
+    tyre = np.asarray(model.tyre_rate)[:, 0] * (r.record["zg"][:, 0] - r.record["q"][:, 0, model.n_body :])
+    rms = np.sqrt(np.mean(tyre**2, axis=0))  # (corners,) over seeds
+    assert np.all(rms[2:] < 1.5 * rms[:2].mean()), rms  # starting on the wrong road: ~5x
