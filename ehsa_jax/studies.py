@@ -73,6 +73,7 @@ import io
 import json
 import math
 import os
+import zipfile
 import sys
 import tempfile
 import time
@@ -384,8 +385,10 @@ class _Folder:
         try:
             with np.load(p, allow_pickle=False) as z:
                 data = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as e:
-            raise StudyError(f"{p}: unreadable chunk file ({e}); delete it to recompute that chunk") from None
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+            raise StudyError(f"{p}: unreadable (corrupt) chunk file ({e}); delete it to recompute that chunk") from None
+        if "args_hash" not in data:
+            raise StudyError(f"{p}: not a chunk file of this package (no arguments hash); delete it")
         if str(data.pop("args_hash")) != self.hash:
             raise StudyError(f"{p} belongs to another study (arguments hash differs); use another --out folder")
         return data

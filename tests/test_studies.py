@@ -223,6 +223,15 @@ def test_study_folder_resume_and_mismatch(table_car, study, tmp_path):
     (other / "study.json").write_text(json.dumps({"args": studies._Folder(other, {"x": 1}).args}))
     with pytest.raises(studies.StudyError):
         studies.cutoff_study(table_car, SPEEDS, seeds=8, chunk_seeds=4, out=other, **SMALL)
+    # a corrupt (truncated) chunk file is detected, never silently used
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "study.json").write_bytes((out / "study.json").read_bytes())
+    (bad / "chunks").mkdir()
+    whole = (out / "chunks" / "chunk_00000.npz").read_bytes()
+    (bad / "chunks" / "chunk_00000.npz").write_bytes(whole[: len(whole) // 2])
+    with pytest.raises(studies.StudyError, match="corrupt"):
+        studies.cutoff_study(table_car, SPEEDS, seeds=8, chunk_seeds=4, out=bad, **SMALL)
     # no temporary files are left behind
     assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
 
