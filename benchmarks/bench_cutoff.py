@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import platform
 import re
 import resource
 import sys
@@ -41,6 +40,7 @@ import jax  # noqa: E402
 
 import ehsa_jax as ej  # noqa: E402
 from ehsa_jax import studies  # noqa: E402
+from _machine import machine_info  # noqa: E402  (benchmarks/_machine.py)
 
 MARK = "<!-- bench_cutoff -->"
 RESULTS = Path(__file__).with_name("RESULTS.md")
@@ -67,37 +67,6 @@ def current_rss_mib() -> float:
     except OSError:
         pass
     return math.nan
-
-
-def machine_info() -> dict:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        usable = len(os.sched_getaffinity(0))
-    except AttributeError:
-        usable = os.cpu_count()
-    import diffrax
-    import equinox as eqx
-
-    return {
-        "cpu": cpu,
-        "cores": f"{os.cpu_count()} logical ({usable} usable)",
-        "platform": platform.platform(),
-        "python": platform.python_version(),
-        "jax": jax.__version__,
-        "diffrax": diffrax.__version__,
-        "equinox": eqx.__version__,
-        "numpy": np.__version__,
-        "jax devices": ", ".join(str(d) for d in jax.devices()),
-        "XLA_FLAGS": os.environ.get("XLA_FLAGS", "(unset)"),
-        "JAX persistent compilation cache": jax.config.jax_compilation_cache_dir or "off",
-    }
 
 
 # --------------------------------------------------------------------------------------

@@ -32,7 +32,6 @@ import inspect
 import json
 import math
 import os
-import platform
 import re
 import resource
 import subprocess
@@ -47,13 +46,13 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import scipy
 from scipy.integrate import solve_ivp
 
 import ehsa_jax
 from ehsa_jax.comfort import wk_filter
 from ehsa_jax.road import Road, history_length, seed_keys
 from ehsa_jax.vehicle import RideState, corner_model, equilibrium
+from _machine import machine_info  # noqa: E402  (benchmarks/_machine.py)
 
 sim = sys.modules["ehsa_jax.simulate"]  # the module (ehsa_jax.simulate is the function)
 
@@ -77,52 +76,6 @@ def log(*a):
 
 # --------------------------------------------------------------------------------------
 # machine info
-
-
-def machine_info() -> dict:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        usable = len(os.sched_getaffinity(0))
-    except AttributeError:
-        usable = os.cpu_count()
-    mem = ""
-    try:
-        kb = int(re.search(r"MemTotal:\s+(\d+)", Path("/proc/meminfo").read_text()).group(1))
-        mem = f"{kb / 2**20:.1f} GiB"
-    except (OSError, AttributeError):
-        pass
-    return {
-        "cpu": cpu,
-        "cores": f"{os.cpu_count()} logical ({usable} usable)",
-        "memory": mem,
-        "platform": platform.platform(),
-        "python": platform.python_version(),
-        "jax": jax.__version__,
-        "jaxlib": getattr(jax.lib, "__version__", None) or _version("jaxlib"),
-        "diffrax": diffrax.__version__,
-        "equinox": eqx.__version__,
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "jax devices": ", ".join(str(d) for d in jax.devices()),
-        "XLA_FLAGS": os.environ.get("XLA_FLAGS", "(unset)"),
-        "JAX persistent compilation cache": jax.config.jax_compilation_cache_dir or "off",
-    }
-
-
-def _version(dist: str) -> str:
-    try:
-        from importlib.metadata import version
-
-        return version(dist)
-    except Exception:  # noqa: BLE001
-        return "?"
 
 
 def load() -> str:

@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import os
-import platform
 import re
 import time
 from pathlib import Path
@@ -37,6 +36,7 @@ import numpy as np  # noqa: E402
 
 import ehsa_jax  # noqa: E402
 from ehsa_jax.spectral import N_FREQ, spectral_metrics  # noqa: E402
+from _machine import machine_info  # noqa: E402  (benchmarks/_machine.py)
 
 SPEED = 60.0 / 3.6
 GD = 64e-6
@@ -46,43 +46,6 @@ RESULTS = Path(__file__).with_name("RESULTS.md")
 
 def log(*a):
     print(*a, flush=True)
-
-
-def machine_info() -> dict:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        usable = len(os.sched_getaffinity(0))
-    except AttributeError:
-        usable = os.cpu_count()
-    mem = ""
-    try:
-        kb = int(re.search(r"MemTotal:\s+(\d+)", Path("/proc/meminfo").read_text()).group(1))
-        mem = f"{kb / 2**20:.1f} GiB"
-    except (OSError, AttributeError):
-        pass
-    import diffrax
-    import equinox
-
-    return {
-        "cpu": cpu,
-        "cores": f"{os.cpu_count()} logical ({usable} usable)",
-        "memory": mem,
-        "platform": platform.platform(),
-        "python": platform.python_version(),
-        "jax": jax.__version__,
-        "diffrax": diffrax.__version__,
-        "equinox": equinox.__version__,
-        "numpy": np.__version__,
-        "jax devices": ", ".join(str(d) for d in jax.devices()),
-        "XLA_FLAGS": os.environ.get("XLA_FLAGS", "(unset)"),
-    }
 
 
 def timed(fn, reps: int):
