@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import re
 import resource
 import sys
 import tempfile
@@ -40,7 +39,7 @@ import jax  # noqa: E402
 
 import ehsa_jax as ej  # noqa: E402
 from ehsa_jax import studies  # noqa: E402
-from _machine import machine_info  # noqa: E402  (benchmarks/_machine.py)
+from _machine import machine_info, write_section  # noqa: E402  (benchmarks/_machine.py)
 
 MARK = "<!-- bench_cutoff -->"
 RESULTS = Path(__file__).with_name("RESULTS.md")
@@ -247,10 +246,7 @@ def write_results(r, total: float) -> None:
         MARK,
     ]
     section = "\n".join(body)
-    text = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n\n"
-    pat = re.compile(re.escape(MARK) + r".*?" + re.escape(MARK), re.S)
-    text = pat.sub(lambda _: section, text) if pat.search(text) else text.rstrip("\n") + "\n\n" + section + "\n"
-    RESULTS.write_text(text)
+    write_section(RESULTS, MARK, section)
     log(f"wrote {RESULTS}")
 
 

@@ -52,7 +52,7 @@ import ehsa_jax
 from ehsa_jax.comfort import wk_filter
 from ehsa_jax.road import Road, history_length, seed_keys
 from ehsa_jax.vehicle import RideState, corner_model, equilibrium
-from _machine import machine_info  # noqa: E402  (benchmarks/_machine.py)
+from _machine import machine_info, write_section  # noqa: E402  (benchmarks/_machine.py)
 
 sim = sys.modules["ehsa_jax.simulate"]  # the module (ehsa_jax.simulate is the function)
 
@@ -771,10 +771,7 @@ def write_results(info, table, wtable, dtable, notes, quick, ns, dsn, total):
         MARK,
     ]
     section = "\n".join(body)
-    text = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n\n"
-    pat = re.compile(re.escape(MARK) + r".*?" + re.escape(MARK), re.S)
-    text = pat.sub(lambda _: section, text) if pat.search(text) else text.rstrip("\n") + "\n\n" + section + "\n"
-    RESULTS.write_text(text)
+    write_section(RESULTS, MARK, section)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import os
-import re
 import time
 from pathlib import Path
 
@@ -36,7 +35,7 @@ import numpy as np  # noqa: E402
 
 import ehsa_jax  # noqa: E402
 from ehsa_jax.spectral import N_FREQ, spectral_metrics  # noqa: E402
-from _machine import machine_info  # noqa: E402  (benchmarks/_machine.py)
+from _machine import machine_info, write_section  # noqa: E402  (benchmarks/_machine.py)
 
 SPEED = 60.0 / 3.6
 GD = 64e-6
@@ -183,10 +182,7 @@ def write_results(info, table, notes, quick, total, mc_dur):
         MARK,
     ]
     section = "\n".join(body)
-    text = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n\n"
-    pat = re.compile(re.escape(MARK) + r".*?" + re.escape(MARK), re.S)
-    text = pat.sub(lambda _: section, text) if pat.search(text) else text.rstrip("\n") + "\n\n" + section + "\n"
-    RESULTS.write_text(text)
+    write_section(RESULTS, MARK, section)
 
 
 if __name__ == "__main__":

@@ -348,6 +348,30 @@ _LIBRARY_NAMES = {
 }
 
 
+def _model_vehicle(args):
+    """The --vehicle / --damper car, or its --corner quarter car with --model quarter."""
+    from .vehicle import QuarterCar
+
+    car = _load_vehicle(args.vehicle, damper=args.damper)
+    return QuarterCar.from_full(car, args.corner) if args.model == "quarter" else car
+
+
+def _record_inputs(doc: dict, args, gd: float, letter) -> None:
+    """Add the command-line inputs (km/h, class letter, ...) to a result's JSON ``inputs``."""
+    from .road import classify
+
+    doc["inputs"].update(
+        vehicle=args.vehicle,
+        model=args.model,
+        damper=args.damper,
+        speed_kmh=float(args.speed_kmh),
+        roughness_m3=gd,
+        iso_class=classify(gd),
+        iso_class_option=letter,
+        corner=args.corner if args.model == "quarter" else None,
+    )
+
+
 def _with_option(e: ValueError) -> CliError:
     """A library input error with the command-line option it concerns put in front."""
     msg = str(e)
@@ -467,11 +491,7 @@ def cmd_simulate(args) -> int:
     _check_seeds(args)
     _check_steps(args)
     _enable_compilation_cache()
-    from .road import classify
-    from .vehicle import QuarterCar
-
-    car = _load_vehicle(args.vehicle, damper=args.damper)
-    vehicle = QuarterCar.from_full(car, args.corner) if args.model == "quarter" else car
+    vehicle = _model_vehicle(args)
     t0 = time.perf_counter()
     try:
         result = run_simulation(vehicle, args, gd)
@@ -479,16 +499,7 @@ def cmd_simulate(args) -> int:
         raise _with_option(e) from None
     elapsed = time.perf_counter() - t0
     doc = result.to_json()
-    doc["inputs"].update(
-        vehicle=args.vehicle,
-        model=args.model,
-        damper=args.damper,
-        speed_kmh=float(args.speed_kmh),
-        roughness_m3=gd,
-        iso_class=classify(gd),
-        iso_class_option=letter,
-        corner=args.corner if args.model == "quarter" else None,
-    )
+    _record_inputs(doc, args, gd, letter)
     if doc["n_failed"] >= doc["n_seeds"]:  # no seed left to average: no numbers at all
         for per_point in doc["metrics"].values():
             for v in per_point.values():
@@ -545,12 +556,9 @@ def cmd_spectral(args) -> int:
             "--damper linear (use 'ehsa-jax simulate' for nonlinear dampers)"
         )
     _enable_compilation_cache()
-    from .road import classify
     from .spectral import spectral
-    from .vehicle import QuarterCar
 
-    car = _load_vehicle(args.vehicle, damper=args.damper)
-    vehicle = QuarterCar.from_full(car, args.corner) if args.model == "quarter" else car
+    vehicle = _model_vehicle(args)
     t0 = time.perf_counter()
     try:
         result = spectral(
@@ -561,16 +569,7 @@ def cmd_spectral(args) -> int:
         raise _with_option(e) from None
     elapsed = time.perf_counter() - t0
     doc = result.to_json()
-    doc["inputs"].update(
-        vehicle=args.vehicle,
-        model=args.model,
-        damper=args.damper,
-        speed_kmh=float(args.speed_kmh),
-        roughness_m3=gd,
-        iso_class=classify(gd),
-        iso_class_option=letter,
-        corner=args.corner if args.model == "quarter" else None,
-    )
+    _record_inputs(doc, args, gd, letter)
     doc = _json_safe(doc)
     if json_path is not None:
         _atomic_write(json_path, lambda fh: (json.dump(doc, fh, indent=2, allow_nan=False), fh.write("\n")))

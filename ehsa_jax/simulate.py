@@ -49,6 +49,7 @@ from .validate import (
 )
 from .vehicle import (
     CornerModel,
+    PointMetrics,
     FullCar,
     QuarterCar,
     RideState,
@@ -300,7 +301,7 @@ _run = eqx.filter_jit(run_columns)
 
 
 @dataclasses.dataclass
-class SimResult:
+class SimResult(PointMetrics):
     """Per-column metrics of a Monte Carlo run.
 
     ``metrics[name]`` has shape ``batch_shape + (n_seeds, n_corners)`` for per-corner
@@ -320,13 +321,6 @@ class SimResult:
     violation_time_s: np.ndarray
     inputs: dict
     record: dict | None = None
-
-    @property
-    def awz_points(self) -> tuple[str, ...]:
-        return ("CoG",) + self.corners if len(self.corners) > 1 else self.corners
-
-    def points(self, name: str) -> tuple[str, ...]:
-        return self.awz_points if name == "awz_m_s2" else self.corners
 
     def mean(self, name: str) -> np.ndarray:
         """Mean over the seeds that did not fail, shape batch_shape + (points,)."""
@@ -349,11 +343,7 @@ class SimResult:
         """``{metric: {point: {"mean": m, "sem": s}}}`` (one parameter set), JSON-ready."""
         if self.failed.ndim != 1:
             raise ValueError("summary() is for a single parameter set; index the result first")
-        out = {}
-        for name in self.metrics:
-            mu, se = self.mean(name), self.sem(name)
-            out[name] = {p: {"mean": float(mu[i]), "sem": float(se[i])} for i, p in enumerate(self.points(name))}
-        return out
+        return super().summary()
 
     def __getitem__(self, i) -> "SimResult":
         """The result of parameter set i of a batched run."""

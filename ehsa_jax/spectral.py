@@ -63,7 +63,7 @@ from jaxtyping import Array, ArrayLike, Complex, Float
 from .comfort import WK_KINDS, wk_response
 from .road import DEFAULT_CUTOFF, shape_filter
 from .validate import InputError, check_choice, check_int, check_nonnegative, check_positive, check_roughness
-from .vehicle import FullCar, QuarterCar, check_vehicle, corner_model, linear_matrices
+from .vehicle import FullCar, PointMetrics, QuarterCar, check_vehicle, corner_model, linear_matrices
 
 __all__ = [
     "N_FREQ",
@@ -414,7 +414,7 @@ def spectral_metrics(
 
 
 @dataclasses.dataclass
-class SpectralResult:
+class SpectralResult(PointMetrics):
     """Exact stationary metrics of a linear vehicle (the frequency-domain engine).
 
     ``metrics[name]`` has shape (points,): per corner, and for ``awz_m_s2`` the CoG then each
@@ -426,13 +426,6 @@ class SpectralResult:
     corners: tuple[str, ...]
     inputs: dict
 
-    @property
-    def awz_points(self) -> tuple[str, ...]:
-        return ("CoG",) + self.corners if len(self.corners) > 1 else self.corners
-
-    def points(self, name: str) -> tuple[str, ...]:
-        return self.awz_points if name == "awz_m_s2" else self.corners
-
     def mean(self, name: str) -> np.ndarray:
         """The metric (an exact expectation), shape (points,)."""
         return self.metrics[name]
@@ -440,13 +433,6 @@ class SpectralResult:
     def sem(self, name: str) -> np.ndarray:
         """Zeros: the values are exact, not estimates."""
         return np.zeros_like(self.metrics[name])
-
-    def summary(self) -> dict:
-        """``{metric: {point: {"mean": value, "sem": 0.0}}}``, JSON-ready."""
-        return {
-            name: {p: {"mean": float(v[i]), "sem": 0.0} for i, p in enumerate(self.points(name))}
-            for name, v in self.metrics.items()
-        }
 
     def to_json(self) -> dict:
         """``{"inputs": ..., "metrics": summary()}`` (the layout of ``SimResult.to_json``)."""

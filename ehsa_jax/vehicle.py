@@ -272,6 +272,29 @@ def corner_model(vehicle: Vehicle, dtype=jnp.float32) -> CornerModel:
     raise InputError(f"vehicle must be a FullCar or QuarterCar; got {type(vehicle).__name__}")
 
 
+class PointMetrics:
+    """Mixin of the result classes: metric points and the JSON summary.
+
+    Needs ``metrics``, ``corners``, ``mean(name)`` and ``sem(name)``. Per-corner metrics have
+    one point per corner; ``awz_m_s2`` has the CoG first (full car) then the corners.
+    """
+
+    @property
+    def awz_points(self) -> tuple[str, ...]:
+        return ("CoG",) + self.corners if len(self.corners) > 1 else self.corners
+
+    def points(self, name: str) -> tuple[str, ...]:
+        return self.awz_points if name == "awz_m_s2" else self.corners
+
+    def summary(self) -> dict:
+        """``{metric: {point: {"mean": m, "sem": s}}}``, JSON-ready."""
+        out = {}
+        for name in self.metrics:
+            mu, se = self.mean(name), self.sem(name)
+            out[name] = {p: {"mean": float(mu[i]), "sem": float(se[i])} for i, p in enumerate(self.points(name))}
+        return out
+
+
 class RideState(eqx.Module):
     """Mechanical state: body DOFs then wheel heights (m, rad) and their rates, (nb+nc, n)."""
 
