@@ -399,6 +399,22 @@ class _Folder:
         _atomic_bytes(self.path(c), buf.getvalue())
 
 
+def _resume(out, args, label, n_seeds, chunk_seeds, process_index, process_count, kind, progress):
+    """Open the study folder (checking its stored arguments), load the finished chunks and
+    pick this process's remaining ones. Returns (plan, folder, done, mine, progress bar)."""
+    plan = _chunk_plan(n_seeds, chunk_seeds)
+    folder = _Folder(out, args, label) if out is not None else None
+    done: dict[int, dict] = {}
+    if folder is not None:
+        folder.open()
+        for c, _, _ in plan:
+            data = folder.load(c)
+            if data is not None:
+                done[c] = data
+    mine = [p for p in plan if p[0] % process_count == process_index and p[0] not in done]
+    return plan, folder, done, mine, Progress(len(plan), len(done), label=kind, enabled=progress)
+
+
 def _differences(old: dict, new: dict) -> str:
     keys = sorted(set(old) | set(new))
     diff = [k for k in keys if old.get(k) != new.get(k)]
@@ -680,17 +696,8 @@ def cutoff_study(
                     gd_min=GD_MIN_M3, gd_max=GD_MAX_M3),
         **sim_kw,
     )
-    plan = _chunk_plan(len(seed_ids), chunk_seeds)
-    folder = _Folder(out, args, label) if out is not None else None
-    done: dict[int, dict] = {}
-    if folder is not None:
-        folder.open()
-        for c, _, _ in plan:
-            data = folder.load(c)
-            if data is not None:
-                done[c] = data
-    mine = [p for p in plan if p[0] % process_count == process_index and p[0] not in done]
-    bar = Progress(len(plan), len(done), label="cutoff", enabled=progress)
+    plan, folder, done, mine, bar = _resume(out, args, label, len(seed_ids), chunk_seeds,
+                                            process_index, process_count, "cutoff", progress)
 
     n_speeds = speeds.size
     n_corners = 4 if type(vehicle).__name__ == "FullCar" else 1
@@ -1027,17 +1034,8 @@ def sweep_study(
     sim_kw = _sim_kwargs(duration, dt, warmup, wk, road_cutoff, contact_loss, envelope, awz_limit, dtype)
     args = dict(kind="sweep", vehicle=vehicle_signature(vehicle), speeds_m_s=speeds, gd_m3=gds,
                 n_seeds=len(seed_ids), seed=int(seed_ids[0]), chunk_seeds=chunk_seeds, **sim_kw)
-    plan = _chunk_plan(len(seed_ids), chunk_seeds)
-    folder = _Folder(out, args, label) if out is not None else None
-    done: dict[int, dict] = {}
-    if folder is not None:
-        folder.open()
-        for c, _, _ in plan:
-            data = folder.load(c)
-            if data is not None:
-                done[c] = data
-    mine = [p for p in plan if p[0] % process_count == process_index and p[0] not in done]
-    bar = Progress(len(plan), len(done), label="sweep", enabled=progress)
+    plan, folder, done, mine, bar = _resume(out, args, label, len(seed_ids), chunk_seeds,
+                                            process_index, process_count, "sweep", progress)
     S, G = np.meshgrid(speeds, gds, indexing="ij")
     shape = S.shape
     t0 = time.perf_counter()
