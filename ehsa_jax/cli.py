@@ -117,17 +117,19 @@ def _add_road_options(p: argparse.ArgumentParser, *, seeds_default: int, duratio
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument(
         "--roughness", metavar="GD", type=_positive("m^3"),
-        help="ISO 8608 roughness Gd(n0) at n0 = 0.1 cycles/m, m^3 (e.g. 256e-6 = class C mean)",
+        help="ISO 8608 roughness Gd(n0) at n0 = 0.1 cycles/m, m^3 (e.g. 256e-6 = class C mean; "
+        "give --roughness or --iso-class)",
     )
     g.add_argument(
         "--iso-class", metavar="A..H", type=_iso_letter,
-        help="ISO 8608 class letter; uses the class's geometric-mean Gd(n0)",
+        help="ISO 8608 class letter; uses the class's geometric-mean Gd(n0), m^3 (A = 16e-6, x4 per "
+        "class; give --roughness or --iso-class)",
     )
-    p.add_argument("--speed-kmh", metavar="U", type=_positive("km/h"), required=True, help="vehicle speed, km/h")
+    p.add_argument("--speed-kmh", metavar="U", type=_positive("km/h"), required=True, help="vehicle speed, km/h (required)")
     p.add_argument("--seeds", metavar="N", type=_count, default=seeds_default, help=f"number of road seeds (default {seeds_default})")
     p.add_argument("--seed", metavar="K", type=_seed, default=0, help="first road seed; seeds K .. K+N-1 are used (default 0)")
-    p.add_argument("--duration", metavar="S", type=_positive("s"), default=duration_default, help=f"duration, s (default {duration_default:g})")
-    p.add_argument("--dt", metavar="S", type=_positive("s"), default=1e-3, help="time step, s (default 0.001)")
+    p.add_argument("--duration", metavar="S", type=_positive("s"), default=duration_default, help=f"measured time per road seed, s (default {duration_default:g})")
+    p.add_argument("--dt", metavar="S", type=_positive("s"), default=1e-3, help="time step of the road grid and the integrator, s (default 0.001)")
     p.add_argument(
         "--vehicle", metavar="NAME|FILE.toml", default="sunswift-vii",
         help=f"vehicle preset ({', '.join(PRESET_VEHICLES)}) or TOML file (default sunswift-vii)",
@@ -137,35 +139,51 @@ def _add_road_options(p: argparse.ArgumentParser, *, seeds_default: int, duratio
 def _add_simulate_options(
     p: argparse.ArgumentParser,
     damper_default: str = "table",
-    float64_help: str = "integrate in double precision (default float32)",
+    float64_help: str = "integrate in double precision (default off: float32)",
 ):
     """The options of ``simulate`` (shared with ``spectral``)."""
     _add_road_options(p, seeds_default=16, duration_default=100.0)
     p.add_argument("--model", choices=MODEL_CHOICES, default="full", help="full car (7 DOF) or quarter car (default full)")
     p.add_argument("--damper", choices=DAMPER_CHOICES, default=damper_default, help=f"damper definition from the vehicle file (default {damper_default})")
     p.add_argument("--wk", choices=WK_CHOICES, default="iso2631", help="Wk weighting filter for a_wz (default iso2631)")
-    p.add_argument("--corner", choices=CORNER_CHOICES, default="front", help="corner of the quarter car (default front)")
-    p.add_argument("--warmup", metavar="S", type=_nonneg("s"), default=2.0, help="simulated but unmeasured start, s (default 2)")
-    p.add_argument("--contact-loss", action="store_true", help="the tyre cannot pull on the road (wheel lift-off)")
-    p.add_argument("--envelope", action="store_true", help="average the road over the tyre contact patch")
+    p.add_argument("--corner", choices=CORNER_CHOICES, default="front", help="which corner the quarter car is cut from, with --model quarter (default front)")
+    p.add_argument("--warmup", metavar="S", type=_nonneg("s"), default=2.0, help="simulated but unmeasured start of each run, s (default 2)")
+    p.add_argument("--contact-loss", action="store_true",
+                   help="the tyre cannot pull on the road, so the wheel can lift off (default off: a linear tyre)")
+    p.add_argument("--envelope", action="store_true",
+                   help="average the road over the tyre contact patch, the vehicle's contact_length in m (default off)")
     p.add_argument("--float64", action="store_true", help=float64_help)
-    p.add_argument("--json", metavar="PATH", help="also write the inputs and metrics as JSON (written atomically)")
+    p.add_argument("--json", metavar="PATH", help="also write the inputs and metrics as JSON, written atomically (default: none)")
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog=PROG,
-        description="Vehicle ride simulation for energy-harvesting shock absorbers (EHSA), in JAX. "
-        "Speeds in km/h, everything else SI.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="How much power could energy-harvesting shock absorbers (EHSA) recover from a car's\n"
+        "ride, and within which limits? Simulates a full or quarter car over random ISO 8608 roads\n"
+        "(Monte Carlo, JAX/diffrax) or exactly for linear dampers (frequency domain) and reports\n"
+        "the mean damper power, stroke, road holding (xi, wheel lift-off at 1) and ISO 2631\n"
+        "comfort (a_wz); analyses logged data; runs the report's cut-off and sweep studies.\n"
+        "Units: speeds in km/h on the command line, everything else SI (roughness Gd(n0) in m^3,\n"
+        "time in s, power in W). Run 'ehsa-jax COMMAND --help' for a command's options.",
+        epilog="examples:\n"
+        "  ehsa-jax simulate --iso-class A --speed-kmh 60 --seeds 64     # Monte Carlo, class A road\n"
+        "  ehsa-jax spectral --roughness 64e-6 --speed-kmh 60            # exact, linear dampers\n"
+        "  ehsa-jax road --iso-class B --speed-kmh 60 --csv road.csv --plot road.png\n"
+        "  ehsa-jax cutoff --out out/cutoff                              # the report's Table 10\n"
+        "  ehsa-jax vehicle sunswift-vii > my_car.toml                   # a template vehicle file",
     )
-    parser.add_argument("--version", action="store_true", help="print the version and exit")
+    parser.add_argument("--version", action="store_true", help="print the package version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     # simulate ---------------------------------------------------------------------
     p = sub.add_parser(
         "simulate", help="Monte Carlo ride simulation over random ISO 8608 roads",
-        description="Simulate the vehicle over N random ISO 8608 roads and report per-corner damper "
-        "power, stroke, road holding (xi) and ISO 2631 comfort (a_wz), mean +- standard error over seeds.",
+        description="Simulate the vehicle over N random ISO 8608 roads and report per corner the mean "
+        "and RMS damper power (W), damper velocity (m/s), stroke (m), road holding xi (-) and ISO 2631 "
+        "comfort a_wz (m/s^2), mean +- standard error over seeds, and the first constraint broken. "
+        "Example: ehsa-jax simulate --iso-class A --speed-kmh 60 --seeds 64",
     )
     _add_simulate_options(p)
     p.set_defaults(func=cmd_simulate)
@@ -177,11 +195,11 @@ def build_parser() -> argparse.ArgumentParser:
         "comfort (a_wz) of the car with linear dampers, from its frequency response (no road seeds). "
         "Takes the options of 'simulate' and writes the same JSON (sem = 0); --seeds, --seed, "
         "--duration, --dt and --warmup are accepted and have no effect. Nonlinear dampers and "
-        "--contact-loss are rejected.",
+        "--contact-loss are rejected. Example: ehsa-jax spectral --roughness 64e-6 --speed-kmh 60",
     )
     _add_simulate_options(
         p, damper_default="linear",
-        float64_help="accepted for compatibility; the spectral engine always computes in double precision",
+        float64_help="accepted for compatibility, no effect: the spectral engine always computes in double precision",
     )
     p.set_defaults(func=cmd_spectral)
 
@@ -190,12 +208,13 @@ def build_parser() -> argparse.ArgumentParser:
         "road", help="generate ISO 8608 road profiles (CSV, optional figure)",
         description="Generate the road seen by the wheels and write the first seed as CSV "
         "(t_s, x_m, left_m, right_m and, with a wheelbase > 0, rear_left_m, rear_right_m). "
-        "The figure shows the profile and the Welch PSD over all seeds against ISO 8608.",
+        "(heights in m, time in s, distance in m). The figure shows the profile and the Welch PSD over "
+        "all seeds against ISO 8608. Example: ehsa-jax road --iso-class B --speed-kmh 60 --csv road.csv --plot road.png",
     )
     _add_road_options(p, seeds_default=8, duration_default=20.0)
     p.add_argument("--wheelbase", metavar="M", type=_nonneg("m"), help="front-rear distance for the rear profile, m (default: the vehicle's l_front + l_rear; 0: no rear)")
-    p.add_argument("--csv", metavar="PATH", required=True, help="CSV file to write")
-    p.add_argument("--plot", metavar="PATH.png", help="figure to write (profile and spatial PSD)")
+    p.add_argument("--csv", metavar="PATH", required=True, help="CSV file to write (required)")
+    p.add_argument("--plot", metavar="PATH.png", help="figure to write, profile and spatial PSD; .png, .pdf or .svg (default: none)")
     p.set_defaults(func=cmd_road)
 
     # vehicle ------------------------------------------------------------------------
@@ -211,9 +230,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "wk", help="the ISO 2631-1 Wk weighting filters",
         description="Print |Wk| of the three weighting filters at the one-third-octave band "
-        "frequencies 0.1-400 Hz; optionally plot them.",
+        "frequencies 0.1-400 Hz (ISO 2631-1 table, the exact filter, the report's eq. (17) and eq. (16) fits); "
+        "optionally plot them.",
     )
-    p.add_argument("--plot", metavar="PATH.png", help="figure to write (|Wk| against frequency, log-log)")
+    p.add_argument("--plot", metavar="PATH.png", help="figure to write, |Wk| against frequency in Hz, log-log; .png, .pdf or .svg (default: none)")
     p.set_defaults(func=cmd_wk)
 
     # analyse ------------------------------------------------------------------------
@@ -226,21 +246,25 @@ def build_parser() -> argparse.ArgumentParser:
         "'python -c \"import ehsa_jax.measured as m; help(m)\"' or docs/logged_data.md.",
     )
     p.add_argument("log", metavar="LOG.csv", help="the logged data")
-    p.add_argument("--columns", metavar="NAME=ROLE", nargs="+", default=[], help="map CSV column names to quantities (e.g. pot_left=stroke_FL)")
-    p.add_argument("--segment", metavar="T0:T1", help="time window to analyse, s (default: all)")
-    p.add_argument("--rate-hz", metavar="HZ", type=_number("Hz", lo=0, lo_open=True), help="resampling rate (default: 1 / median interval)")
-    p.add_argument("--stroke-at", choices=("damper", "wheel"), default="damper", help="where the stroke was measured (default damper)")
+    p.add_argument("--columns", metavar="NAME=ROLE", nargs="+", default=[], help="map CSV column names to quantities, e.g. pot_left=stroke_FL (default: the names of docs/logged_data.md)")
+    p.add_argument("--segment", metavar="T0:T1", help="time window to analyse, from T0 to T1 s (default: the whole log)")
+    p.add_argument("--rate-hz", metavar="HZ", type=_number("Hz", lo=0, lo_open=True), help="resampling rate, Hz (default: 1 / the median sample interval)")
+    p.add_argument("--stroke-at", choices=("damper", "wheel"), default="damper", help="where the stroke was measured: at the damper, or at the wheel (divided by the motion ratio) (default damper)")
     p.add_argument("--vehicle", default="sunswift-vii", metavar="NAME|FILE.toml", help="vehicle whose damper maps give the force (default sunswift-vii)")
     p.add_argument("--damper", choices=DAMPER_CHOICES, default=None, help="damper definition of the vehicle (default: the file's)")
-    p.add_argument("--calibrate", action="store_true", help="calibrate the road roughness to the measured RMS front damper velocity")
-    p.add_argument("--seeds", type=_number("", lo=1, integer=True), default=16, help="road seeds for --calibrate (default 16)")
-    p.add_argument("--json", metavar="PATH", help="write the results as JSON")
-    p.add_argument("--plot", metavar="PATH.png", help="figure to write (time histories, power, histograms)")
+    p.add_argument("--calibrate", action="store_true", help="also find the roughness Gd(n0), m^3, at which the simulator matches the measured RMS front damper "
+                   "velocity, at the measured mean speed (default off)")
+    p.add_argument("--seeds", metavar="N", type=_number("", lo=1, integer=True), default=16, help="road seeds per simulation of --calibrate (default 16)")
+    p.add_argument("--json", metavar="PATH", help="write the results as JSON (default: none)")
+    p.add_argument("--plot", metavar="PATH.png", help="figure to write, time histories, power and histograms; .png, .pdf or .svg (default: none)")
     p.set_defaults(func=cmd_analyse)
 
     from .cli_studies import add_parsers as _add_study_parsers  # cutoff, sweep
 
     _add_study_parsers(sub)
+    from .reproduce import add_parser as _add_reproduce_parser  # reproduce (the whole study)
+
+    _add_reproduce_parser(sub)
     return parser
 
 

@@ -90,25 +90,27 @@ _index = _number("an integer >= 0", lo=0, integer=True)
 
 def _add_common(p, *, seeds_default: int):
     p.add_argument("--out", metavar="DIR", required=True,
-                   help="output folder (created; holds the chunk files, so a re-run resumes)")
+                   help="output folder, required (created; holds the chunk files, so a re-run resumes)")
     p.add_argument("--seeds", metavar="N", type=_count, default=seeds_default, help=f"number of road seeds (default {seeds_default})")
-    p.add_argument("--seed", metavar="K", type=_seed, default=0, help="first road seed (default 0)")
+    p.add_argument("--seed", metavar="K", type=_seed, default=0, help="first road seed; seeds K .. K+N-1 are used (default 0)")
     p.add_argument("--duration", metavar="S", type=_positive("s"), default=100.0, help="measured time per run, s (default 100)")
-    p.add_argument("--dt", metavar="S", type=_positive("s"), default=1e-3, help="time step, s (default 0.001)")
-    p.add_argument("--warmup", metavar="S", type=_nonneg("s"), default=2.0, help="simulated but unmeasured start, s (default 2)")
-    p.add_argument("--vehicle", metavar="NAME|FILE.toml", default="sunswift-vii", help="vehicle preset or TOML file (default sunswift-vii)")
+    p.add_argument("--dt", metavar="S", type=_positive("s"), default=1e-3, help="time step of the road grid and the integrator, s (default 0.001)")
+    p.add_argument("--warmup", metavar="S", type=_nonneg("s"), default=2.0, help="simulated but unmeasured start of each run, s (default 2)")
+    p.add_argument("--vehicle", metavar="NAME|FILE.toml", default="sunswift-vii", help="vehicle preset (sunswift-vii) or TOML file (default sunswift-vii)")
     p.add_argument("--damper", choices=DAMPER_CHOICES, default="table", help="damper definition (default table: the report's Table 6)")
     p.add_argument("--wk", choices=WK_CHOICES, default="iso2631", help="Wk weighting filter for a_wz (default iso2631)")
     p.add_argument("--awz-limit", metavar="A", type=_positive("m/s^2"), default=1.6, help="comfort limit on a_wz(CoG), m/s^2 (default 1.6)")
-    p.add_argument("--contact-loss", action="store_true", help="the tyre cannot pull on the road")
-    p.add_argument("--envelope", action="store_true", help="average the road over the tyre contact patch")
-    p.add_argument("--float64", action="store_true", help="integrate in double precision (default float32)")
-    p.add_argument("--chunk-seeds", metavar="N", type=_count, default=32, help="seeds per chunk file (default 32)")
+    p.add_argument("--contact-loss", action="store_true",
+                   help="the tyre cannot pull on the road, so the wheel can lift off (default off: a linear tyre)")
+    p.add_argument("--envelope", action="store_true",
+                   help="average the road over the tyre contact patch, the vehicle's contact_length in m (default off)")
+    p.add_argument("--float64", action="store_true", help="integrate in double precision (default off: float32)")
+    p.add_argument("--chunk-seeds", metavar="N", type=_count, default=32, help="seeds per chunk file; the unit of resume (default 32)")
     p.add_argument("--batch-size", metavar="N", type=_count, default=128, help="columns per compiled batch (default 128; results do not depend on it)")
-    p.add_argument("--process-index", metavar="I", type=_index, default=0, help="this process's index (several hosts sharing --out; default 0)")
-    p.add_argument("--process-count", metavar="N", type=_count, default=1, help="number of processes sharing the study (default 1)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.add_argument("--no-figures", action="store_true", help="write CSV and JSON only")
+    p.add_argument("--process-index", metavar="I", type=_index, default=0, help="this process's index, 0 .. --process-count - 1, when several hosts share --out (default 0)")
+    p.add_argument("--process-count", metavar="N", type=_count, default=1, help="number of processes sharing the study; each runs every N-th chunk (default 1)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr (default: shown)")
+    p.add_argument("--no-figures", action="store_true", help="write CSV and JSON only, no PNG figures (default: figures too)")
 
 
 def add_parsers(subparsers) -> None:
@@ -118,17 +120,18 @@ def add_parsers(subparsers) -> None:
         description="For each speed and road seed, find the largest ISO 8608 roughness Gd(n0) at which no "
         "constraint is broken during the run (xi >= 1, a_wz above the limit, stroke limits) by a safeguarded "
         "secant/Newton search on log Gd, to --tol. Writes cutoff.csv (per speed, with the report's Table 10), "
-        "cutoff_seeds.csv, break_probability.csv, cutoff.json and figures into --out.",
+        "cutoff_seeds.csv, break_probability.csv, cutoff.json and figures into --out. Roughness in m^3 "
+        "(ISO 8608 convention), power in W. Example: ehsa-jax cutoff --out out/cutoff --seeds 64",
     )
     p.add_argument("--speeds-kmh", metavar="U1,U2,...", type=_number_list("numbers > 0 (km/h)"),
-                   default=list(REPORT_SPEEDS_KMH), help="speeds, km/h (default the report's 10,20,40,60,80,100,120,140)")
+                   default=list(REPORT_SPEEDS_KMH), help="comma-separated speeds, km/h (default the report's 10,20,40,60,80,100,120,140)")
     _add_common(p, seeds_default=256)
-    p.add_argument("--tol", metavar="R", type=_tol, default=0.01, help="relative tolerance in Gd (default 0.01 = 1 %%)")
+    p.add_argument("--tol", metavar="R", type=_tol, default=0.01, help="relative width of the final bracket in Gd, dimensionless (default 0.01 = 1 %%)")
     p.add_argument("--gd-start", metavar="GD[,GD...]", type=_number_list("numbers > 0 (m^3)"),
-                   help="first roughness of the search, m^3: one value or one per speed (default 64e-6 x 60 km/h / u)")
+                   help="first roughness of the search, m^3: one value or one per speed (default 64e-6 m^3 x 60 km/h / u)")
     p.add_argument("--max-iter", metavar="N", type=_count2, default=30, help="simulations per seed and speed at most (default 30)")
     p.add_argument("--no-calibrate", action="store_true",
-                   help="start every chunk from --gd-start (default: chunks after the first start from its median cut-off and slope)")
+                   help="start every chunk's searches from --gd-start (default off: chunks after the first start from its median cut-off and slope)")
     p.set_defaults(func=cmd_cutoff)
 
     p = subparsers.add_parser(
@@ -136,14 +139,16 @@ def add_parsers(subparsers) -> None:
         description="Simulate every speed and roughness of the grid over the same road seeds; write the mean "
         "power per front and rear damper with standard errors, RMS power, the break probability and margins "
         "(sweep.csv, sweep.json) and figures: power against roughness (Figs. 20, 21) with two or more "
-        "roughness values, power against speed with the proportional fit (Fig. 22) with two or more speeds.",
+        "roughness values, power against speed with the proportional fit (Fig. 22) with two or more speeds. "
+        "Give the roughness as --roughness, --iso-classes or --gd-range (m^3, ISO 8608 convention); power in W. "
+        "Example: ehsa-jax sweep --out out/fig22 --roughness 8e-6,16e-6,48e-6 --seeds 64",
     )
     p.add_argument("--speeds-kmh", metavar="U1,U2,...", type=_number_list("numbers > 0 (km/h)"),
-                   default=list(REPORT_SPEEDS_KMH), help="speeds, km/h (default the report's 10-140)")
+                   default=list(REPORT_SPEEDS_KMH), help="comma-separated speeds, km/h (default the report's 10,20,40,60,80,100,120,140)")
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--roughness", metavar="GD1,GD2,...", type=_number_list("numbers > 0 (m^3)"), help="roughness values Gd(n0), m^3")
-    g.add_argument("--iso-classes", metavar="A,B,...", type=_letters, help="ISO 8608 class letters (their geometric-mean Gd)")
-    g.add_argument("--gd-range", metavar="LO:HI:N", type=_gd_range, help="N geometrically spaced Gd(n0) from LO to HI, m^3")
+    g.add_argument("--roughness", metavar="GD1,GD2,...", type=_number_list("numbers > 0 (m^3)"), help="comma-separated roughness values Gd(n0), m^3 (one of --roughness, --iso-classes, --gd-range is required)")
+    g.add_argument("--iso-classes", metavar="A,B,...", type=_letters, help="comma-separated ISO 8608 class letters; their geometric-mean Gd(n0), m^3")
+    g.add_argument("--gd-range", metavar="LO:HI:N", type=_gd_range, help="N geometrically spaced Gd(n0) from LO to HI, m^3 (2 <= N <= 1000)")
     _add_common(p, seeds_default=64)
     p.set_defaults(func=cmd_sweep)
 

@@ -206,6 +206,7 @@ class WkFilter(eqx.Module):
 
     @property
     def n_states(self) -> int:
+        """Number of filter states n (the order of the weighting)."""
         return self.A.shape[0]
 
     def derivative(self, x: Float[Array, "n *batch"], a: Float[ArrayLike, "*batch"]) -> Float[Array, "n *batch"]:
@@ -229,7 +230,7 @@ class WkFilter(eqx.Module):
         return sum((self.C[j] * x[j] for j in cols[1:]), self.C[cols[0]] * x[cols[0]])
 
     def response(self, f_hz: Float[ArrayLike, "*f"]) -> Complex[Array, "*f"]:
-        """C (j 2 pi f I - A)^-1 B at f_hz (Hz, any shape)."""
+        """C (j 2 pi f I - A)^-1 B at f_hz (Hz, any shape); dimensionless, complex."""
         f = jnp.asarray(f_hz, dtype=self.A.dtype)
         n = self.n_states
         m = (1j * _TWO_PI * f)[..., None, None] * jnp.eye(n, dtype=self.A.dtype) - self.A
@@ -255,7 +256,10 @@ class WkFilter(eqx.Module):
 
 
 def wk_filter(kind: str, dtype=jnp.float32) -> WkFilter:
-    """State-space cascade realisation of the Wk weighting ``kind`` (one of WK_KINDS)."""
+    """State-space cascade realisation of the Wk weighting ``kind`` (one of WK_KINDS).
+
+    Input and output accelerations in m/s^2, time in s (A in 1/s); ``dtype`` of the matrices.
+    """
     secs = _sections(_check_kind(kind))
     gain = 1.0
     for j, (nm, dn) in enumerate(secs[:-1]):  # unit peak gain for all but the last section
@@ -332,7 +336,8 @@ def _foh_filter(filt: WkFilter, a: Array, dt: float) -> Array:
 
 
 def weight_signal(a: Float[ArrayLike, "*batch n_t"], dt: float, kind: str = "iso2631") -> Float[Array, "*batch n_t"]:
-    """Wk-weighted acceleration (m/s^2) of a uniformly sampled record a (m/s^2, time last).
+    """Wk-weighted acceleration (m/s^2) of a uniformly sampled record a (m/s^2, time last),
+    sample interval ``dt`` in s.
 
     Exact first-order-hold (linear interpolation between samples) discretisation of the
     state-space filter (matrix exponential, jax.scipy.linalg.expm), run with lax.scan. The filter
@@ -354,7 +359,7 @@ def awz_from_signal(
 ) -> Float[Array, "*batch"]:
     """a_wz (m/s^2): RMS of weight_signal(a, dt, kind) after discarding the first skip_s seconds.
 
-    Default skip_s = 3 s, 5.3 time constants (0.563 s) of the 0.4 Hz Butterworth high pass.
+    ``a``: acceleration record in m/s^2 (time last), ``dt``: sample interval in s. Default skip_s = 3 s, 5.3 time constants (0.563 s) of the 0.4 Hz Butterworth high pass.
     """
     aw = weight_signal(a, dt, kind)
     k = int(round(skip_s / dt))

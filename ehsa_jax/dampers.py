@@ -33,6 +33,8 @@ class AbstractDamper(eqx.Module):
     """A damper: ``force(v)`` in N for damper velocity v in m/s (compression positive)."""
 
     def force(self, v: Float[Array, "..."]) -> Float[Array, "..."]:
+        """Damper force F (N, at the damper, resisting compression when > 0) at damper
+        velocity ``v`` (m/s, compression positive), elementwise over any batch."""
         raise NotImplementedError
 
     def load_fraction(self) -> Float[Array, "*b"]:
@@ -41,6 +43,7 @@ class AbstractDamper(eqx.Module):
 
     @property
     def is_linear(self) -> bool:
+        """True for a viscous damper F = c v (the spectral engine needs one)."""
         return False
 
     def linear_rate(self, bound: bool = False):
@@ -239,7 +242,9 @@ DAMPER_KINDS = ("table", "linear", "ehsa")
 
 
 def sunswift_damper(kind: str, axle: str) -> AbstractDamper:
-    """Sunswift VII damper of a kind in DAMPER_KINDS for 'front' or 'rear'."""
+    """Sunswift VII damper of a kind in DAMPER_KINDS for 'front' or 'rear' (force in N at the
+    damper against damper velocity in m/s): ``table`` (Table 6), ``linear`` (4550 / 6960 N s/m)
+    or ``ehsa`` (``sunswift_generator``)."""
     if kind not in DAMPER_KINDS:
         raise InputError(f"damper must be one of {', '.join(DAMPER_KINDS)}; got {kind!r}")
     return {"table": sunswift_table, "linear": sunswift_linear, "ehsa": sunswift_generator}[kind](axle)

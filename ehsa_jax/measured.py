@@ -56,7 +56,8 @@ def _kind(role: str) -> str:
 
 @dataclasses.dataclass
 class Log:
-    """A log on its original (possibly irregular) time base, SI units; ``data[role]`` (m,)."""
+    """A log on its original (possibly irregular) time base, SI units: ``t`` in s and
+    ``data[role]`` arrays of the same length (stroke in m, accelerations in m/s^2, speed in m/s)."""
 
     t: np.ndarray
     data: dict[str, np.ndarray]
@@ -75,6 +76,9 @@ def read_log(path: str | Path, columns: dict[str, str] | None = None) -> Log:
 
 
 def parse_log(text: str, columns: dict[str, str] | None = None, source: str = "log") -> Log:
+    """Parse the text of a CSV log (format in the module docstring) into a ``Log`` in SI units
+    (t in s, stroke in m, accelerations in m/s^2, speed in m/s); ``columns`` maps other column
+    names to roles; ``source`` names the log in error messages."""
     lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise InputError(f"{source}: empty file (no header line)")
@@ -176,13 +180,16 @@ def savgol_derivative(x: np.ndarray, dt: float, window_s: float = 0.012, order: 
 
 @dataclasses.dataclass
 class Analysis:
-    """Results of ``analyse``: ``summary`` (JSON-ready) and the processed series."""
+    """Results of ``analyse``: ``summary`` (JSON-ready, units in the key names) and the
+    processed series on the uniform time grid ``t`` (s): ``vd_<corner>`` (m/s), ``fd_<corner>``
+    (N), ``power_<corner>`` (W) and ``chassis_acc`` (m/s^2, mean removed)."""
 
     summary: dict
     t: np.ndarray
     series: dict[str, np.ndarray]
 
     def to_json(self) -> dict:
+        """The JSON document (``summary``: SI units, named in the keys, e.g. ``power_mean_W``)."""
         return self.summary
 
 
@@ -198,7 +205,13 @@ def analyse(
 ) -> Analysis:
     """Damper velocity (smoothing differentiator), force and power from the vehicle's damper
     maps (motion ratio applied), mean and RMS power, histograms, a_wz of the chassis
-    acceleration with every Wk filter, and the average speed, over ``segment`` (s)."""
+    acceleration with every Wk filter, and the average speed, over ``segment`` (t0, t1) in s.
+
+    ``rate_hz``: resampling rate, Hz (default 1 / the median sample interval); ``stroke_at``:
+    "damper" or "wheel" (then divided by the motion ratio); ``window_s``: differentiator
+    window, s; ``bins``: histogram bins. Summary units: m/s, N, W, m, m/s^2, km/h for
+    ``speed_mean_kmh`` (named in the keys).
+    """
     check_choice("stroke_at", stroke_at, ("damper", "wheel"))
     check_positive("window_s", window_s, "s")
     t, data, dt, gaps = resample(log, rate_hz, segment)
@@ -243,7 +256,11 @@ def analyse(
 
 
 def write_log(path: str | Path, t, columns: dict[str, np.ndarray], units: dict[str, str] | None = None, digits: int = 6):
-    """Write a log CSV in the documented format (used for examples and round-trip tests)."""
+    """Write a log CSV in the documented format (used for examples and round-trip tests).
+
+    ``t`` in s; ``columns`` role -> values, in SI units unless ``units`` gives a unit (one the
+    reader accepts, e.g. "mm", "g", "km/h") written into the header as ``name [unit]``.
+    """
     units = units or {}
     names = ["t [s]"] + [f"{k} [{units[k]}]" if k in units else k for k in columns]
     cols = [np.asarray(t)] + [np.asarray(v) for v in columns.values()]
@@ -275,6 +292,10 @@ def calibrate_roughness(
     Returns ``{"gd_m3", "gd_sem_m3", "iso_class", "metric", "target", "iterations",
     "result"}``; ``gd_sem_m3`` propagates the Monte-Carlo standard error of the metric through
     the local slope d ln(metric) / d ln(Gd).
+
+    ``target`` is in the unit of ``metric`` (m/s for the default); ``corners`` are corner
+    indices (0 = FL .. 3 = RR); ``seeds`` road seeds and ``duration`` (s) per simulation;
+    ``tol``: relative tolerance on the metric; ``simulate_kw``: passed to ``simulate``.
     """
     from .road import classify
     from .simulate import simulate

@@ -164,7 +164,8 @@ def plot_road(t, front, rear, speed: float, gd: float, path, *, wheelbase: float
 
 
 def plot_wk(path, f_range=WK_PLOT_RANGE_HZ, n_points: int = 600):
-    """The report's Fig. 18: |Wk| of the three weighting filters, log-log, against frequency.
+    """The report's Fig. 18: |Wk| of the three weighting filters (dimensionless), log-log,
+    against frequency in Hz over ``f_range`` (Hz), ``n_points`` log-spaced points.
 
     Saves to ``path`` and returns it.
     """
@@ -219,7 +220,8 @@ def _shade_iso_bands(ax, lo: float, hi: float, axis: str = "x"):
 def plot_cutoff(speeds_m_s, rows, path):
     """Cut-off roughness and damper power at the cut-off against speed (the report's Table 10).
 
-    ``rows``: ``CutoffResult.summary()``. Top: median cut-off Gd(n0) per speed with the 5-95 %
+    ``speeds_m_s`` in m/s (drawn in km/h); ``rows``: ``CutoffResult.summary()`` (Gd in m^3,
+    power in W). Top: median cut-off Gd(n0) per speed with the 5-95 %
     range over seeds and the mean, ISO classes shaded, and the report's one-seed values (as
     printed, and x2 for its PSD convention). Bottom: mean power per front and rear damper at
     the cut-off (error bars: standard error) and the report's. Saves to ``path``, returns it.
@@ -262,8 +264,10 @@ def plot_cutoff(speeds_m_s, rows, path):
 
 def plot_break_probability(speeds_m_s, gd, p, lo, hi, path, *, markers: bool = False):
     """Probability that a constraint is broken within the run against Gd(n0), one curve per
-    speed, with the Wilson 95 % band; ISO classes shaded. ``p``, ``lo``, ``hi``: (n_speeds,
-    len(gd)). Saves to ``path`` and returns it."""
+    speed, with the Wilson 95 % band; ISO classes shaded. ``speeds_m_s`` in m/s (labelled in
+    km/h), ``gd`` the roughness grid Gd(n0) in m^3; ``p``, ``lo``, ``hi``: probabilities (0-1),
+    (n_speeds, len(gd)); ``markers``: points joined by lines (a measured grid) instead of
+    steps (an empirical distribution). Saves to ``path`` and returns it."""
     u = np.asarray(speeds_m_s, dtype=float) * 3.6
     gd = np.asarray(gd, dtype=float)
     fig, ax = plt.subplots(figsize=(8.0, 5.0), constrained_layout=True)
@@ -288,8 +292,8 @@ def plot_break_probability(speeds_m_s, gd, p, lo, hi, path, *, markers: bool = F
 
 def plot_power_vs_roughness(speeds_m_s, gd, mean, sem, path, *, axle: str = "front", cutoff_gd=None):
     """The report's Fig. 20 (front) / 21 (rear): mean power per damper against Gd(n0), log-log,
-    one curve per speed with standard-error bars, ISO 8608 classes shaded. ``mean``, ``sem``:
-    (n_speeds, len(gd)) W. ``cutoff_gd`` (optional, per speed, m^3): points above it are drawn
+    one curve per speed with standard-error bars, ISO 8608 classes shaded. ``speeds_m_s`` in
+    m/s (labelled in km/h), ``gd`` in m^3; ``mean``, ``sem``: (n_speeds, len(gd)) W. ``cutoff_gd`` (optional, per speed, m^3): points above it are drawn
     faint (the report's curves end at the cut-off). Saves to ``path`` and returns it."""
     u = np.asarray(speeds_m_s, dtype=float) * 3.6
     gd = np.asarray(gd, dtype=float)
@@ -315,7 +319,8 @@ def plot_power_vs_roughness(speeds_m_s, gd, mean, sem, path, *, axle: str = "fro
 
 def plot_power_vs_speed(speeds_m_s, gd, front, rear, fits, path):
     """The report's Fig. 22: mean power per damper against speed for each roughness, with the
-    least-squares proportional fit P = k u. ``front``, ``rear``: (mean, sem), each
+    least-squares proportional fit P = k u. ``speeds_m_s`` in m/s (drawn in km/h), ``gd`` in
+    m^3; ``front``, ``rear``: (mean, sem), each
     (n_speeds, len(gd)) W; ``fits``: (k_front, k_rear), each (len(gd),) W/(m/s). Saves to
     ``path`` and returns it."""
     from .road import classify
@@ -344,8 +349,9 @@ def plot_power_vs_speed(speeds_m_s, gd, front, rear, fits, path):
 
 
 def plot_log(analysis, path):
-    """Logged-data figure (report Figs. 33-36): damper velocity and power histories, velocity
-    and force histograms per corner, and the chassis acceleration."""
+    """Logged-data figure (report Figs. 33-36) of a ``measured.Analysis``: damper velocity
+    (m/s) and power (W) against time (s), and histograms of the damper velocity (m/s) and
+    force (N) per corner. Saves to ``path`` and returns it."""
     t, s = analysis.t, analysis.series
     corners = list(analysis.summary["corners"])
     fig, axes = plt.subplots(2, 2, figsize=(11, 7))

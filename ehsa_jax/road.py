@@ -62,7 +62,7 @@ def iso_class_gd(letter: str) -> float:
 
 
 def classify(gd_m3: float) -> str:
-    """ISO 8608 class letter of a roughness Gd(n0) in m^3 ('A'..'H')."""
+    """ISO 8608 class letter of a roughness Gd(n0) in m^3 ('A'..'H'; class bounds in ``ISO_CLASSES``)."""
     gd_m3 = float(gd_m3)
     if not gd_m3 >= 0.0:
         raise ValueError(f"roughness gd must be >= 0 m^3; got {gd_m3!r}")
@@ -215,7 +215,11 @@ class Road(eqx.Module):
     envelope_steps_max: int = eqx.field(static=True, default=0)
 
     def constants(self, dt: float):
-        """(a, s, sigma, D, a1, a2) for the exact OU recursion and the rear bridge."""
+        """(a, s, sigma, D, a1, a2) for the exact OU recursion and the rear bridge, step ``dt`` s.
+
+        a = exp(-w0 dt) (-), s the innovation std (m), sigma the stationary std (m), D the
+        whole steps of the rear delay (int), a1, a2 the bridge decay factors (-).
+        """
         w0, _, sigma = shape_filter(self.speed, self.gd, self.cutoff)
         a = jnp.exp(-w0 * dt)
         s = sigma * jnp.sqrt(-jnp.expm1(-2.0 * w0 * dt))
@@ -237,7 +241,8 @@ class Road(eqx.Module):
         return mean + std * e
 
     def init(self, history: int, dt: float, dtype) -> RoadState:
-        """Stationary start: the profile for steps 1-history .. 0, generated backwards in time.
+        """Stationary start: the profile (m) for steps 1-history .. 0 of ``dt`` s, generated
+        backwards in time.
 
         The stationary OU process is time-reversible, so the past is generated from the
         value at step 0 with its own noise stream; it does not depend on ``history``.
@@ -251,10 +256,11 @@ class Road(eqx.Module):
         return RoadState(jnp.moveaxis(z[1:], 0, 1), jnp.moveaxis(bridge, 0, 1))
 
     def advance(self, state: RoadState, k0, length: int, dt: float):
-        """Generate steps k0+1 .. k0+length (k0 = index of the last generated step).
+        """Generate steps k0+1 .. k0+length of ``dt`` s (k0 = index of the last generated step).
 
-        Returns the new state and the profiles seen by a front and a rear wheel on each
-        track at steps k0 .. k0+length: ``(front, rear)`` each of shape (2, length+1, n).
+        Returns the new state and the profiles (road heights, m) seen by a front and a rear
+        wheel on each track at steps k0 .. k0+length: ``(front, rear)`` each of shape
+        (2, length+1, n).
         With a contact length > 0 the profile is first averaged over the contact patch.
         """
         a, s, sigma, d_int, a1, a2 = self.constants(dt)
@@ -303,7 +309,8 @@ class Road(eqx.Module):
 
 
 def history_length(delay_max_s: float, dt: float, envelope_steps: int) -> int:
-    """Number of past front samples the generator must keep (static).
+    """Number of past front samples the generator must keep (static): the longest rear
+    delay ``delay_max_s`` (s) in steps of ``dt`` (s), plus ``envelope_steps`` and a margin.
 
     Rounded up to a multiple of 256 so that nearby speeds share one compiled program (the
     road does not depend on it).
@@ -313,7 +320,11 @@ def history_length(delay_max_s: float, dt: float, envelope_steps: int) -> int:
 
 
 def envelope_steps(contact_length_m, speed_min_m_s, dt) -> int:
-    """Largest contact-window length in steps (static), 0 when the patch filter is off."""
+    """Largest contact-window length in steps (static), 0 when the patch filter is off.
+
+    ``contact_length_m`` (m, scalar or array), ``speed_min_m_s`` the lowest speed (m/s),
+    ``dt`` the step (s): ceil(l / (u dt)) + 1.
+    """
     cl = float(np.max(np.asarray(contact_length_m)))
     if cl <= 0.0:
         return 0
@@ -335,7 +346,10 @@ def profile(
 
     Returns ``(t, front, rear)``: t (m,) in s, and the front and rear wheel inputs of each
     track, arrays (2, m, n) in m (track 0 left, 1 right), m = round(duration/dt) + 1 samples.
-    ``speed`` in m/s, ``gd`` in m^3, ``wheelbase`` in m (rear delay wheelbase/speed).
+    ``seeds``: integer road seeds (n,); ``speed`` in m/s, ``gd`` = Gd(n0) in m^3,
+    ``duration`` and ``dt`` in s, ``wheelbase`` in m (rear delay wheelbase/speed, s),
+    ``cutoff`` the shape-filter cut-off in cycles/m, ``contact_length`` in m (0: point contact;
+    > 0: the profile is averaged over the contact patch).
     """
     from .validate import check_positive, check_nonnegative  # local import: no cycle
 

@@ -143,6 +143,8 @@ def margins(metrics: dict, vehicle, awz_limit: float = COMFORT_LIMIT_M_S2) -> np
 
     ``metrics`` are ``SimResult.metrics`` (per corner: (..., corners); ``awz_m_s2``: CoG
     first). m = max over the last axis; a constraint is broken iff m >= 1. NaN for failed runs.
+    The terms are dimensionless: xi_max, a_wz(CoG) / ``awz_limit`` (m/s^2), and the largest
+    compression / extension stroke (m) over the vehicle's stroke limits (m).
     """
     lim_c, lim_e = _limits(vehicle)
     return np.stack(
@@ -184,8 +186,9 @@ def next_log_gd(xs, ys, *, tol: float, x_start: float, slope0: float = SLOPE0,
                 x_min: float = math.log(GD_MIN_M3), x_max: float = math.log(GD_MAX_M3), max_iter: int = 30):
     """The next log Gd to simulate for one column, or ``(None, status)`` when it is done.
 
-    ``xs``, ``ys``: the column's history of x = log Gd and y = log m (y >= 0, inf or NaN:
-    broken). Returns ``(x, None)`` or ``(None, status)`` with status one of ``STATUS``. A pure
+    ``xs``, ``ys``: the column's history of x = log Gd (natural log, Gd in m^3) and y = log m
+    (y >= 0, inf or NaN: broken); ``tol``: relative bracket width in Gd; ``x_start``,
+    ``x_min``, ``x_max``: log Gd (m^3) of the first point and the search bounds. Returns ``(x, None)`` or ``(None, status)`` with status one of ``STATUS``. A pure
     function of the history: the search of a seed does not depend on any other seed.
     """
     n = len(xs)
@@ -306,7 +309,8 @@ def _canon(x):
 
 
 def vehicle_signature(vehicle) -> dict:
-    """Type and every parameter of a vehicle, JSON-ready (the study's record of it)."""
+    """Type and every parameter of a vehicle (SI units, as the vehicle holds them), JSON-ready
+    (the study's record of it)."""
     import jax
 
     leaves = jax.tree_util.tree_flatten_with_path(vehicle)[0]
@@ -657,9 +661,9 @@ def cutoff_study(
     **Arguments** (SI): ``vehicle`` a FullCar or QuarterCar; ``speeds`` (m/s; default the
     report's 10-140 km/h); ``seeds`` N road seeds from ``seed``; ``tol``: relative width of
     the final bracket in Gd (0.01 = 1 %); ``gd_start``: first Gd (m^3), scalar or one per
-    speed (default ``START_GD_M3 * START_SPEED_M_S / u``); ``duration``, ``dt``, ``warmup``,
-    ``wk``, ``road_cutoff`` (shape-filter cut-off, cycles/m), ``contact_loss``,
-    ``envelope``, ``awz_limit``, ``dtype``: as ``simulate``; ``max_iter``: simulations per
+    speed (default ``START_GD_M3 * START_SPEED_M_S / u``); ``duration``, ``dt``, ``warmup``
+    (s), ``wk``, ``road_cutoff`` (shape-filter cut-off, cycles/m), ``contact_loss``,
+    ``envelope``, ``awz_limit`` (m/s^2), ``dtype``: as ``simulate``; ``max_iter``: simulations per
     column at most; ``chunk_seeds``: seeds per chunk; ``out``: folder for the chunk files
     and the arguments (resume); ``label``: name of the vehicle recorded with the arguments;
     ``batch_size``, ``workers``: passed to ``simulate`` (they do not change results);
@@ -796,7 +800,8 @@ def cutoff_study(
 
 
 def wilson_interval(k, n, z: float = 1.96):
-    """Wilson score interval of a binomial proportion k / n (arrays), (lo, hi)."""
+    """Wilson score interval of a binomial proportion k / n (arrays), (lo, hi), probabilities
+    in [0, 1]; ``z`` the normal quantile (1.96: 95 %). NaN where n = 0."""
     k, n = np.asarray(k, dtype=float), np.asarray(n, dtype=float)
     with np.errstate(invalid="ignore", divide="ignore"):
         p = k / n
@@ -807,7 +812,11 @@ def wilson_interval(k, n, z: float = 1.96):
 
 
 def report_table10() -> list[dict]:
-    """The report's Table 10 (one road seed, Simulink, the report's eq. (13) PSD convention)."""
+    """The report's Table 10 (one road seed, Simulink, the report's eq. (13) PSD convention).
+
+    One dict per speed: ``speed_kmh`` (km/h), ``gd_max_m3`` (the cut-off Gd as printed, m^3;
+    x ``REPORT_PSD_FACTOR`` for ISO 8608), ``iso_class``, ``power_front_W``, ``power_rear_W`` (W).
+    """
     text = resources.files("ehsa_jax").joinpath("data/report_table10.csv").read_text()
     rows = [ln for ln in text.splitlines() if ln and not ln.startswith("#")]
     out = []
@@ -880,10 +889,12 @@ class CutoffResult:
 
     @property
     def complete(self) -> bool:
+        """True when every chunk of seeds is finished (``missing_chunks`` is empty)."""
         return not self.missing_chunks
 
     @property
     def tol(self) -> float:
+        """The study's relative bracket width in Gd (dimensionless)."""
         return float(self.args["tol"])
 
     @property
@@ -977,6 +988,8 @@ class CutoffResult:
         return float(np.sum(self.data["n_sims"]) / max(n_seeds, 1))
 
     def to_json(self) -> dict:
+        """The ``cutoff.json`` document: arguments, cost, calibration and ``summary()`` (SI units,
+        named in the keys)."""
         return _json_safe(dict(
             study="cutoff", args=self.args, complete=self.complete, missing_chunks=self.missing_chunks,
             sims_per_seed=self.sims_per_seed(), sims_per_column=self.sims_per_column(), run=self.run,
@@ -1116,14 +1129,17 @@ class SweepResult:
 
     @property
     def complete(self) -> bool:
+        """True when every chunk of seeds is finished (``missing_chunks`` is empty)."""
         return not self.missing_chunks
 
     @property
     def ok(self) -> np.ndarray:
+        """Runs that were simulated and stayed finite, (n_speeds, n_gd, n_seeds)."""
         return (self.data["violation"] != "missing") & ~self.data["failed"]
 
     @property
     def margin(self) -> np.ndarray:
+        """The margin m (dimensionless, broken iff >= 1) per run, (n_speeds, n_gd, n_seeds)."""
         return np.max(self.data["terms"], axis=-1)
 
     def power_axles(self, rms: bool = False):
@@ -1193,6 +1209,8 @@ class SweepResult:
         return rows
 
     def to_json(self) -> dict:
+        """The ``sweep.json`` document: arguments, ``rows()`` and the speed fits (SI units,
+        named in the keys; k in W/(m/s))."""
         fits = self.speed_fits()
         return _json_safe(dict(
             study="sweep", args=self.args, complete=self.complete, missing_chunks=self.missing_chunks, run=self.run,
@@ -1242,6 +1260,8 @@ CUTOFF_CSV_COLUMNS = (
 
 
 def default_probability_grid(result: CutoffResult, n: int = 60) -> np.ndarray:
+    """n log-spaced roughness values Gd(n0), m^3, spanning the per-seed cut-offs (x1/1.5 to
+    x1.5; 1e-6 to 1e-3 m^3 when none converged): the grid of ``break_probability.csv``."""
     g = result.data["gd_root"][np.isfinite(result.data["gd_root"]) & (result.data["gd_root"] > 0)]
     if g.size == 0:
         return np.geomspace(1e-6, 1e-3, n)
@@ -1344,6 +1364,7 @@ def write_sweep_outputs(result: SweepResult, out, figures: bool = True, cutoff_g
 
 
 def quarter_car_power(speed, gd, tyre_rate):
-    """The quarter-car law pi^2 n0^2 Gd u k_t (W), for reference lines."""
+    """The quarter-car law pi^2 n0^2 Gd u k_t (W), for reference lines: ``speed`` u in m/s,
+    ``gd`` Gd(n0) in m^3, ``tyre_rate`` k_t in N/m."""
     return math.pi**2 * N0**2 * np.asarray(gd) * np.asarray(speed) * np.asarray(tyre_rate)
 

@@ -36,6 +36,15 @@ class FullCar(eqx.Module):
     wheel sees K / MR^2), dampers act at the damper (the wheel sees F / MR). Stroke limits
     (m, at the damper, from static ride height) bound compression and extension.
     ``contact_length`` (m) is the tyre contact-patch length used by the enveloping filter.
+
+    Fields and units: ``l_front``, ``l_rear`` (CoG to the front / rear axle, L_F and L_B),
+    ``l_left``, ``l_right`` (CoG to the left / right wheels) in m; ``body_mass`` (sprung
+    mass) in kg; ``pitch_inertia``, ``roll_inertia`` in kg m^2; ``unsprung_mass_front``,
+    ``unsprung_mass_rear`` in kg; ``spring_rate_front``, ``spring_rate_rear`` in N/m (at the
+    spring); ``motion_ratio_front``, ``motion_ratio_rear`` (wheel travel / damper travel,
+    dimensionless); ``tyre_rate_front``, ``tyre_rate_rear`` in N/m;
+    ``stroke_compression_limit``, ``stroke_extension_limit`` and ``contact_length`` in m;
+    ``damper_front``, ``damper_rear``: dampers (force in N against damper velocity in m/s).
     """
 
     l_front: Float[Array, "*b"]
@@ -66,7 +75,13 @@ class FullCar(eqx.Module):
 
 
 class QuarterCar(eqx.Module):
-    """2-DOF quarter car (report Fig. 10b, eqs. 5-8). SI units, same conventions as FullCar."""
+    """2-DOF quarter car (report Fig. 10b, eqs. 5-8). SI units, same conventions as FullCar.
+
+    Fields and units: ``sprung_mass``, ``unsprung_mass`` in kg; ``spring_rate`` in N/m (at the
+    spring); ``motion_ratio`` (wheel travel / damper travel, dimensionless); ``tyre_rate`` in
+    N/m; ``stroke_compression_limit``, ``stroke_extension_limit``, ``contact_length`` in m;
+    ``damper``: force in N against damper velocity in m/s.
+    """
 
     sprung_mass: Float[Array, "*b"]
     unsprung_mass: Float[Array, "*b"]
@@ -80,6 +95,7 @@ class QuarterCar(eqx.Module):
 
     @property
     def wheelbase(self):
+        """0 m: a quarter car has one corner, so the road has no front-rear delay."""
         return jnp.zeros_like(self.sprung_mass)
 
     @classmethod
@@ -172,10 +188,12 @@ class CornerModel(eqx.Module):
 
     @property
     def n_corners(self) -> int:
+        """Number of corners n_c (4 for the full car, 1 for the quarter car)."""
         return len(self.corners)
 
     @property
     def n_body(self) -> int:
+        """Number of body DOFs n_b (3: heave m, pitch rad, roll rad; quarter car 1: heave m)."""
         return self.body_inertia.shape[0]
 
     def corner_motion(self, body):
@@ -197,6 +215,7 @@ class CornerModel(eqx.Module):
         )
 
     def is_linear(self) -> bool:
+        """True when every damper is linear (the spectral engine applies)."""
         return all(d.is_linear for d in self.dampers)
 
 
@@ -281,9 +300,11 @@ class PointMetrics:
 
     @property
     def awz_points(self) -> tuple[str, ...]:
+        """Points where a_wz (m/s^2) is given: the CoG then each corner (quarter car: "Q")."""
         return ("CoG",) + self.corners if len(self.corners) > 1 else self.corners
 
     def points(self, name: str) -> tuple[str, ...]:
+        """The point labels of metric ``name`` (``awz_points`` for a_wz, else the corners)."""
         return self.awz_points if name == "awz_m_s2" else self.corners
 
     def summary(self) -> dict:
@@ -325,7 +346,10 @@ def ride_forces(model: CornerModel, state: RideState, zg, contact_loss: bool = F
 
 
 def ride_accelerations(model: CornerModel, f: dict):
-    """(body DOF accelerations (nb, n), wheel accelerations (nc, n)) from ride_forces."""
+    """(body DOF accelerations (nb, n), wheel accelerations (nc, n)) from ride_forces.
+
+    Body: heave in m/s^2, pitch and roll in rad/s^2; wheels: vertical, m/s^2.
+    """
     body = jnp.sum(model.kinematics * f["fc"][:, None], axis=0) / model.body_inertia
     wheel = (f["ft"] - f["fc"]) / model.unsprung_mass
     return body, wheel
@@ -370,7 +394,9 @@ def linear_matrices(model: CornerModel, bound: bool = False):
     """Mass (nq, n), damping C and stiffness K (nq, nq, n) and road-input B (nq, nc, n).
 
     M q'' + C q' + K q = B z_g for linear dampers (damping at the wheel c / MR^2, no tyre
-    damping). With ``bound=True`` a nonlinear damper enters with its largest slope (used to
+    damping), q the body DOFs (m, rad) then the wheel heights (m), z_g the road heights (m).
+    Units: M in kg (heave, wheels) and kg m^2 (pitch, roll); C in N s/m; K and B in N/m
+    (N m/rad, N/rad for the rotational rows and columns). With ``bound=True`` a nonlinear damper enters with its largest slope (used to
     bound the stiffest mode); otherwise a nonlinear damper raises InputError.
     """
     mass = jnp.concatenate([model.body_inertia, model.unsprung_mass], axis=0)
@@ -421,7 +447,12 @@ _AXLE_OPTIONAL = {"stroke_compression_limit": 0.05, "stroke_extension_limit": 0.
 
 
 def vehicle_from_dict(data: dict, damper: str | None = None, source: str = "vehicle") -> FullCar:
-    """Build a FullCar from the TOML layout documented in ``docs/vehicle_toml.md``."""
+    """Build a FullCar from a parsed vehicle TOML (SI units: m, kg, kg m^2, N/m, N s/m).
+
+    The layout is that of the preset, ``ehsa-jax vehicle sunswift-vii`` (tables [geometry],
+    [body], [limits], [tyre], [front], [rear] and [front.damper.<kind>], [rear.damper.<kind>]);
+    ``damper`` picks the kind (default: the file's ``damper`` key, else the first defined).
+    """
 
     def need(section, key):
         if section not in data or not isinstance(data[section], dict):
@@ -484,8 +515,9 @@ def preset_text(name: str) -> str:
 
 
 def load_vehicle(name_or_path: str | Path = "sunswift-vii", damper: str | None = None) -> FullCar:
-    """A built-in preset by name (``PRESETS``) or a vehicle TOML file; ``damper`` picks which
-    damper definition of the file to use (``table``, ``linear`` or ``ehsa``)."""
+    """A built-in preset by name (``PRESETS``) or a vehicle TOML file (SI units, see
+    ``vehicle_from_dict``); ``damper`` picks which damper definition of the file to use
+    (``table``, ``linear`` or ``ehsa``)."""
     if damper is not None:
         check_choice("damper", damper, DAMPER_KINDS)
     name = str(name_or_path)
@@ -504,5 +536,7 @@ def load_vehicle(name_or_path: str | Path = "sunswift-vii", damper: str | None =
 
 
 def sunswift_vii(damper: str = "table") -> FullCar:
-    """The Sunswift VII of the report's Table 1, four 70 kg passengers, with a damper kind."""
+    """The Sunswift VII of the report's Table 1, four 70 kg passengers, with a damper kind:
+    ``table`` (the report's Table 6 map), ``linear`` (4550 / 6960 N s/m) or ``ehsa`` (a
+    generator damper with the same low-speed coefficient). SI units (``FullCar``)."""
     return load_vehicle("sunswift-vii", damper=damper)
