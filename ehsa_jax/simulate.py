@@ -86,6 +86,12 @@ class Settings(eqx.Module):
     history: int = eqx.field(static=True)
     contact_loss: bool = eqx.field(static=True)
     record: bool = eqx.field(static=True)
+    forward_mode: bool = eqx.field(static=True, default=False)
+    """True: integrate with ``diffrax.ForwardMode`` (for ``jax.jvp``/``jacfwd``); False: a
+    checkpointed reverse-mode adjoint (for ``jax.grad``/``vjp``), memory bounded by one chunk."""
+    scan: bool = eqx.field(static=True, default=False)
+    """True: step the same diffrax solver in a ``lax.scan`` with per-step checkpoints instead
+    of ``diffeqsolve``'s loop (for reverse-mode gradients: see ``_chunk``)."""
 
     @property
     def n_chunks(self) -> int:
@@ -102,8 +108,11 @@ class _Y(eqx.Module):
     wk: Array  # (nw, nb, n) Wk filter states of the heave, pitch, roll accelerations
 
 
-def _lerp(zg, t):
-    """Road heights at time t (in steps) from the grid values zg (nc, L+1, n)."""
+def _lerp(road, t):
+    """Road heights at time t (in steps) from ``road = (zg, origin)``: grid values zg
+    (nc, m, n) at steps origin, origin+1, ..."""
+    zg, origin = road
+    t = t - origin
     i = jnp.clip(jnp.floor(t).astype(jnp.int32), 0, zg.shape[1] - 2)
     frac = (t - i).astype(zg.dtype)
     z0 = jax.lax.dynamic_index_in_dim(zg, i, axis=1, keepdims=False)
@@ -201,35 +210,71 @@ def _chunk(carry, k0, length, model, wk, road, cfg: Settings):
     n = y.wk.shape[-1]
     rs, front, rear = road.advance(rs, k0, length, cfg.dt)
     zg = jnp.stack([(rear if r else front)[tr] for tr, r in zip(model.tracks, model.rear)])
-    args = (model, wk, zg, jnp.asarray(cfg.warm_steps - k0, y.wk.dtype))
+    start = jnp.asarray(cfg.warm_steps - k0, y.wk.dtype)
+    args = (model, wk, (zg, 0), start)
     monitor = _make_monitor(cfg.contact_loss)
     acc0 = Monitored.empty(jax.eval_shape(monitor, 0.0, y, args))
-    if cfg.record:
-        saveat = diffrax.SaveAt(subs=[diffrax.SubSaveAt(t1=True), diffrax.SubSaveAt(steps=True, fn=_make_recorder(cfg.contact_loss))])
+    term = Monitored.term(_make_vf(cfg.dt, cfg.contact_loss))
+    solver = Monitored(RK4(), monitor)
+    if cfg.scan and not cfg.record:
+        y1, acc, ok = _scan_steps(term, solver, (y, acc0), model, wk, zg, start, length)
     else:
-        saveat = diffrax.SaveAt(t1=True)
-    sol = diffrax.diffeqsolve(
-        Monitored.term(_make_vf(cfg.dt, cfg.contact_loss)),
-        Monitored(RK4(), monitor),
-        t0=0.0,
-        t1=float(length),
-        dt0=1.0,
-        y0=(y, acc0),
-        args=args,
-        saveat=saveat,
-        stepsize_controller=diffrax.ConstantStepSize(),
-        adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=length),
-        max_steps=length,
-        throw=False,
-    )
-    ys = sol.ys[0] if cfg.record else sol.ys
-    y1, acc = jax.tree.map(lambda x: x[0], ys)
+        if cfg.record:
+            saveat = diffrax.SaveAt(subs=[diffrax.SubSaveAt(t1=True), diffrax.SubSaveAt(steps=True, fn=_make_recorder(cfg.contact_loss))])
+        else:
+            saveat = diffrax.SaveAt(t1=True)
+        sol = diffrax.diffeqsolve(
+            term,
+            solver,
+            t0=0.0,
+            t1=float(length),
+            dt0=1.0,
+            y0=(y, acc0),
+            args=args,
+            saveat=saveat,
+            stepsize_controller=diffrax.ConstantStepSize(),
+            adjoint=diffrax.ForwardMode() if cfg.forward_mode else diffrax.RecursiveCheckpointAdjoint(checkpoints=length),
+            max_steps=length,
+            throw=False,
+        )
+        ys = sol.ys[0] if cfg.record else sol.ys
+        y1, acc = jax.tree.map(lambda x: x[0], ys)
+        ok = sol.result == diffrax.RESULTS.successful
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x.reshape(-1, n)), axis=0) for x in jax.tree.leaves(y1)]), axis=0)
-    finite = finite & (sol.result == diffrax.RESULTS.successful)
+    finite = finite & ok
     offset = jnp.asarray(k0 - cfg.warm_steps, y.wk.dtype)
     stats = _merge(stats, acc, offset)
     stats = _Stats(stats.acc, stats.finite & finite)
     return (y1, rs, stats), (sol.ys[1] if cfg.record else None)
+
+
+def _scan_steps(term, solver, y0, model, wk, zg, start, length: int):
+    """The chunk's ``length`` steps of ``solver`` in a ``lax.scan``, one checkpoint per step.
+
+    Same arithmetic as ``diffeqsolve`` with constant unit steps. Reverse-mode AD of
+    ``diffeqsolve``'s loop adds a cotangent of the whole chunk road ``zg`` at every step
+    (O(length^2) per chunk) on top of its per-step bookkeeping; here each step reads its two
+    road samples as scan inputs, whose cotangents are stacked, and recomputes one step in
+    the backward pass. Memory: one carry per step of the chunk.
+    """
+    pairs = jnp.moveaxis(jnp.stack([zg[:, :-1], zg[:, 1:]], axis=2), 1, 0)  # (L, nc, 2, n)
+    k = jnp.arange(length)
+
+    def args_at(kk, pair):
+        return (model, wk, (pair, kk.astype(pair.dtype)), start)
+
+    state = solver.init(term, 0.0, 1.0, y0, args_at(k[0], pairs[0]))
+
+    @jax.checkpoint
+    def body(carry, x):
+        y, st = carry
+        kk, pair = x
+        t0 = kk.astype(pair.dtype)
+        y, _, _, st, res = solver.step(term, t0, t0 + 1, y, args_at(kk, pair), st, False)
+        return (y, st), None
+
+    (y1, _), _ = jax.lax.scan(body, (y0, state), (k, pairs))
+    return y1[0], y1[1], jnp.asarray(True)
 
 
 def run_columns(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
@@ -252,7 +297,7 @@ def run_columns(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
     nb = model.n_body
     y = _Y(RideState(q0, jnp.zeros_like(q0)), jnp.zeros((wk.n_states, nb, n), dtype))
     zg0b = jnp.zeros((model.n_corners, 2, n), dtype)  # shapes only
-    acc = Monitored.empty(jax.eval_shape(_make_monitor(cfg.contact_loss), 0.0, y, (model, wk, zg0b, 0.0)))
+    acc = Monitored.empty(jax.eval_shape(_make_monitor(cfg.contact_loss), 0.0, y, (model, wk, (zg0b, 0), 0.0)))
     stats = _Stats(acc, jnp.ones((n,), bool))
     step = jax.checkpoint(lambda carry, i: _chunk(carry, i * cfg.chunk, cfg.chunk, model, wk, road, cfg))
     carry, rec = jax.lax.scan(step, (y, rs, stats), jnp.arange(cfg.n_chunks))
@@ -421,6 +466,25 @@ def max_abs_eigenvalue(model: CornerModel) -> float:
     return out
 
 
+def check_dt(model: CornerModel, wk: WkFilter, dt: float) -> None:
+    """Raise InputError unless RK4 with step ``dt`` (s) is stable for the stiffest mode."""
+    lam = max(max_abs_eigenvalue(model), float(wk.max_abs_eigenvalue))
+    if dt > rk4_stable_dt(lam):
+        raise InputError(
+            f"dt = {dt:g} s is too large for the stiffest mode (|lambda| = {lam:.4g} rad/s, "
+            f"{lam / (2 * np.pi):.4g} Hz): RK4 needs dt <= {rk4_stable_dt(lam):.3g} s"
+        )
+
+
+def run_batches(fn, n: int, workers: int | None = None) -> list:
+    """``[fn(i) for i in range(n)]`` on a pool of threads (XLA:CPU runs one batch on one core)."""
+    n_workers = min(max(1, workers or os.cpu_count() or 1), n)
+    if n_workers == 1:
+        return [fn(i) for i in range(n)]
+    with ThreadPoolExecutor(n_workers) as pool:
+        return list(pool.map(fn, range(n)))
+
+
 def simulate(
     vehicle: FullCar | QuarterCar | Sequence[FullCar | QuarterCar],
     speed: Float[ArrayLike, "*p"],
@@ -510,12 +574,7 @@ def simulate(
         wkf = wk_filter(wk, jdt)
         probe = corner_model(jax.tree.map(lambda x: x[0], vehicle) if p else vehicle, jdt)
         batch_last = jax.tree.map(lambda x: jnp.moveaxis(jnp.asarray(x), 0, -1), vehicle) if p else vehicle
-        lam = max(max_abs_eigenvalue(corner_model(batch_last, jdt)), float(wkf.max_abs_eigenvalue))
-        if dt > rk4_stable_dt(lam):
-            raise InputError(
-                f"dt = {dt:g} s is too large for the stiffest mode (|lambda| = {lam:.4g} rad/s, "
-                f"{lam / (2 * np.pi):.4g} Hz): RK4 needs dt <= {rk4_stable_dt(lam):.3g} s"
-            )
+        check_dt(corner_model(batch_last, jdt), wkf, dt)
         n_sets = p or 1
         n_cols = n_sets * n_seeds
         speed_c = np.broadcast_to(speed, (n_sets,)).repeat(n_seeds)
@@ -572,12 +631,7 @@ def simulate(
             take = slice(0, min(width, n_cols - starts[i]))
             return jax.tree.map(lambda x: np.asarray(x)[..., take], out)
 
-        n_workers = min(max(1, workers or (os.cpu_count() or 1) // len(devices)), len(starts))
-        if n_workers > 1:
-            with ThreadPoolExecutor(n_workers) as pool:
-                done = list(pool.map(run, range(len(starts))))
-        else:
-            done = [run(i) for i in range(len(starts))]
+        done = run_batches(run, len(starts), workers or max(1, (os.cpu_count() or 1) // len(devices)))
         outs = [d[:2] for d in done]
         recs = [d[2] for d in done if d[2] is not None]
         metrics, failed, viol, tviol = _finish(outs, cfg, awz_limit)
