@@ -2,7 +2,17 @@
 energy-harvesting shock absorbers (EHSA)."""
 
 from .comfort import COMFORT_LIMIT_M_S2, WK_KINDS, WkFilter, comfort_rating, wk_filter, wk_response
+from .design import DesignResult, optimise_ehsa
 from .dampers import GeneratorDamper, LinearDamper, TableDamper, sunswift_damper
+from .gradients import (
+    CalibrationResult,
+    OneAtATimeResult,
+    SensitivityResult,
+    calibrate,
+    one_at_a_time,
+    parameter_names,
+    sensitivity,
+)
 from .road import ISO_CLASSES, N0, classify, gd_from_iri, iri_from_gd, iso_class_gd, iso_psd, profile
 from .simulate import SimResult, simulate
 from .solver import RK4

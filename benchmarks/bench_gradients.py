@@ -1,0 +1,124 @@
+#!/usr/bin/env python
+"""Cost of gradients through the Monte-Carlo simulator, relative to one forward run.
+
+    python benchmarks/bench_gradients.py [--quick] [--no-write]
+
+Sunswift VII, table dampers, 60 km/h, Gd = 64e-6 m^3, float32, one compiled batch of 64 road
+seeds (one XLA program on one core), ``duration`` s per realisation + 2 s warm-up. Measured in
+the same run, after compilation, best of a few calls:
+
+1. forward: the metrics of every seed (the Monte-Carlo run itself, ``run_columns``);
+2. gradient: ``jax.grad`` of one scalar (the seed-mean front damper power) w.r.t. all 19
+   parameters (17 vehicle leaves, speed, gd) -- reverse mode, checkpointed chunks;
+3. sensitivity reverse: all 7 outputs (power, xi front/rear, a_wz CoG/front/rear) per seed
+   w.r.t. all 19 parameters per seed (``mode="reverse"``: 7 vmapped backward passes);
+4. sensitivity forward: the same Jacobian with ``jacfwd``-style tangents (19 of them) through
+   ``diffrax.ForwardMode`` (``mode="forward"``).
+
+Memory: XLA's own accounting of each compiled program (temporary buffers) for 10 s and 100 s
+(1e5 steps) runs: the checkpointed reverse pass keeps one chunk of steps plus one carry per
+chunk, so it grows only by the per-chunk carries.
+Results are printed and written into ``benchmarks/RESULTS.md`` between ``<!-- bench_gradients -->``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import time
+from pathlib import Path
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import ehsa_jax as ej
+from ehsa_jax import gradients as S
+from _machine import machine_info, write_section  # noqa: E402  (benchmarks/_machine.py)
+
+MARK = "<!-- bench_gradients -->"
+RESULTS = Path(__file__).with_name("RESULTS.md")
+N_SEEDS = 64
+
+
+def problem(car, duration, forward_mode=False):
+    ids, cfg, wkf, jdt, env, contact = S._setup(
+        car, ej.kmh(60), 64e-6, seeds=N_SEEDS, seed=0, duration=duration, dt=1e-3, warmup=2.0, wk="iso2631",
+        cutoff=0.01, contact_loss=False, envelope=False, dtype="float32", chunk=1000, forward_mode=forward_mode)
+    veh = jax.tree.map(lambda x: jnp.asarray(x, jdt), car)
+    return S._Problem(vehicle=veh, speed=jnp.full((N_SEEDS,), ej.kmh(60), jdt), gd=jnp.full((N_SEEDS,), 64e-6, jdt),
+                      keys=ej.road.seed_keys(ids), contact=jnp.zeros((N_SEEDS,), jdt), cutoff=jnp.asarray(0.01, jdt),
+                      wk=wkf, cfg=cfg, env=env)
+
+
+def best_of(fn, args, reps):
+    jax.block_until_ready(fn(*args))
+    best = np.inf
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--no-write", action="store_true")
+    a = ap.parse_args()
+    duration, reps = (5.0, 1) if a.quick else (20.0, 3)
+    car = ej.sunswift_vii("table")
+    names = S.parameter_names(car)
+    outputs = S._outputs(car, S.DEFAULT_METRICS)
+    p_rev, p_fwd = problem(car, duration), problem(car, duration, forward_mode=True)
+    n_p = len(names)
+
+    forward = eqx.filter_jit(lambda pb: S._column_metrics(pb, names, jnp.zeros((n_p, N_SEEDS), jnp.float32)))
+
+    @eqx.filter_jit
+    def grad_scalar(pb):
+        def f(theta):
+            m, _ = S._column_metrics(pb, names, theta)
+            return jnp.mean(0.5 * (m["power_mean_W"][0] + m["power_mean_W"][1]))
+        return jax.grad(f)(jnp.zeros((n_p, N_SEEDS), jnp.float32))
+
+    rows = []
+    t_fwd = best_of(forward, (p_rev,), reps)
+    rows.append(("forward Monte-Carlo run (metrics of 64 seeds)", t_fwd))
+    rows.append(("gradient of one scalar w.r.t. 19 parameters (reverse)", best_of(grad_scalar, (p_rev,), reps)))
+    rows.append((f"sensitivity, {len(outputs)} outputs x {n_p} parameters per seed, reverse",
+                 best_of(S._jacobian, (p_rev, names, outputs, "reverse"), reps)))
+    rows.append((f"sensitivity, {len(outputs)} outputs x {n_p} parameters per seed, forward (ForwardMode)",
+                 best_of(S._jacobian, (p_fwd, names, outputs, "forward"), reps)))
+
+    mem = []
+    for dur in (10.0, 100.0):
+        for label, fn, pb, extra in (
+            ("forward", forward, problem(car, dur), ()),
+            ("grad (reverse)", grad_scalar, problem(car, dur), ()),
+            ("sensitivity reverse", S._jacobian, problem(car, dur), (names, outputs, "reverse")),
+            ("sensitivity forward", S._jacobian, problem(car, dur, True), (names, outputs, "forward")),
+        ):
+            ma = fn.lower(pb, *extra).compile().compiled.memory_analysis()
+            mem.append((label, int(dur / 1e-3), (ma.temp_size_in_bytes + ma.output_size_in_bytes) / 2**20))
+
+    steps = N_SEEDS * (duration + 2.0) / 1e-3
+    lines = [MARK, "## Gradients through the simulator (`bench_gradients.py`)", "",
+             f"{datetime.datetime.now():%Y-%m-%d %H:%M}, {N_SEEDS} seeds x {duration:g} s (+2 s warm-up) in one "
+             "compiled batch (one core), Sunswift VII table dampers, 60 km/h, Gd 64e-6 m^3, float32.", "",
+             "| computation | wall (s) | / forward run | us per seed-step |", "|---|---:|---:|---:|"]
+    for label, t in rows:
+        lines.append(f"| {label} | {t:.3f} | {t / t_fwd:.2f} | {1e6 * t / steps:.2f} |")
+    lines += ["", "XLA memory of the compiled programs (temporary + output buffers):", "",
+              "| program | steps | MiB |", "|---|---:|---:|"]
+    lines += [f"| {label} | {n:,} | {mb:.1f} |" for label, n, mb in mem]
+    lines += ["", "Machine: " + "; ".join(f"{k}: {v}" for k, v in machine_info().items()), MARK]
+    text = "\n".join(lines)
+    print(text)
+    if not a.no_write:
+        write_section(RESULTS, MARK, text)
+
+
+if __name__ == "__main__":
+    main()

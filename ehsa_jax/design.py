@@ -1,0 +1,269 @@
+"""EHSA design: choose the generator damper's external load resistance (and transmission ratio)
+that maximises the electrical power delivered, subject to ride comfort and road holding.
+
+    maximise   P_el = sum over the four dampers of eta Re / (Ri + Re) E[F_d v_d]      (W)
+    subject to a_wz <= awz_limit at the CoG (optionally above each axle)             (m/s^2)
+               xi_rms <= xi_rms_max at each axle                                     (-)
+               lo <= design variables <= hi
+
+The objective and constraints are seed means over a fixed set of road seeds (common random
+numbers: a smooth deterministic sample-average problem), differentiated by reverse-mode AD
+through the simulator. A log-barrier method keeps every iterate strictly feasible: for a
+decreasing barrier weight mu, ``optimistix.BFGS`` minimises
+
+    -ln P_el - mu sum_j ln(1 - g_j / limit_j)
+
+over box-bounded log design variables (a sigmoid maps R onto the box). It starts from the best
+feasible point of a resistance scan, which also gives the power-and-comfort-vs-resistance
+figure. Physics: the mean mechanical power hardly depends on the damping (the quarter-car
+law), so the delivered power grows with the load fraction eta Re / (Ri + Re); a larger Re
+lowers the damping coefficient ratio^2 Kt Ke / ((Ri + Re) eta) and the comfort / road-holding
+constraint ends the gain.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optimistix as optx
+
+from .comfort import COMFORT_LIMIT_M_S2
+from .dampers import GeneratorDamper
+from .road import DEFAULT_CUTOFF, classify, seed_keys
+from .gradients import _column_metrics, _leaf_names, _mean_sem, _Problem, _reduce, _setup
+from .validate import InputError, check_choice, check_int, check_positive, check_roughness
+from .vehicle import FullCar
+
+VARIABLES = ("external_resistance", "transmission_ratio")
+XI_RMS_MAX = 1.0 / 3.0
+"""Default bound on RMS xi: a Gaussian xi with this RMS reaches lift-off (xi = 1) 3 sigma out."""
+
+_SCAN = (("awz_m_s2", "CoG"), ("awz_m_s2", "front"), ("awz_m_s2", "rear"), ("xi_rms", "front"), ("xi_rms", "rear"))
+
+
+def _design_leaves(vehicle, variables, per_axle: bool):
+    """Vehicle leaf names driven by each design variable: [(label, (leaf, ...)), ...]."""
+    out = []
+    for v in variables:
+        if per_axle:
+            out += [(f"{v}_front", (f"damper_front.{v}",)), (f"{v}_rear", (f"damper_rear.{v}",))]
+        else:
+            out.append((v, (f"damper_front.{v}", f"damper_rear.{v}")))
+    return out
+
+
+@dataclasses.dataclass
+class DesignResult:
+    """Optimum of the EHSA design problem and the resistance scan around it.
+
+    ``optimum`` maps each design variable (ohm, rad/m) to its value; ``power_electrical_W``
+    (total of four dampers, mean +- sem over seeds) and ``constraints`` (value, sem, limit per
+    constraint) at the optimum; ``scan``: external resistance (ohm) -> total electrical power,
+    a_wz and xi_rms per point, at the optimum's other variables, mean over the same seeds;
+    ``start`` the best feasible scan point the optimiser started from.
+    """
+
+    optimum: dict
+    power_electrical_W: dict
+    power_mechanical_W: dict
+    constraints: dict
+    feasible: bool
+    scan: dict
+    start: dict
+    iterations: list
+    inputs: dict
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def _scan(vehicle, speed, gd, resistances, seeds, sim_kw):
+    """Total electrical / mechanical power and the constraint metrics vs external resistance."""
+    from .simulate import simulate
+
+    cars = [eqx.tree_at(lambda c: (c.damper_front.external_resistance, c.damper_rear.external_resistance), vehicle,
+                        (jnp.asarray(r, float), jnp.asarray(r, float))) for r in resistances]
+    res = simulate(cars, np.full(len(cars), speed), np.full(len(cars), gd), seeds=seeds, **sim_kw)
+    out = {"external_resistance_ohm": [float(r) for r in resistances],
+           "power_electrical_W": np.sum(res.mean("power_electrical_W"), axis=-1).tolist(),
+           "power_mechanical_W": np.sum(res.mean("power_mean_W"), axis=-1).tolist()}
+    cols = {k: np.moveaxis(v, -1, 0).reshape(v.shape[-1], -1) for k, v in res.metrics.items()}
+    y = np.asarray(_reduce(cols, _SCAN, True)).reshape(len(_SCAN), len(cars), -1)
+    ok = ~np.any(res.failed, axis=0)
+    for (m, p), row in zip(_SCAN, y):
+        out[f"{m}[{p}]"] = row[:, ok].mean(axis=1).tolist()
+    return out
+
+
+def optimise_ehsa(
+    vehicle: FullCar,
+    speed: float,
+    gd: float,
+    *,
+    variables: Sequence[str] = ("external_resistance",),
+    per_axle: bool = False,
+    resistance_range: tuple[float, float] = (0.05, 20.0),
+    ratio_range: tuple[float, float] = (2 * math.pi / 0.04, 2 * math.pi / 0.004),
+    awz_limit: float = COMFORT_LIMIT_M_S2,
+    awz_points: Sequence[str] = ("CoG",),
+    xi_rms_max: float = XI_RMS_MAX,
+    seeds: int = 16,
+    seed: int = 0,
+    duration: float = 30.0,
+    n_scan: int = 12,
+    barrier: Sequence[float] = (1e-2, 1e-3, 1e-4),
+    rtol: float = 1e-6,
+    max_steps: int = 60,
+    dtype: str = "float64",
+    **kw,
+) -> DesignResult:
+    """Maximise the electrical power of the generator dampers (``damper="ehsa"``) of a full car
+    at ``speed`` (m/s) on roughness ``gd`` (m^3) subject to a_wz <= ``awz_limit`` (m/s^2) at
+    ``awz_points`` (default the CoG, as in the cut-off study; "front"/"rear": above the axles)
+    and RMS xi <= ``xi_rms_max`` at both axles.
+
+    ``variables``: any of "external_resistance" (ohm, within ``resistance_range``) and
+    "transmission_ratio" (rad/m of damper travel, within ``ratio_range``; default leads 4-40
+    mm of a ball screw); ``per_axle`` designs front and rear separately. ``seeds`` road seeds x
+    ``duration`` s are shared by every evaluation; ``n_scan`` resistances are scanned first.
+    Other keywords (dt, warmup, wk, cutoff, chunk) go to the simulator.
+    """
+    if not isinstance(vehicle, FullCar) or not all(isinstance(d, GeneratorDamper) for d in (vehicle.damper_front, vehicle.damper_rear)):
+        raise InputError("vehicle must be a FullCar with generator dampers (damper 'ehsa')")
+    if not variables:
+        raise InputError(f"variables must name at least one of {', '.join(VARIABLES)}")
+    for v in variables:
+        check_choice("variables", v, VARIABLES)
+    for name, (lo, hi) in (("resistance_range", resistance_range), ("ratio_range", ratio_range)):
+        if not (0 < lo < hi and np.isfinite(hi)):
+            raise InputError(f"{name} must be (lo, hi) with 0 < lo < hi; got {(lo, hi)}")
+    check_positive("awz_limit", awz_limit, "m/s^2")
+    for p in awz_points:
+        check_choice("awz_points", p, ("CoG", "front", "rear"))
+    constraints = tuple(("awz_m_s2", p) for p in awz_points) + (("xi_rms", "front"), ("xi_rms", "rear"))
+    check_positive("xi_rms_max", xi_rms_max)
+    check_roughness(gd)
+    check_positive("speed", speed, "m/s")
+    n_scan = check_int("n_scan", n_scan, lo=2)
+    sim_kw = dict(duration=duration, dtype=dtype, **kw)
+
+    # 1. resistance scan (nominal transmission ratio): the figure and a feasible start
+    rs = np.geomspace(*resistance_range, n_scan)
+    scan = _scan(vehicle, speed, gd, rs, seeds, dict(sim_kw, seed=seed))
+    limits = np.array([awz_limit] * len(awz_points) + [xi_rms_max] * 2)
+    g = np.array([scan[f"{m}[{p}]"] for m, p in constraints]).T  # (n_scan, n_constraints)
+    feasible = np.all(g < limits, axis=1)
+    if not feasible.any():
+        worst = constraints[int(np.argmax(np.min(g / limits, axis=0)))]
+        raise InputError(f"no external resistance in {resistance_range} ohm meets the constraints "
+                         f"(a_wz <= {awz_limit} m/s^2, xi_rms <= {xi_rms_max:.3g}); tightest: {worst[0]}[{worst[1]}]")
+    i0 = int(np.argmax(np.where(feasible, scan["power_electrical_W"], -np.inf)))
+    start = {"external_resistance_ohm": float(rs[i0]), "power_electrical_W": scan["power_electrical_W"][i0]}
+
+    # 2. log-barrier BFGS on the sample-average problem, every seed in one compiled batch
+    design = _design_leaves(vehicle, variables, per_axle)
+    names = tuple(leaf for _, leaves in design for leaf in leaves)
+    tie = np.zeros((len(names), len(design)))
+    r = 0
+    for j, (_, leaves) in enumerate(design):
+        tie[r : r + len(leaves), j] = 1.0
+        r += len(leaves)
+    nominal = dict(zip(_leaf_names(vehicle), jax.tree.leaves(vehicle)))
+    base = np.array([float(nominal[n]) for n in names])
+    lo = np.array([(resistance_range if "resistance" in n else ratio_range)[0] for n in names])
+    hi = np.array([(resistance_range if "resistance" in n else ratio_range)[1] for n in names])
+    lo_d, hi_d = np.log(lo / base) @ tie / tie.sum(0), np.log(hi / base) @ tie / tie.sum(0)
+    start_d = np.array([math.log(rs[i0] / base[np.flatnonzero(tie[:, j])[0]]) if "resistance" in lab else 0.0
+                        for j, (lab, _) in enumerate(design)])
+    start_d = np.clip(start_d, lo_d + 1e-3 * (hi_d - lo_d), hi_d - 1e-3 * (hi_d - lo_d))
+
+    outs = (("power_electrical_W", "front"), ("power_electrical_W", "rear"),
+            ("power_mean_W", "front"), ("power_mean_W", "rear")) + constraints
+    ids, cfg, wkf, jdt, env, contact = _setup(
+        vehicle, speed, gd, seeds=seeds, seed=seed, duration=duration, dt=kw.get("dt", 1e-3),
+        warmup=kw.get("warmup", 2.0), wk=kw.get("wk", "iso2631"), cutoff=kw.get("cutoff", DEFAULT_CUTOFF),
+        contact_loss=False, envelope=False, dtype=dtype, chunk=kw.get("chunk", 1000), forward_mode=False)
+    n = ids.size
+    with jax.enable_x64(dtype == "float64"):
+        problem = _Problem(vehicle=jax.tree.map(lambda x: jnp.asarray(x, jdt), vehicle), speed=jnp.full((n,), speed, jdt),
+                           gd=jnp.full((n,), gd, jdt), keys=seed_keys(ids), contact=jnp.zeros((n,), jdt),
+                           cutoff=jnp.asarray(kw.get("cutoff", DEFAULT_CUTOFF), jdt), wk=wkf, cfg=cfg, env=env)
+        tie_j, lo_j, hi_j, lim_j = (jnp.asarray(x, jdt) for x in (tie, lo_d, hi_d, limits))
+
+        def to_d(w):
+            return lo_j + (hi_j - lo_j) * jax.nn.sigmoid(w)
+
+        def means(w, problem):
+            theta = jnp.broadcast_to((tie_j @ to_d(w))[:, None], (len(names), n))
+            m, _ = _column_metrics(problem, names, theta)
+            return jnp.mean(_reduce(m, outs, True), axis=-1)
+
+        def objective(w, args):
+            problem, mu = args
+            y = means(w, problem)
+            p_el = 2.0 * (y[0] + y[1])  # two dampers per axle
+            slack = 1.0 - y[4:] / lim_j
+            return -jnp.log(p_el) - mu * jnp.sum(jnp.log(jnp.where(slack > 0, slack, jnp.nan)))
+
+        solver = optx.BFGS(rtol=rtol, atol=rtol)
+
+        @eqx.filter_jit
+        def solve(w0, problem, mu):
+            sol = optx.minimise(objective, solver, w0, args=(problem, mu), max_steps=max_steps, throw=False)
+            return sol.value, sol.stats["num_steps"], sol.result == optx.RESULTS.successful
+
+        w = jnp.asarray(np.log((start_d - lo_d) / (hi_d - start_d)), jdt)  # inverse sigmoid
+        history = []
+        for mu in barrier:
+            w_new, steps, ok = solve(w, problem, jnp.asarray(mu, jdt))
+            y = np.asarray(means(w_new, problem))
+            if np.all(np.isfinite(y)) and np.all(y[4:] < limits):
+                w = w_new
+            history.append({"barrier": float(mu), "steps": int(steps), "converged": bool(ok),
+                            "design": dict(zip([lab for lab, _ in design], (base[np.argmax(tie, 0)] * np.exp(np.asarray(to_d(w)))).tolist()))})
+        d_opt = np.asarray(to_d(w))
+    theta = tie @ d_opt
+    values = base * np.exp(theta)
+    optimum = {}
+    for (lab, leaves), j in zip(design, range(len(design))):
+        optimum[lab + ("_ohm" if "resistance" in lab else "_rad_m")] = float(values[np.flatnonzero(tie[:, j])[0]])
+
+    # 3. the optimum's metrics with standard errors (same seeds) and the scan at its ratio
+    flat, treedef = jax.tree.flatten(vehicle)
+    leaf_names = _leaf_names(vehicle)
+    for name, val in zip(names, values):
+        flat[leaf_names.index(name)] = jnp.asarray(val, float)
+    optimum_car = jax.tree.unflatten(treedef, flat)
+    from .simulate import simulate
+
+    res = simulate(optimum_car, speed, gd, seeds=ids, **sim_kw)
+    cols = {k: np.moveaxis(v, -1, 0) for k, v in res.metrics.items()}  # (points, N)
+    y = np.asarray(_reduce(cols, outs, True))
+    total = lambda a, b: _mean_sem(2.0 * (y[a] + y[b]), res.failed)  # noqa: E731  (two dampers per axle)
+    mu_y, se_y = _mean_sem(y, res.failed)
+    cons = {f"{m}[{p}]": {"value": float(mu_y[4 + i]), "sem": float(se_y[4 + i]), "limit": float(limits[i])}
+            for i, (m, p) in enumerate(constraints)}
+    if "transmission_ratio" in variables:  # the figure at the optimum's transmission ratio
+        scan = _scan(optimum_car, speed, gd, rs, seeds, dict(sim_kw, seed=seed))
+    inputs = dict(speed_m_s=float(speed), gd_m3=float(gd), iso_class=classify(float(gd)), seeds=int(n), seed=int(seed),
+                  duration_s=float(duration), variables=list(variables), per_axle=bool(per_axle),
+                  resistance_range_ohm=list(resistance_range), ratio_range_rad_m=list(ratio_range),
+                  awz_limit_m_s2=float(awz_limit), awz_points=list(awz_points), xi_rms_max=float(xi_rms_max), dtype=dtype)
+    return DesignResult(
+        optimum=optimum,
+        power_electrical_W=dict(zip(("mean", "sem"), map(float, total(0, 1)))),
+        power_mechanical_W=dict(zip(("mean", "sem"), map(float, total(2, 3)))),
+        constraints=cons,
+        feasible=bool(all(c["value"] <= c["limit"] for c in cons.values())),
+        scan=scan,
+        start=start,
+        iterations=history,
+        inputs=inputs,
+    )
+
