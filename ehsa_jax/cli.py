@@ -762,13 +762,12 @@ def cmd_analyse(args) -> int:
         if not front or "speed_mean_m_s" not in s:
             raise CliError("--calibrate needs front stroke (stroke_FL/stroke_FR) and speed columns")
         target = sum(s["corners"][c]["damper_velocity_rms_m_s"] for c in front) / len(front)
-        idx = tuple(("FL", "FR").index(c) for c in front)
-        cal = measured.calibrate_roughness(car, s["speed_mean_m_s"], target, corners=idx, seeds=args.seeds)
-        res = cal.pop("result")
-        cal["simulated_metrics"] = res.summary()
-        s["calibration"] = cal
-        print(f"calibrated roughness Gd = {cal['gd_m3']:.3g} +- {cal['gd_sem_m3']:.2g} m^3 (ISO class {cal['iso_class']}); "
-              f"simulated front mean power there {res.mean('power_mean_W')[list(idx)].mean():.4g} W")
+        from .gradients import calibrate
+
+        cal = calibrate(car, s["speed_mean_m_s"], target, metric="damper_velocity_rms_m_s", point="front", seeds=args.seeds)
+        s["calibration"] = cal.to_json()
+        print(f"calibrated roughness Gd = {cal.gd_m3:.3g} +- {cal.gd_sem_m3:.2g} m^3 (ISO class {cal.iso_class}); "
+              f"simulated front mean power there {cal.predicted['power_mean_W[front]']['mean']:.4g} W")
     if json_path is not None:
         _atomic_write(json_path, lambda fh: json.dump(_json_safe(s), fh, indent=2))
         print(f"wrote {json_path}")

@@ -627,7 +627,7 @@ def calibrate(
     check_roughness(gd0)
     max_iter = check_int("max_iter", max_iter)
     outputs = (metric, point)
-    others = tuple(o for o in _outputs(vehicle, DEFAULT_METRICS) if o != outputs)
+    others = tuple(o for o in _outputs(vehicle, DEFAULT_METRICS + ("power_rms_W",)) if o != outputs)
     outs = (outputs,) + others
     log_gd, history = math.log(gd0), []
     for it in range(1, max_iter + 1):

@@ -273,10 +273,11 @@ plot_log(a, "log.png")
 from IPython.display import Image; Image("log.png")"""),
         ("md", "Calibrate the roughness to the measured RMS front damper velocity (the report found 6.4e-6 m^3 for its 0.0301 m/s)."),
         ("code", """target = np.mean([s["corners"][c]["damper_velocity_rms_m_s"] for c in ("FL", "FR")])
-cal = M.calibrate_roughness(car, s["speed_mean_m_s"], target, seeds=8 if QUICK else 64, duration=10.0 if QUICK else 100.0)
-print(f"Gd = {cal['gd_m3']:.3g} ± {cal['gd_sem_m3']:.2g} m^3 (class {cal['iso_class']}) in {cal['iterations']} simulations")
-r = cal["result"]
-print("simulated front mean power", r.mean("power_mean_W")[:2].mean(), "W; RMS power", r.mean("power_rms_W")[:2].mean(), "W")
+cal = ej.calibrate(car, s["speed_mean_m_s"], target, metric="damper_velocity_rms_m_s", point="front",
+                   seeds=8 if QUICK else 64, duration=10.0 if QUICK else 100.0)
+print(f"Gd = {cal.gd_m3:.3g} ± {cal.gd_sem_m3:.2g} m^3 (class {cal.iso_class}) in {cal.iterations} Newton steps")
+p = cal.predicted
+print("simulated front mean power", round(p["power_mean_W[front]"]["mean"], 3), "W; RMS power", round(p["power_rms_W[front]"]["mean"], 3), "W")
 print("the report's own numbers: 0.0301 m/s, Gd 6.4e-6 m^3, '8.3 W' (an RMS of the power)")"""),
     ],
 }
