@@ -8,6 +8,8 @@ seeds (one XLA program on one core), ``duration`` s per realisation + 2 s warm-u
 the same run, after compilation, best of a few calls:
 
 1. forward: the metrics of every seed (the Monte-Carlo run itself, ``run_columns``);
+   (``diffeqsolve``, as ``simulate`` runs it), and the same run with the solver stepped in a
+   ``lax.scan`` (``Settings.scan``, the primal of every gradient);
 2. gradient: ``jax.grad`` of one scalar (the seed-mean front damper power) w.r.t. all 19
    parameters (17 vehicle leaves, speed, gd) -- reverse mode, checkpointed chunks;
 3. sensitivity reverse: all 7 outputs (power, xi front/rear, a_wz CoG/front/rear) per seed
@@ -42,10 +44,11 @@ RESULTS = Path(__file__).with_name("RESULTS.md")
 N_SEEDS = 64
 
 
-def problem(car, duration, forward_mode=False):
+def problem(car, duration, forward_mode=False, scan=True):
     ids, cfg, wkf, jdt, env, contact = S._setup(
         car, ej.kmh(60), 64e-6, seeds=N_SEEDS, seed=0, duration=duration, dt=1e-3, warmup=2.0, wk="iso2631",
-        cutoff=0.01, contact_loss=False, envelope=False, dtype="float32", chunk=1000, forward_mode=forward_mode)
+        cutoff=0.01, contact_loss=False, envelope=False, dtype="float32", chunk=1000, forward_mode=forward_mode,
+        scan=scan)
     veh = jax.tree.map(lambda x: jnp.asarray(x, jdt), car)
     return S._Problem(vehicle=veh, speed=jnp.full((N_SEEDS,), ej.kmh(60), jdt), gd=jnp.full((N_SEEDS,), 64e-6, jdt),
                       keys=ej.road.seed_keys(ids), contact=jnp.zeros((N_SEEDS,), jdt), cutoff=jnp.asarray(0.01, jdt),
@@ -67,10 +70,11 @@ def main():
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--no-write", action="store_true")
     a = ap.parse_args()
-    duration, reps = (5.0, 1) if a.quick else (20.0, 3)
+    duration, reps = (5.0, 1) if a.quick else (20.0, 2)
     car = ej.sunswift_vii("table")
     names = S.parameter_names(car)
     outputs = S._outputs(car, S.DEFAULT_METRICS)
+    p_mc = problem(car, duration, scan=False)  # what simulate runs: diffeqsolve's loop
     p_rev, p_fwd = problem(car, duration), problem(car, duration, forward_mode=True)
     n_p = len(names)
 
@@ -84,8 +88,9 @@ def main():
         return jax.grad(f)(jnp.zeros((n_p, N_SEEDS), jnp.float32))
 
     rows = []
-    t_fwd = best_of(forward, (p_rev,), reps)
-    rows.append(("forward Monte-Carlo run (metrics of 64 seeds)", t_fwd))
+    t_fwd = best_of(forward, (p_mc,), reps)
+    rows.append(("forward Monte-Carlo run (metrics of 64 seeds, diffeqsolve as in simulate)", t_fwd))
+    rows.append(("forward run, solver steps in lax.scan (the gradient's primal)", best_of(forward, (p_rev,), reps)))
     rows.append(("gradient of one scalar w.r.t. 19 parameters (reverse)", best_of(grad_scalar, (p_rev,), reps)))
     rows.append((f"sensitivity, {len(outputs)} outputs x {n_p} parameters per seed, reverse",
                  best_of(S._jacobian, (p_rev, names, outputs, "reverse"), reps)))
@@ -95,7 +100,7 @@ def main():
     mem = []
     for dur in (10.0, 100.0):
         for label, fn, pb, extra in (
-            ("forward", forward, problem(car, dur), ()),
+            ("forward (diffeqsolve)", forward, problem(car, dur, scan=False), ()),
             ("grad (reverse)", grad_scalar, problem(car, dur), ()),
             ("sensitivity reverse", S._jacobian, problem(car, dur), (names, outputs, "reverse")),
             ("sensitivity forward", S._jacobian, problem(car, dur, True), (names, outputs, "forward")),

@@ -17,6 +17,8 @@ depends only on jax, equinox, numpy and jaxtyping.
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 
 import equinox as eqx
@@ -228,6 +230,12 @@ class WkFilter(eqx.Module):
             return jnp.tensordot(self.C, x, axes=1)
         cols = [j for j in range(self.n_states) if self.output_mask[j]]
         return sum((self.C[j] * x[j] for j in cols[1:]), self.C[cols[0]] * x[cols[0]])
+
+    def dense(self) -> "WkFilter":
+        """The same filter evaluated with dense matrix products: as fast forward on the CPU,
+        and about 3x faster to differentiate (the unrolled sparse rows transpose into many
+        small padded arrays)."""
+        return dataclasses.replace(self, pattern=(), output_mask=())
 
     def response(self, f_hz: Float[ArrayLike, "*f"]) -> Complex[Array, "*f"]:
         """C (j 2 pi f I - A)^-1 B at f_hz (Hz, any shape); dimensionless, complex."""

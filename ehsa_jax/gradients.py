@@ -131,6 +131,7 @@ def _scaled(problem: _Problem, names: tuple[str, ...], theta):
             j = leaf_names.index(name)
             x = flat[j]
             flat[j] = x[..., None] * f if jnp.ndim(x) else x * f
+    flat = [x * jnp.ones_like(problem.speed) if jnp.ndim(x) == 0 else x for x in flat]  # every scalar leaf per column
     return jax.tree.unflatten(treedef, flat), speed, gd
 
 
@@ -160,7 +161,9 @@ def _jacobian(problem: _Problem, names: tuple[str, ...], outputs: tuple, mode: s
     if mode == "reverse":  # one backward pass per output, every column at once
         y, vjp, finite = jax.vjp(f, jnp.zeros((n_p, n), dtype), has_aux=True)
         cot = jnp.broadcast_to(jnp.eye(n_o, dtype=dtype)[:, :, None], (n_o, n_o, n))
-        (jac,) = jax.vmap(vjp)(cot)  # (O, P, n)
+        # one after the other: vmapping the backward pass over the outputs puts a leading batch
+        # axis on every array of the recomputed forward pass, which is several times slower
+        jac = jax.lax.map(lambda c: vjp(c)[0], cot)  # (O, P, n)
         return y, jac, finite
 
     def g(t):  # one shared offset per parameter: the columns are independent
@@ -203,6 +206,7 @@ def _setup(vehicle, speed, gd, *, seeds, seed, duration, dt, warmup, wk, cutoff,
     with jax.enable_x64(dtype == "float64"):
         wkf = wk_filter(wk, jdt)
         check_dt(corner_model(vehicle, jdt), wkf, dt)
+        wkf = wkf.dense()  # cheaper to differentiate
     wheelbase = float(np.asarray(vehicle.wheelbase))
     contact = float(np.asarray(vehicle.contact_length)) if envelope else 0.0
     env = envelope_steps(np.asarray([contact]), float(speed), dt) if envelope else 0

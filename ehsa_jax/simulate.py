@@ -283,7 +283,11 @@ def run_columns(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
     Returns ``(metrics, stats, record)``: ``metrics[name]`` of shape (points, n) (see the
     module docstring; a_wz points CoG then corners), the raw statistics (extrema, first
     violation steps, ``finite`` flags) and the time histories when ``cfg.record``.
-    Gradients flow through diffrax (checkpointed per chunk, memory bounded by one chunk).
+    Gradients flow through the diffrax solver (checkpointed per chunk, memory bounded by one
+    chunk): with ``cfg.scan`` (what ``ehsa_jax.gradients`` uses) the solver's steps run in a
+    checkpointed ``lax.scan``, about 5x cheaper in reverse mode than differentiating
+    ``diffeqsolve``'s loop (see ``benchmarks/bench_gradients.py``); ``cfg.forward_mode``
+    selects ``diffrax.ForwardMode`` for ``jax.jvp`` through ``diffeqsolve``.
     """
     dtype = model.tyre_rate.dtype
     n = road.keys.shape[-1]
