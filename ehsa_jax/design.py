@@ -176,9 +176,10 @@ def optimise_ehsa(
         r += len(leaves)
     nominal = dict(zip(_leaf_names(vehicle), jax.tree.leaves(vehicle)))
     base = np.array([float(nominal[n]) for n in names])
+    offset = np.log((tie @ base[np.argmax(tie, 0)]) / base)  # tied leaves all start at the first one's value
     lo = np.array([(resistance_range if "resistance" in n else ratio_range)[0] for n in names])
     hi = np.array([(resistance_range if "resistance" in n else ratio_range)[1] for n in names])
-    lo_d, hi_d = np.log(lo / base) @ tie / tie.sum(0), np.log(hi / base) @ tie / tie.sum(0)
+    lo_d, hi_d = ((np.log(b / base) - offset) @ tie / tie.sum(0) for b in (lo, hi))
     start_d = np.array([math.log(rs[i0] / base[np.flatnonzero(tie[:, j])[0]]) if "resistance" in lab else 0.0
                         for j, (lab, _) in enumerate(design)])
     start_d = np.clip(start_d, lo_d + 1e-3 * (hi_d - lo_d), hi_d - 1e-3 * (hi_d - lo_d))
@@ -194,13 +195,13 @@ def optimise_ehsa(
         problem = _Problem(vehicle=jax.tree.map(lambda x: jnp.asarray(x, jdt), vehicle), speed=jnp.full((n,), speed, jdt),
                            gd=jnp.full((n,), gd, jdt), keys=seed_keys(ids), contact=jnp.zeros((n,), jdt),
                            cutoff=jnp.asarray(kw.get("cutoff", DEFAULT_CUTOFF), jdt), wk=wkf, cfg=cfg, env=env)
-        tie_j, lo_j, hi_j, lim_j = (jnp.asarray(x, jdt) for x in (tie, lo_d, hi_d, limits))
+        tie_j, off_j, lo_j, hi_j, lim_j = (jnp.asarray(x, jdt) for x in (tie, offset, lo_d, hi_d, limits))
 
         def to_d(w):
             return lo_j + (hi_j - lo_j) * jax.nn.sigmoid(w)
 
         def means(w, problem):
-            theta = jnp.broadcast_to((tie_j @ to_d(w))[:, None], (len(names), n))
+            theta = jnp.broadcast_to((tie_j @ to_d(w) + off_j)[:, None], (len(names), n))
             m, _ = _column_metrics(problem, names, theta)
             return jnp.mean(_reduce(m, outs, True), axis=-1)
 
@@ -228,7 +229,7 @@ def optimise_ehsa(
             history.append({"barrier": float(mu), "steps": int(steps), "converged": bool(ok),
                             "design": dict(zip([lab for lab, _ in design], (base[np.argmax(tie, 0)] * np.exp(np.asarray(to_d(w)))).tolist()))})
         d_opt = np.asarray(to_d(w))
-    theta = tie @ d_opt
+    theta = tie @ d_opt + offset
     values = base * np.exp(theta)
     optimum = {}
     for (lab, leaves), j in zip(design, range(len(design))):

@@ -393,9 +393,9 @@ def sensitivity(
     **Arguments** (SI): ``vehicle``; ``speed`` (m/s); ``gd`` (Gd(n0), m^3); ``parameters``:
     names from ``parameter_names(vehicle)`` (default all, including ``speed`` and ``gd``);
     ``metrics``: per-corner metric names or ``awz_m_s2`` (see ``ehsa_jax.simulate``);
-    ``mode``: "reverse" (one backward pass per output; the default, faster for the usual
-    ~7 outputs x ~24 parameters, see benchmarks/RESULTS.md) or "forward" (one tangent per
-    parameter, ``diffrax.ForwardMode``); ``seeds``, ``seed``, ``duration`` (s) and the other
+    ``mode``: "forward" (one tangent per parameter), "reverse" (one backward pass per
+    output) or "auto" (default: the cheaper of the two for the requested parameters and
+    outputs, from the costs measured in benchmarks/bench_gradients.py); ``seeds``, ``seed``, ``duration`` (s) and the other
     keywords of ``ehsa_jax.simulate`` (dt, warmup, wk, cutoff, contact_loss, envelope, dtype,
     batch_size, chunk, workers).
 
