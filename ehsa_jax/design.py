@@ -101,6 +101,25 @@ def _scan(vehicle, speed, gd, resistances, seeds, sim_kw):
     return out
 
 
+def _check_box_dt(vehicle, variables, resistance_range, ratio_range, dt, wk):
+    """The stiffest design in the box (least resistance, largest ratio) must be RK4-stable."""
+    from .comfort import wk_filter
+    from .simulate import check_dt
+    from .vehicle import corner_model
+
+    r = jnp.asarray(resistance_range[0], float)
+    stiff = eqx.tree_at(lambda c: (c.damper_front.external_resistance, c.damper_rear.external_resistance), vehicle, (r, r))
+    if "transmission_ratio" in variables:
+        g = jnp.asarray(ratio_range[1], float)
+        stiff = eqx.tree_at(lambda c: (c.damper_front.transmission_ratio, c.damper_rear.transmission_ratio), stiff, (g, g))
+    try:
+        check_dt(corner_model(stiff), wk_filter(wk), dt)
+    except InputError as e:
+        raise InputError(f"the stiffest design in the box (Re = {resistance_range[0]:g} ohm"
+                         + (f", ratio = {ratio_range[1]:.4g} rad/m" if "transmission_ratio" in variables else "")
+                         + f"): {e}; narrow resistance_range / ratio_range or reduce dt") from None
+
+
 def optimise_ehsa(
     vehicle: FullCar,
     speed: float,
@@ -109,7 +128,7 @@ def optimise_ehsa(
     variables: Sequence[str] = ("external_resistance",),
     per_axle: bool = False,
     resistance_range: tuple[float, float] = (0.05, 20.0),
-    ratio_range: tuple[float, float] = (2 * math.pi / 0.04, 2 * math.pi / 0.004),
+    ratio_range: tuple[float, float] = (2 * math.pi / 0.04, 2 * math.pi / 0.01),
     awz_limit: float = COMFORT_LIMIT_M_S2,
     awz_points: Sequence[str] = ("CoG",),
     xi_rms_max: float = XI_RMS_MAX,
@@ -129,8 +148,9 @@ def optimise_ehsa(
     and RMS xi <= ``xi_rms_max`` at both axles.
 
     ``variables``: any of "external_resistance" (ohm, within ``resistance_range``) and
-    "transmission_ratio" (rad/m of damper travel, within ``ratio_range``; default leads 4-40
-    mm of a ball screw); ``per_axle`` designs front and rear separately. ``seeds`` road seeds x
+    "transmission_ratio" (rad/m of damper travel, within ``ratio_range``; default ball-screw
+    leads of 10-40 mm: a finer lead with the least resistance would need dt < 1 ms; the stiffest
+    corner of the box is checked against dt up front); ``per_axle`` designs front and rear separately. ``seeds`` road seeds x
     ``duration`` s are shared by every evaluation; ``n_scan`` resistances are scanned first.
     Other keywords (dt, warmup, wk, cutoff, chunk) go to the simulator.
     """
@@ -151,6 +171,7 @@ def optimise_ehsa(
     check_roughness(gd)
     check_positive("speed", speed, "m/s")
     n_scan = check_int("n_scan", n_scan, lo=2)
+    _check_box_dt(vehicle, variables, resistance_range, ratio_range, kw.get("dt", 1e-3), kw.get("wk", "iso2631"))
     sim_kw = dict(duration=duration, dtype=dtype, **kw)
 
     # 1. resistance scan (nominal transmission ratio): the figure and a feasible start
