@@ -250,6 +250,274 @@ and our power there about a third of its. The reasons:
   nothing."""),
         ("code", """print(f"notebook run time {time.perf_counter() - T_START:.0f} s ({'quick' if QUICK else 'full'} mode)")"""),
     ],
+    "03_gradients_vs_sweeps.ipynb": [
+        ("md", """# 03 Sensitivities by jax.grad against the report's one-at-a-time sweeps (section 7.2, Figs. 23-27)
+
+**Purpose.** The report's section 7.2 studied the sensitivity of the harvestable power, the
+road-holding index xi and the weighted body acceleration a_wz by changing one parameter at a time
+(Figs. 23-27, one road seed each). Here (1) one reverse-mode AD pass through the Monte-Carlo
+simulator (`ej.sensitivity`) gives the elasticities E = d ln(metric) / d ln(parameter) of every
+metric with respect to every parameter at once, with standard errors over road seeds; (2) the
+report's five sweeps (`REPORT_SWEEPS`, `ej.one_at_a_time`) are redone on common road seeds with the
+AD tangent lines 1 + E (f - 1) drawn on them; (3) the ratios the report quotes (`REPORT_QUOTES`)
+are set beside ours and the differences discussed; (4) for the linear-damper car the Monte-Carlo AD
+elasticities are checked against the exact frequency-domain gradients (`jax.grad` of
+`ej.spectral_metrics`); (5) the cost of a sensitivity call against a plain simulation.
+Sunswift VII, Table 6 dampers, 60 km/h, ISO 8608 class B (Gd(n0) = 64e-6 m^3). Units are SI;
+elasticities and ratios are dimensionless."""),
+        ("code", SETUP + """
+import time
+import jax
+import jax.numpy as jnp
+from IPython.display import Markdown, display
+from ehsa_jax.gradients import REPORT_QUOTES, REPORT_SWEEPS
+if QUICK:  # the test suite's small runs: compile fast (XLA optimisations off), the runs are short anyway
+    jax.config.update("jax_disable_most_optimizations", True)
+T_START = time.perf_counter()
+N_SEEDS = 4 if QUICK else 16            # road seeds, shared by every run (common random numbers)
+DURATION = 2.0 if QUICK else 10.0       # measured s per run (after 2 s of warm-up)
+METRICS = ("power_mean_W", "power_rms_W", "xi_rms", "awz_m_s2")
+speed, gd = ej.kmh(60), ej.iso_class_gd("B")   # 60 km/h; Gd(n0) = 64e-6 m^3
+car = ej.sunswift_vii("table")
+lin = ej.sunswift_vii("linear")
+run_kw = dict(metrics=METRICS, seeds=N_SEEDS, duration=DURATION)"""),
+        ("md", """## 1 Every elasticity from one AD pass
+
+`ej.sensitivity` differentiates each road seed's metrics with respect to the log of every parameter
+(the vehicle's physical leaves, the whole force scale of each damper table, and the road's speed and
+roughness): E = mean_s(dm_s / d ln p) / mean_s(m_s), with a delta-method standard error over seeds.
+Reverse mode costs one backward pass per output (here 9: mean and RMS power, xi at each axle,
+a_wz at the CoG and above each axle), whatever the number of parameters (19)."""),
+        ("code", """sens = ej.sensitivity(car, speed, gd, **run_kw)
+print(f"{N_SEEDS} seeds x {DURATION:.0f} s, {sens.mode} mode, {sens.seconds:.1f} s including compilation, "
+      f"{int(sens.failed.sum())} failed seeds")
+print(sens.table())"""),
+        ("code", """E, S = sens.elasticity, sens.elasticity_sem
+names = list(sens.parameters)
+panels = [("power_mean_W", ("front", "rear"), "mean damper power"), ("xi_rms", ("front", "rear"), "RMS road-holding index xi"),
+          ("awz_m_s2", ("CoG", "front", "rear"), "a_wz (ISO 2631 weighted RMS)")]
+y = np.arange(len(names))
+fig, ax = plt.subplots(1, 3, figsize=(15, 7), sharey=True)
+for a, (metric, points, title) in zip(ax, panels):
+    h = 0.8 / len(points)
+    for k, pt in enumerate(points):
+        o = sens.index(metric, pt)
+        a.barh(y + (k - (len(points) - 1) / 2) * h, E[o], h, xerr=2 * S[o], label=pt, capsize=1.5)
+    a.axvline(0, color="k", lw=0.6); a.set_title(title); a.grid(True, axis="x", alpha=0.3)
+    a.set_xlabel("elasticity d ln(metric) / d ln(parameter) (-)"); a.legend(fontsize=8)
+ax[0].set_yticks(y, names); ax[0].invert_yaxis()
+fig.suptitle(f"Table 6 dampers, {speed * 3.6:.0f} km/h, Gd = {gd:.3g} m$^3$, {N_SEEDS} seeds x {DURATION:.0f} s (error bars ± 2 sem)")
+plt.tight_layout(); plt.show()
+for pt in ("front", "rear"):
+    e, se = sens.of("power_mean_W", pt, f"tyre_rate_{pt}")
+    print(f"d ln P[{pt}] / d ln k_t,{pt} = {e:.3f} ± {se:.3f} (quarter-car law: 1); "
+          f"d ln P[{pt}] / d ln Gd = {sens.of('power_mean_W', pt, 'gd')[0]:.3f} (law: 1)")"""),
+        ("md", """## 2 The report's sweeps with the AD tangents
+
+`ej.one_at_a_time` scales one parameter by each factor of the report's sweep, every factor and seed
+in one vectorised simulation on the same road seeds, and returns the ratio of each seed-averaged
+metric to its value at factor 1 with a paired standard error. The dashed lines are the tangents
+1 + E (f - 1) from the elasticities of section 1 (the same seeds and run length; Fig. 27, a sweep
+of the linear front damper, uses the linear-damper car, whose sensitivity is computed here too).
+Power is the mean of F v (solid) and the RMS of the instantaneous power F v (dotted, no tangent);
+a_wz is taken above each axle, as in the report's figures. Quick mode sweeps three factors."""),
+        ("code", """sens_lin = ej.sensitivity(lin, speed, gd, **run_kw)
+print(f"linear-damper car: {sens_lin.seconds:.1f} s including compilation")
+QUICK_FACTORS = {"fig23": (0.6, 1.0, 1.4), "fig24": (0.4, 1.0, 1.6), "fig25": (0.67, 1.0, 1.4),
+                 "fig26": (0.7, 1.0, 2.0), "fig27": (0.6, 1.0, 1.4)}
+sweeps, slopes = {}, {}
+t0 = time.perf_counter()
+for fig, sw in REPORT_SWEEPS.items():
+    factors = QUICK_FACTORS[fig] if QUICK else sw["factors"]
+    # 0.4 x the front unsprung mass raises the wheel-hop mode beyond RK4's stable range at dt = 1 ms
+    dt = 5e-4 if fig == "fig26" and min(factors) < 0.5 else 1e-3
+    vehicle, src = (lin, sens_lin) if sw["damper"] == "linear" else (car, sens)
+    sweeps[fig] = ej.one_at_a_time(vehicle, sw["parameter"], speed, gd, factors=factors, gradient=False, dt=dt, **run_kw)
+    slopes[fig] = {out: src.of(*out, sw["parameter"]) for out in src.outputs}   # (E, sem) at factor 1
+print(f"five sweeps: {time.perf_counter() - t0:.1f} s")
+
+quoted = {}
+for fig, f, metric, point, r in REPORT_QUOTES:
+    quoted.setdefault(fig, []).append((f, metric, point, r))
+colours = {"power_mean_W": "C0", "xi_rms": "C1", "awz_m_s2": "C2"}
+labels = {"power_mean_W": "mean power", "xi_rms": "xi_rms", "awz_m_s2": "a_wz above the axle"}
+fig_, axs = plt.subplots(len(sweeps), 2, figsize=(12, 3.6 * len(sweeps)))
+for row, (fig, res) in zip(axs, sweeps.items()):
+    sw = REPORT_SWEEPS[fig]
+    f = res.factors
+    ft = np.array([f.min(), f.max()])
+    for a, pt in zip(row, ("front", "rear")):
+        for metric, c in colours.items():
+            o = res.outputs.index((metric, pt))
+            a.errorbar(f, res.ratio[:, o], 2 * res.ratio_sem[:, o], fmt="o-", color=c, ms=4, capsize=2, label=labels[metric])
+            e = slopes[fig][(metric, pt)][0]
+            a.plot(ft, 1 + e * (ft - 1), "--", color=c, lw=1, label=f"tangent, E = {e:+.3f}")
+        o = res.outputs.index(("power_rms_W", pt))
+        a.plot(f, res.ratio[:, o], ":", color="C0", marker=".", label="RMS power")
+        if pt == "front":
+            for fq, metric, point, r in quoted.get(fig, []):
+                a.plot(fq, r, "x", color=colours[metric], ms=10, mew=2.5, label=f"report: {labels[metric]}")
+        a.axhline(1, color="k", lw=0.5); a.grid(True, alpha=0.3)
+        a.set_xlabel(f"{sw['parameter']} / nominal (-)"); a.set_ylabel("metric / nominal (-)")
+        a.set_title(f"{fig}: {sw['parameter']} ({sw['damper']} dampers), {pt} axle")
+        a.legend(fontsize=7, ncol=2)
+plt.tight_layout(); plt.show()"""),
+        ("md", """## 3 The report's quoted ratios beside ours
+
+Our ratio (mean over seeds, ± paired standard error), the AD tangent's prediction 1 + E (f - 1) and
+the power-law extrapolation f^E (the tangent in log-log axes, better for large steps of a metric
+that scales like a power of the parameter, e.g. ~1/mass), and the report's number (one seed, an
+unstated run length, its Simulink model). The last column gives, for power, the ratio of the RMS
+of the instantaneous power (the report's "RMS harvestable power" may be either) and, for a_wz,
+the ratio at the CoG instead of above the axle (the report does not say where its a_wz was taken)."""),
+        ("code", """lines = ["| Fig. | parameter | factor f | metric [point] | report | ours ± sem | tangent 1 + E (f - 1) | power law f^E | "
+         "ours, RMS power / a_wz at the CoG |", "|---|---|---:|---|---:|---:|---:|---:|---:|"]
+rows = []
+for fig, f, metric, point, r in REPORT_QUOTES:
+    res = sweeps[fig]
+    if not np.any(np.isclose(res.factors, f)):
+        continue
+    ours, sem = res.at(f, metric, point)
+    e = slopes[fig][(metric, point)][0]
+    other = {"power_mean_W": ("power_rms_W", point), "awz_m_s2": ("awz_m_s2", "CoG")}.get((metric))
+    alt = f"{res.at(f, *other)[0]:.3f}" if other else "-"
+    rows.append((fig, f, metric, point, r, ours, sem, 1 + e * (f - 1)))
+    lines.append(f"| {fig[3:]} | {REPORT_SWEEPS[fig]['parameter']} | {f:g} | {metric} [{point}] | {r:.3f} | "
+                 f"{ours:.3f} ± {sem:.3f} | {1 + e * (f - 1):.3f} | {f**e:.3f} | {alt} |")
+display(Markdown("\\n".join(lines)))
+for fig, f, metric, point, r, ours, sem, tan in rows:
+    print(f"{fig} x{f:<4g} {metric:13s} {point:5s}: report change {r - 1:+7.1%}, ours {ours - 1:+7.1%} ± {sem:.1%}")
+f27 = sweeps["fig27"].factors.max()
+print(f"fig27, front damping x{f27:g}: rear mean power {sweeps['fig27'].at(f27, 'power_mean_W', 'rear')[0] - 1:+.1%}, "
+      f"front {sweeps['fig27'].at(f27, 'power_mean_W', 'front')[0] - 1:+.1%} (E rear = {slopes['fig27'][('power_mean_W', 'rear')][0]:+.3f})")
+e, _ = sens.of("power_mean_W", "front", "tyre_rate_front")
+print(f"the report's +32 % at 1.4 x k_t is an elasticity ln 1.32 / ln 1.4 = {np.log(1.32) / np.log(1.4):.3f}; ours {e:.3f}")"""),
+        ("md", """**Why they differ.** (Numbers from the full run of this notebook: 16 seeds x 10 s.)
+
+* **Tyre rate (Fig. 23).** Our front mean power has elasticity 0.96 ± 0.01 with respect to the
+  front tyre rate (0.99 exactly for the linear-damper car, section 4), close to the quarter-car law
+  P = pi^2 n0^2 Gd u k_t (elasticity 1): a 1.4x tyre rate gives +38 % power where the report
+  found +32 %, which is an elasticity of 0.83. P is nearly linear in k_t, so the tangent holds over
+  the whole sweep. xi_rms and a_wz rise with the tyre rate as in the report, a little more (+20 %
+  against +16 %, +7 % against +5 %), and the rear axle hardly feels the front tyre (as reported).
+* **Rear tyre (Fig. 24).** A rear tyre at 0.4x changes the front power and xi by less than 1 %
+  here (E of the front power with respect to the rear tyre rate is -0.03); the report quoted -4 %
+  and -3 %. The coupling through the body that the report invokes exists but is weak.
+* **Body mass (Fig. 25).** xi and a_wz at the CoG scale almost like 1/mass (elasticities -0.95 and
+  -1.09): for the empty car (0.67x) we find +46 % xi and +50 % a_wz at the CoG, the report's +45 %
+  and +49 %. Above the front axle, where `REPORT_QUOTES` takes a_wz, it changes by only +5 %,
+  because there the body's pitch and roll dominate a_wz and the sweep keeps their inertias
+  nominal: the report's a_wz is most likely the heave (CoG) value. For such a power law the
+  tangent 1 + E (f - 1) is poor at f = 0.67 (1.31 for xi) and f^E is close (1.46).
+* **Front unsprung mass (Fig. 26).** Doubling it lowers our front power by 1 % (the law: 0); the
+  report found +4.2 %. xi_rms rises +2.8 % where the report quoted +0.1 %, a_wz above the axle
+  +2.6 % against +5.3 %. These are few-per-cent effects, the size of the differences between
+  one seed's and another's sweep, and of the model differences below.
+* **Damping (Fig. 27, linear dampers).** The front power is nearly independent of the front
+  damping (-2.7 % at 1.4x; report -2 %), as the quarter-car law says, while the rear power rises
+  with it (energy passes to the rear through the body), as the report noted, though modestly here.
+* **One seed, and the model.** Each of the report's curves is one road seed: the common seed makes
+  a curve smooth, but its level and slope carry that seed's scatter, a few per cent in a short run.
+  Our paired standard errors are those of 16 seeds. A difference of a few per cent on a 1-5 %
+  effect is within what one seed can do; +32 % against +38 % in the tyre sweep is more than that and
+  points to the model. The report's eq. (13) road (2x the ISO 8608 PSD) and an RMS rather than a
+  mean power (the last column: +40 %) scale the metrics but hardly their ratios, so they do not
+  explain it; its band-limited Simulink noise, which cuts the short waves that load the tyre, may."""),
+        ("md", """## 4 Monte-Carlo AD against the exact gradients (linear dampers)
+
+With linear dampers the car is a linear system, and `ej.spectral_metrics` gives its exact
+stationary metrics as a differentiable JAX function: forward-mode AD of its log outputs (reduced to the
+same axle points) gives the exact elasticities (`jax.jacfwd`: every output's gradient, each row
+what `jax.grad` of that output gives), to set beside the Monte-Carlo AD estimates of
+section 2's `sens_lin`. The two should agree within a few standard errors (the Monte-Carlo ones
+come from a finite number of finite-length runs; the rms of a Gaussian power is sqrt(3) x its
+mean, so the RMS-power row of the spectral engine is exact too)."""),
+        ("code", """def axle(x, metric, point):
+    off = 1 if metric == "awz_m_s2" else 0    # a_wz: the CoG, then the corners FL, FR, RL, RR
+    return {"CoG": lambda: x[0], "front": lambda: 0.5 * (x[off] + x[off + 1]), "rear": lambda: 0.5 * (x[off + 2] + x[off + 3])}[point]()
+
+def log_outputs(vehicle, u, g):
+    m = ej.spectral_metrics(vehicle, u, g)
+    return jnp.log(jnp.stack([axle(m[metric], metric, point) for metric, point in sens_lin.outputs]))
+
+t0 = time.perf_counter()
+with jax.enable_x64(True):
+    lin64 = jax.tree.map(lambda x: jnp.asarray(x, jnp.float64), lin)
+    d_car, d_u, d_g = jax.jit(jax.jacfwd(log_outputs, argnums=(0, 1, 2)))(lin64, jnp.float64(speed), jnp.float64(gd))
+    path_leaves = jax.tree_util.tree_flatten_with_path(d_car)[0]
+    grads = {".".join(str(getattr(k, "name", k)) for k in path): np.asarray(v) for path, v in path_leaves}
+    values = {".".join(str(getattr(k, "name", k)) for k in path): float(v) for path, v in jax.tree_util.tree_flatten_with_path(lin64)[0]}
+    grads["speed"], values["speed"] = np.asarray(d_u), float(speed)
+    grads["gd"], values["gd"] = np.asarray(d_g), float(gd)
+E_exact = np.stack([grads[p] * values[p] for p in sens_lin.parameters], axis=1)   # (outputs, parameters): d ln M / d ln p
+print(f"exact elasticities by jax.jacfwd of spectral_metrics: {time.perf_counter() - t0:.1f} s including compilation")
+
+E_mc, S_mc = sens_lin.elasticity, sens_lin.elasticity_sem
+identity = S_mc < 1e-5 * np.maximum(np.abs(E_mc), 1.0)   # exact in every seed (d ln P / d ln Gd = 1, ...): no scatter to compare with
+z = np.where(identity, np.nan, (E_mc - E_exact) / np.where(identity, 1.0, S_mc))
+show = [("power_mean_W", "front"), ("power_mean_W", "rear"), ("xi_rms", "front"), ("awz_m_s2", "CoG")]
+head = "| parameter | " + " | ".join(f"{m} [{p}]: MC ± sem / exact" for m, p in show) + " |"
+lines = [head, "|---|" + "---:|" * len(show)]
+for j, p in enumerate(sens_lin.parameters):
+    cells = []
+    for m, pt in show:
+        o = sens_lin.index(m, pt)
+        cells.append(f"{E_mc[o, j]:+.3f} ± {S_mc[o, j]:.3f} / **{E_exact[o, j]:+.3f}**")
+    lines.append(f"| {p} | " + " | ".join(cells) + " |")
+display(Markdown("\\n".join(lines)))
+
+fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 5))
+for o, (m, pt) in enumerate(sens_lin.outputs):
+    ax1.errorbar(E_exact[o], E_mc[o], 2 * S_mc[o], fmt="o", ms=3, capsize=1.5, label=f"{m} [{pt}]")
+lim = np.array([E_exact.min(), E_exact.max()]) * 1.1
+ax1.plot(lim, lim, "k-", lw=0.6)
+ax1.set_xlabel("exact elasticity, AD of spectral_metrics (-)"); ax1.set_ylabel("Monte-Carlo AD elasticity ± 2 sem (-)")
+ax1.set_title(f"linear dampers, all {len(sens_lin.parameters)} parameters x {len(sens_lin.outputs)} outputs"); ax1.legend(fontsize=7)
+ax2.hist(z[~identity], bins=30, density=True, alpha=0.6, label="(MC - exact) / sem")
+zz = np.linspace(-4, 4, 200)
+ax2.plot(zz, np.exp(-zz**2 / 2) / np.sqrt(2 * np.pi), "k", label="standard normal")
+ax2.set_xlabel("(MC - exact) / sem (-)"); ax2.set_ylabel("probability density (-)"); ax2.legend(fontsize=8)
+plt.tight_layout(); plt.show()
+pairs = [f"{sens_lin.outputs[o][0]}[{sens_lin.outputs[o][1]}]/{sens_lin.parameters[j]}" for o, j in zip(*np.nonzero(identity))]
+print(f"{len(pairs)} elasticities are the same in every seed (no scatter), largest |MC - exact| among them "
+      f"{np.max(np.abs(E_mc - E_exact)[identity], initial=0.0):.1e}: {', '.join(pairs)}")
+print(f"|MC - exact| <= 3 sem for {np.mean(np.abs(z[~identity]) <= 3):.0%} of the other {int((~identity).sum())} elasticities; "
+      f"median |MC - exact| = {np.median(np.abs(E_mc - E_exact)):.4f}, largest {np.max(np.abs(E_mc - E_exact)):.3f} "
+      f"({sens_lin.outputs[np.unravel_index(np.argmax(np.abs(E_mc - E_exact)), z.shape)[0]]}, "
+      f"{sens_lin.parameters[np.unravel_index(np.argmax(np.abs(E_mc - E_exact)), z.shape)[1]]})")
+o, j = sens_lin.index("power_mean_W", "front"), sens_lin.parameters.index("tyre_rate_front")
+print(f"d ln P[front] / d ln k_t,front: MC {E_mc[o, j]:.4f} ± {S_mc[o, j]:.4f}, exact {E_exact[o, j]:.4f} (quarter-car law 1)")"""),
+        ("md", """## 5 What a sensitivity costs
+
+One `ej.sensitivity` call (all parameters x all outputs, per seed) against one `ej.simulate` of the
+same seeds and run length, both after compilation (the second call of each). Central finite
+differences would need 2 simulations per parameter (38 here), and would not be per seed."""),
+        ("code", """t0 = time.perf_counter()
+again = ej.sensitivity(car, speed, gd, **run_kw)
+t_sens = time.perf_counter() - t0
+ej.simulate(car, speed, gd, seeds=N_SEEDS, duration=DURATION)                 # compiles
+t0 = time.perf_counter()
+sim = ej.simulate(car, speed, gd, seeds=N_SEEDS, duration=DURATION)
+t_sim = time.perf_counter() - t0
+n_p, n_o = len(sens.parameters), len(sens.outputs)
+print(f"one sensitivity ({sens.mode} mode, {n_p} parameters x {n_o} outputs per seed, {N_SEEDS} seeds x {DURATION:.0f} s): {t_sens:.2f} s "
+      f"(first call, with compilation: {sens.seconds:.1f} s)")
+print(f"one simulate of the same seeds: {t_sim:.3f} s -> a sensitivity costs {t_sens / t_sim:.0f} simulations, "
+      f"{t_sens / t_sim / n_o:.1f} per output; central differences would cost {2 * n_p} simulations")
+print(f"second call reproduces the first: largest elasticity difference {np.max(np.abs(again.elasticity - sens.elasticity)):.1e}")
+print(f"the same values: mean front power {sim.mean('power_mean_W')[:2].mean():.4f} W (simulate) vs "
+      f"{sens.mean[sens.index('power_mean_W', 'front')]:.4f} W (sensitivity)")"""),
+        ("md", """On a small run like this one (2 shared CPU cores), one reverse-mode sensitivity costs some 50-70
+plain simulations, about 6 per output, which is more than central differences of all 19 parameters
+would. What it buys: exact derivatives of the sample-average metrics (no step size to choose, no
+truncation error, no trouble at the kink where the rear road delay crosses a whole number of time
+steps as the speed changes), per seed (so standard errors of the elasticities come free), and a cost
+set by the number of outputs rather than of parameters (a vehicle with more parameters, or per-corner
+parameters, costs the same). For a few parameters `mode="forward"` costs one tangent each, and for
+linear dampers the spectral engine gives the exact stationary gradients in some 60 ms once compiled
+(`benchmarks/RESULTS.md`)."""),
+        ("code", """print(f"notebook run time {time.perf_counter() - T_START:.0f} s ({'quick' if QUICK else 'full'} mode)")"""),
+    ],
     "04_calibration_and_logged_data.ipynb": [
         ("md", """# 04 Calibration and logged-data analysis (the report's section 8)
 
@@ -279,6 +547,239 @@ print(f"Gd = {cal.gd_m3:.3g} ± {cal.gd_sem_m3:.2g} m^3 (class {cal.iso_class}) 
 p = cal.predicted
 print("simulated front mean power", round(p["power_mean_W[front]"]["mean"], 3), "W; RMS power", round(p["power_rms_W[front]"]["mean"], 3), "W")
 print("the report's own numbers: 0.0301 m/s, Gd 6.4e-6 m^3, '8.3 W' (an RMS of the power)")"""),
+    ],
+    "05_ehsa_design.ipynb": [
+        ("md", """# 05 EHSA design: the generator's load resistance and transmission ratio
+
+**Purpose.** Choose the external load resistance Re of the energy-harvesting shock absorbers
+(EHSA: a rotary permanent-magnet generator behind a ball screw, `damper="ehsa"`), and then its
+transmission ratio too, to maximise the electrical power delivered to the loads of the Sunswift VII
+at 60 km/h on an ISO 8608 class-B road, subject to a ride-comfort limit (ISO 2631 weighted RMS
+vertical acceleration a_wz at the CoG) and a road-holding limit (RMS road-holding index xi_rms at
+each axle). (1) The generator damper and its low-speed damping coefficient; (2) the resistance
+scan and the optimum from `ej.optimise_ehsa` (a log-barrier BFGS on AD gradients through the
+simulator); (3) the same with the transmission ratio free; (4) the physics of why the optimum is
+where it is. Units are SI (ohm, rad/m, N s/m, W, m/s^2; xi is dimensionless)."""),
+        ("code", SETUP + """
+import time
+import equinox as eqx
+from IPython.display import Markdown, display
+T_START = time.perf_counter()
+N_SEEDS = 2 if QUICK else 4             # road seeds shared by every evaluation (common random numbers)
+DURATION = 4.0 if QUICK else 10.0       # measured s per run (after 2 s of warm-up)
+N_SCAN = 6 if QUICK else 16             # external resistances scanned, 0.05-20 ohm (log spaced)
+BARRIER = (1e-2,) if QUICK else (1e-2, 1e-3, 1e-4)   # log-barrier weights, decreasing
+MAX_STEPS = 8 if QUICK else 60          # BFGS steps per barrier weight
+AWZ_LIMIT = ej.COMFORT_LIMIT_M_S2       # 1.6 m/s^2, the report's comfort limit (a_wz at the CoG)
+XI_RMS_MAX = 0.25                       # RMS road-holding index at each axle (the default 1/3 would not bind below 20 ohm)
+speed, gd = ej.kmh(60), ej.iso_class_gd("B")   # 60 km/h; Gd(n0) = 64e-6 m^3
+ehsa = ej.sunswift_vii("ehsa")
+design_kw = dict(seeds=N_SEEDS, duration=DURATION, n_scan=N_SCAN, barrier=BARRIER, max_steps=MAX_STEPS,
+                 awz_limit=AWZ_LIMIT, xi_rms_max=XI_RMS_MAX)"""),
+        ("md", """## 1 The generator damper
+
+The damper velocity v turns the rotor at Omega = r v (r: transmission ratio, rad/m; a ball screw
+of lead l has r = 2 pi / l). The generator torque is T = Kt Ke Omega / (R (1 + (p Omega L / R)^2))
+(the report's eq. (1); R = Ri + Re the circuit resistance, L its inductance, p the pole pairs) and
+the transmission has efficiency eta, so the damper force is F = r T / eta. At low speed this is
+viscous, F = c v with
+
+    c = r^2 Kt Ke / (R eta),
+
+and of the mechanical power F v the load Re receives the fraction eta Re / (Ri + Re) (the rest
+heats the winding and the transmission). The package's Sunswift generator damper has Re chosen so
+that c equals the report's linear dampers (4550 / 6960 N s/m)."""),
+        ("code", """rows = ["| quantity | symbol | front | rear | unit |", "|---|:---:|---:|---:|:---|"]
+fields = [("torque constant", "Kt", "torque_constant", "N m/A"), ("EMF constant", "Ke", "emf_constant", "V s/rad"),
+          ("internal resistance", "Ri", "internal_resistance", "ohm"), ("external resistance", "Re", "external_resistance", "ohm"),
+          ("inductance", "L", "inductance", "H"), ("pole pairs", "p", "pole_pairs", "-"),
+          ("transmission ratio", "r", "transmission_ratio", "rad/m"), ("transmission efficiency", "eta", "efficiency", "-")]
+dampers = {"front": ehsa.damper_front, "rear": ehsa.damper_rear}
+for name, sym, attr, unit in fields:
+    rows.append(f"| {name} | {sym} | " + " | ".join(f"{float(getattr(d, attr)):.4g}" for d in dampers.values()) + f" | {unit} |")
+def coefficient(d, re=None, ratio=None):
+    \"\"\"Low-speed damping coefficient r^2 Kt Ke / ((Ri + Re) eta), N s/m at the damper.\"\"\"
+    re = float(d.external_resistance) if re is None else re
+    ratio = float(d.transmission_ratio) if ratio is None else ratio
+    return ratio**2 * float(d.torque_constant) * float(d.emf_constant) / ((float(d.internal_resistance) + re) * float(d.efficiency))
+def load_fraction(d, re):
+    return float(d.efficiency) * re / (float(d.internal_resistance) + re)
+rows.append("| ball-screw lead 2 pi / r | l | " + " | ".join(f"{2e3 * np.pi / float(d.transmission_ratio):.4g}" for d in dampers.values()) + " | mm |")
+rows.append("| low-speed coefficient r^2 Kt Ke / (R eta) | c | " + " | ".join(f"{coefficient(d):.0f}" for d in dampers.values()) + " | N s/m |")
+rows.append("| load fraction eta Re / (Ri + Re) | - | " + " | ".join(f"{float(d.load_fraction()):.3f}" for d in dampers.values()) + " | - |")
+display(Markdown("\\n".join(rows)))
+for ax, d in dampers.items():
+    assert np.isclose(coefficient(d), float(d.low_speed_coefficient), rtol=1e-5)   # the package's own formula
+
+re = np.geomspace(0.05, 20.0, 200)   # ohm
+fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4))
+d0 = ehsa.damper_front   # front and rear have the same generator and ball screw; only Re differs
+ax1.loglog(re, [coefficient(d0, r) for r in re], "k", label=f"front and rear, r = {float(d0.transmission_ratio):.0f} rad/m")
+for k, (ax, d) in enumerate(dampers.items()):
+    ax1.plot(float(d.external_resistance), coefficient(d), "o", color=f"C{k}", ms=8,
+             label=f"nominal {ax}: Re = {float(d.external_resistance):.3g} ohm, c = {coefficient(d):.0f} N s/m")
+ax1.set_xlabel("external resistance Re (ohm)"); ax1.set_ylabel("low-speed damping coefficient c (N s/m)")
+ax1.legend(fontsize=8)
+ax2.semilogx(re, [load_fraction(ehsa.damper_front, r) for r in re])
+ax2.set_xlabel("external resistance Re (ohm)"); ax2.set_ylabel("load fraction eta Re / (Ri + Re) (-)")
+ax2.set_ylim(0, 1); ax2.axhline(float(ehsa.damper_front.efficiency), color="k", ls="--", lw=0.8, label="eta")
+ax2.legend(fontsize=8)
+plt.tight_layout(); plt.show()
+v = np.array([0.05, 0.1, 0.3])   # m/s
+for ax, d in dampers.items():
+    x = float(d.pole_pairs) * float(d.transmission_ratio) * v * float(d.inductance) / float(d.resistance)
+    print(f"{ax}: inductive roll-off 1 / (1 + (p Omega L / R)^2) at v = {v.tolist()} m/s: {np.round(1 / (1 + x**2), 3).tolist()}")"""),
+        ("md", """## 2 The resistance scan and the optimum resistance
+
+`ej.optimise_ehsa` first scans Re (the same value front and rear; the car handed to it has equal
+nominal resistances so that its optimiser, which moves the two together, keeps them equal too,
+see the note in the code) over 0.05-20 ohm on a fixed set
+of road seeds, then maximises the total electrical power of the four dampers by a log-barrier BFGS
+on the seed-averaged (sample-average) problem, with exact AD gradients through the simulator, from
+the best feasible scan point. The constraints: a_wz at the CoG <= 1.6 m/s^2 (the report's comfort
+limit) and xi_rms <= 0.25 at each axle. The default xi_rms limit, 1/3 (a Gaussian xi then reaches
+lift-off, xi = 1, three standard deviations out), does not bind anywhere below 20 ohm at this speed
+and roughness: the optimum would then sit on the upper bound of Re. With 0.25 it binds inside the
+range. a_wz is also shown above each axle (where the report quoted it in section 7.2), but only
+the CoG value is constrained (`awz_points=("CoG",)`, the default, as in the cut-off study)."""),
+        ("code", """# optimise_ehsa moves front and rear together as one log-factor on the car's nominal values (and averages
+# their log bounds): with the nominal 0.66 / 0.33 ohm the rear would stay at half the front and the front
+# could leave resistance_range. Starting from equal nominal resistances makes "front = rear" exact.
+tied = eqx.tree_at(lambda c: c.damper_rear.external_resistance, ehsa, ehsa.damper_front.external_resistance)
+t0 = time.perf_counter()
+des = ej.optimise_ehsa(tied, speed, gd, **design_kw)
+print(f"optimise_ehsa (external resistance): {time.perf_counter() - t0:.0f} s, {N_SEEDS} seeds x {DURATION:.0f} s, feasible: {des.feasible}")
+print(f"scan start {des.start['external_resistance_ohm']:.3g} ohm ({des.start['power_electrical_W']:.2f} W)")
+for it in des.iterations:
+    print(f"  barrier {it['barrier']:.0e}: {it['steps']:3d} BFGS steps, converged {it['converged']}, Re = {it['design']['external_resistance']:.4g} ohm")
+re_opt = des.optimum["external_resistance_ohm"]
+print(f"optimum Re = {re_opt:.3f} ohm: electrical power {des.power_electrical_W['mean']:.2f} ± {des.power_electrical_W['sem']:.2f} W, "
+      f"mechanical {des.power_mechanical_W['mean']:.2f} ± {des.power_mechanical_W['sem']:.2f} W (four dampers)")
+print(f"damping coefficient there: front {coefficient(ehsa.damper_front, re_opt):.0f}, rear {coefficient(ehsa.damper_rear, re_opt):.0f} N s/m")
+for k, c in des.constraints.items():
+    print(f"  {k:15s} {c['value']:.4f} ± {c['sem']:.4f}  (limit {c['limit']:.3g}, {c['value'] / c['limit']:.1%} of it)")
+
+sc = {k: np.asarray(v) for k, v in des.scan.items()}
+r_s = sc["external_resistance_ohm"]
+law = 2 * np.pi**2 * ej.N0**2 * gd * speed * (float(ehsa.tyre_rate_front) + float(ehsa.tyre_rate_rear))   # W, four corners
+fig, ax = plt.subplots(1, 3, figsize=(15, 4.5))
+ax[0].semilogx(r_s, sc["power_mechanical_W"], "o-", label="mechanical, sum of E[F v]")
+ax[0].semilogx(r_s, sc["power_electrical_W"], "s-", label="electrical, to the loads")
+ax[0].axhline(law, color="k", ls="--", lw=0.8, label=f"quarter-car law, 4 corners ({law:.0f} W)")
+ax[0].plot(re_opt, des.power_electrical_W["mean"], "r*", ms=14, label=f"optimum {re_opt:.2f} ohm")
+ax[0].set_ylabel("total power of the four dampers (W)"); ax[0].set_ylim(0, None)
+for k, lab in (("CoG", "CoG (constrained)"), ("front", "above the front axle"), ("rear", "above the rear axle")):
+    ax[1].semilogx(r_s, sc[f"awz_m_s2[{k}]"], "o-", label=lab)
+ax[1].axhline(AWZ_LIMIT, color="k", ls="--", lw=0.8, label=f"limit {AWZ_LIMIT} m/s$^2$")
+ax[1].set_ylabel("a_wz, ISO 2631 weighted RMS (m/s$^2$)")
+for k in ("front", "rear"):
+    ax[2].semilogx(r_s, sc[f"xi_rms[{k}]"], "o-", label=k)
+ax[2].axhline(XI_RMS_MAX, color="k", ls="--", lw=0.8, label=f"limit {XI_RMS_MAX}")
+ax[2].set_ylabel("RMS road-holding index xi_rms (-)")
+for a in ax:
+    a.axvline(re_opt, color="r", lw=0.8, alpha=0.6)
+    a.set_xlabel("external resistance Re (ohm), front = rear"); a.legend(fontsize=8); a.grid(True, which="both", alpha=0.25)
+fig.suptitle(f"Sunswift VII with generator dampers, {speed * 3.6:.0f} km/h, Gd = {gd:.3g} m$^3$, {N_SEEDS} seeds x {DURATION:.0f} s")
+plt.tight_layout(); plt.show()
+print(f"quarter-car law, four corners: {law:.2f} W")
+print(" Re (ohm)  c (N s/m)  P_el (W)  P_mech (W)  P_el/P_mech  eta Re/(Ri+Re)  xi_rms F / R    a_wz CoG / F / R (m/s^2)")
+for i, r in enumerate(r_s):
+    print(f"{r:9.3f}  {coefficient(ehsa.damper_front, r):9.0f}  {sc['power_electrical_W'][i]:8.2f}  {sc['power_mechanical_W'][i]:10.2f}"
+          f"  {sc['power_electrical_W'][i] / sc['power_mechanical_W'][i]:11.3f}  {load_fraction(ehsa.damper_front, r):14.3f}"
+          f"  {sc['xi_rms[front]'][i]:.3f} / {sc['xi_rms[rear]'][i]:.3f}  {sc['awz_m_s2[CoG]'][i]:.3f} / {sc['awz_m_s2[front]'][i]:.3f} / {sc['awz_m_s2[rear]'][i]:.3f}")"""),
+        ("md", """## 3 The transmission ratio too
+
+With the transmission ratio r free as well (the same front and rear; 157-1571 rad/m, ball-screw
+leads 40-4 mm), the damping c = r^2 Kt Ke / (R eta) and the load fraction eta Re / (Ri + Re) are
+no longer tied together: a larger Re raises the load fraction while a larger r restores the damping.
+The scan shown by this result is at the optimum's ratio."""),
+        ("code", """t0 = time.perf_counter()
+# resistance_range from 2 ohm: the result's scan is redone at the optimum ratio, and at r = 1571 rad/m a
+# resistance below ~1.5 ohm gives c > 1.5e4 N s/m, a mode too stiff for RK4 at dt = 1 ms (InputError)
+des2 = ej.optimise_ehsa(tied, speed, gd, variables=("external_resistance", "transmission_ratio"),
+                        resistance_range=(2.0, 20.0), **design_kw)
+print(f"optimise_ehsa (resistance and ratio): {time.perf_counter() - t0:.0f} s, feasible: {des2.feasible}")
+for it in des2.iterations:
+    d = it["design"]
+    print(f"  barrier {it['barrier']:.0e}: {it['steps']:3d} BFGS steps, converged {it['converged']}, "
+          f"Re = {d['external_resistance']:.4g} ohm, r = {d['transmission_ratio']:.4g} rad/m")
+re2, r2 = des2.optimum["external_resistance_ohm"], des2.optimum["transmission_ratio_rad_m"]
+print(f"optimum Re = {re2:.3f} ohm, r = {r2:.1f} rad/m (lead {2e3 * np.pi / r2:.2f} mm): "
+      f"electrical power {des2.power_electrical_W['mean']:.2f} ± {des2.power_electrical_W['sem']:.2f} W "
+      f"({des2.power_electrical_W['mean'] / des.power_electrical_W['mean'] - 1:+.2%} on the resistance-only optimum)")
+print(f"damping coefficient: front {coefficient(ehsa.damper_front, re2, r2):.0f}, rear {coefficient(ehsa.damper_rear, re2, r2):.0f} N s/m; "
+      f"load fraction {load_fraction(ehsa.damper_front, re2):.3f} (resistance only: {load_fraction(ehsa.damper_front, re_opt):.3f})")
+
+lines = ["| constraint | limit | Re only: value ± sem | % of limit | Re and r: value ± sem | % of limit |", "|---|---:|---:|---:|---:|---:|"]
+for k, c in des.constraints.items():
+    c2 = des2.constraints[k]
+    lines.append(f"| {k} | {c['limit']:.3g} | {c['value']:.4f} ± {c['sem']:.4f} | {c['value'] / c['limit']:.1%} | "
+                 f"{c2['value']:.4f} ± {c2['sem']:.4f} | {c2['value'] / c2['limit']:.1%} |")
+lines.append(f"| electrical power (W) | - | {des.power_electrical_W['mean']:.2f} ± {des.power_electrical_W['sem']:.2f} | - | "
+             f"{des2.power_electrical_W['mean']:.2f} ± {des2.power_electrical_W['sem']:.2f} | - |")
+lines.append(f"| mechanical power (W) | - | {des.power_mechanical_W['mean']:.2f} ± {des.power_mechanical_W['sem']:.2f} | - | "
+             f"{des2.power_mechanical_W['mean']:.2f} ± {des2.power_mechanical_W['sem']:.2f} | - |")
+display(Markdown("\\n".join(lines)))
+for label, d in (("resistance only", des), ("resistance and ratio", des2)):
+    binding = [k for k, c in d.constraints.items() if c["value"] > 0.98 * c["limit"]]
+    bounds = [k for k, v in d.optimum.items() if k.startswith("external") and (v > 0.99 * 20.0)
+              or k.startswith("transmission") and v > 0.99 * 2 * np.pi / 0.004]
+    print(f"{label}: binding constraints (within 2 % of the limit): {binding or 'none'}; design variables at their upper bound: {bounds or 'none'}")
+
+fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4))
+for d, ls, lab in ((des, "o-", f"r = {float(ehsa.damper_front.transmission_ratio):.0f} rad/m (nominal)"), (des2, "s--", f"r = {r2:.0f} rad/m (optimum)")):
+    s_ = {k: np.asarray(v) for k, v in d.scan.items()}
+    ax1.semilogx(s_["external_resistance_ohm"], s_["power_electrical_W"], ls, label=lab)
+    ax2.semilogx(s_["external_resistance_ohm"], s_["xi_rms[front]"], ls, label="front, " + lab)
+ax1.plot([re_opt, re2], [des.power_electrical_W["mean"], des2.power_electrical_W["mean"]], "r*", ms=12, label="optima")
+ax2.axhline(XI_RMS_MAX, color="k", ls="--", lw=0.8, label=f"limit {XI_RMS_MAX}")
+ax1.set_ylabel("total electrical power (W)"); ax2.set_ylabel("xi_rms front (-)")
+for a in (ax1, ax2):
+    a.set_xlabel("external resistance Re (ohm)"); a.legend(fontsize=8); a.grid(True, which="both", alpha=0.25)
+plt.tight_layout(); plt.show()"""),
+        ("md", """## 4 The physics
+
+(Numbers from the full run of this notebook: 4 seeds x 10 s, the same seeds for every evaluation.)
+
+* **The mechanical power hardly depends on the damping.** For a quarter car on a road with an
+  ISO 8608 spectrum, the mean power dissipated in the damper equals the power the tyre puts in,
+  pi^2 n0^2 Gd u k_t, whatever the damping, the spring and the masses (the quarter-car law; the
+  report's eq. (22), Zuo & Zhang). The full car follows it closely: while Re goes from 0.05 to
+  20 ohm and the damping coefficient falls 58-fold (12 500 to 216 N s/m), the mechanical power of the
+  four dampers falls only from 108 to 101 W, against 109 W by the law (the default road cut-off at
+  0.01 cycles/m removes a little of the longest waves). It rises slightly with damping.
+* **So the electrical power is the load fraction.** The electrical power is
+  eta Re / (Ri + Re) times the mechanical one (the P_el/P_mech column equals it): it rises steeply
+  while Re is comparable with Ri = 0.3 ohm and saturates towards eta = 0.9 of the mechanical power.
+  For the power alone, more Re is always better.
+* **But a larger Re means less damping.** c = r^2 Kt Ke / ((Ri + Re) eta) falls like 1/(Ri + Re):
+  at large Re the wheel-hop and body modes are less damped, and the tyre-force fluctuation (xi) and
+  the body acceleration (a_wz) grow. Very small Re is bad too (below 0.3 ohm, c above 7000 N s/m,
+  the front xi_rms passes 0.25): the damper locks the wheel to the body, and the body takes the
+  road's short waves, so xi and a_wz have a
+  minimum in between (xi near 1-3 ohm, a_wz at the CoG near 6 ohm).
+* **Which constraint binds.** With equal front and rear resistances the rear road-holding index
+  binds first: xi_rms rear reaches 0.25 at Re = 10.2 ohm (c = 416 N s/m at both axles, against the
+  report's 4550 / 6960 N s/m), where the optimum sits, with 89.2 ± 3.1 W delivered (102 W
+  mechanical, load fraction 0.874). The front xi_rms is then 0.23 (it would reach 0.25 only near
+  12.5 ohm), and the constrained CoG a_wz, 0.42 m/s^2, is a quarter of its 1.6 m/s^2 limit. Above
+  the axles a_wz is much larger (pitch and roll add to the heave there): it passes 1.6 m/s^2 near
+  9.5 ohm (rear) and 10.5 ohm (front), so `awz_points=("CoG", "front", "rear")` would bind at about
+  the same resistance. Beyond the
+  limit little is to be had: 20 ohm would give 89.9 W.
+* **The transmission ratio.** With r free the damping and the load fraction are decoupled
+  (c depends on r^2 / (Ri + Re)): the optimiser takes the largest Re (20 ohm, load fraction 0.887)
+  and the largest ratio (1571 rad/m, a 4 mm lead), where c = 1356 N s/m lies near the xi minimum,
+  so no constraint binds: the optimum is the corner of the box. It gains 3.1 % (92.0 ± 2.2 W): 1.5 %
+  from the load fraction, the rest from the slightly larger mechanical power at the larger damping.
+  A finer lead or a larger load would go on gaining a little until the over-damped side of the xi
+  constraint bound; the rotor speed r v and the inductive roll-off (p r v L / R) set the practical
+  limits there.
+* **Monte-Carlo caveat.** The optimum is that of the sample-average problem on these road seeds
+  (common random numbers make it smooth and deterministic); the constraint values carry the
+  standard errors shown, so a limit met at the optimum is met on these seeds, not with certainty
+  on every road (more seeds and longer runs move the binding resistance by about its sem)."""),
+        ("code", """print(f"notebook run time {time.perf_counter() - T_START:.0f} s ({'quick' if QUICK else 'full'} mode)")"""),
     ],
 }
 
