@@ -262,6 +262,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .cli_studies import add_parsers as _add_study_parsers  # cutoff, sweep
 
     _add_study_parsers(sub)
+    from .cli_design import add_parsers as _add_design_parsers  # sensitivity, calibrate, design
+
+    _add_design_parsers(sub)
     from .reproduce import add_parser as _add_reproduce_parser  # reproduce (the whole study)
 
     _add_reproduce_parser(sub)

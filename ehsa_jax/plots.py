@@ -372,3 +372,155 @@ def plot_log(analysis, path):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+# --------------------------------------------------------------------------------------
+# Figures of the gradients and the EHSA design (ehsa_jax.gradients, ehsa_jax.design): the
+# report's Figs. 23-27 (one-at-a-time sweeps) and the elasticities behind them.
+
+__all__ += ["plot_sensitivity", "plot_one_at_a_time", "plot_design"]
+
+_METRIC_LABELS = {
+    "power_mean_W": "mean damper power",
+    "power_rms_W": "RMS damper power",
+    "power_electrical_W": "electrical power",
+    "xi_rms": "RMS road holding xi",
+    "xi_max": "max xi",
+    "awz_m_s2": "a_wz (ISO 2631)",
+    "damper_velocity_rms_m_s": "RMS damper velocity",
+    "stroke_rms_m": "RMS stroke",
+}
+_METRIC_COLOURS = {"power_mean_W": "C0", "xi_rms": "C3", "awz_m_s2": "C2"}
+_POINT_COLOURS = {"CoG": "0.45", "front": "C0", "rear": "C1", "Q": "C0"}
+
+
+def plot_sensitivity(result, path):
+    """Elasticities d ln(metric) / d ln(parameter) of a ``gradients.SensitivityResult`` as
+    horizontal bars with standard-error whiskers: one panel per metric, one row per parameter,
+    one bar per point (CoG / front / rear), dimensionless. Saves to ``path`` and returns it."""
+    e, s = np.asarray(result.elasticity, dtype=float), np.asarray(result.elasticity_sem, dtype=float)
+    params = list(result.parameters)
+    metrics = list(dict.fromkeys(m for m, _ in result.outputs))
+    n_p = len(params)
+    fig, axes = plt.subplots(1, len(metrics), figsize=(3.6 * len(metrics) + 1.6, 0.32 * n_p + 1.8),
+                             sharey=True, constrained_layout=True, squeeze=False)
+    y = np.arange(n_p)
+    for ax, m in zip(axes[0], metrics):
+        idx = [o for o, (mm, _) in enumerate(result.outputs) if mm == m]
+        h = 0.8 / len(idx)
+        for k, o in enumerate(idx):
+            pt = result.outputs[o][1]
+            ax.barh(y - 0.4 + h * (k + 0.5), e[o], height=h, xerr=s[o], color=_POINT_COLOURS.get(pt, f"C{k}"),
+                    error_kw=dict(lw=0.8, capsize=1.5), label=pt)
+        ax.axvline(0.0, color="k", lw=0.7)
+        for v in (-1.0, 1.0):
+            ax.axvline(v, color="0.6", lw=0.6, ls=":")
+        ax.set_title(_METRIC_LABELS.get(m, m) + f"\n({m})", fontsize=9)
+        ax.set_xlabel("d ln(metric) / d ln(parameter) (-)")
+        ax.grid(axis="x", alpha=0.3)
+        ax.legend(fontsize=7, loc="best", framealpha=0.9)
+    axes[0, 0].set_yticks(y, params, fontsize=8)
+    axes[0, 0].set_ylim(n_p - 0.5, -0.5)  # first parameter on top
+    inp = result.inputs
+    n_ok = int(np.sum(~np.asarray(result.failed)))
+    fig.suptitle(f"elasticities by AD at {inp.get('speed_m_s', math.nan) * 3.6:.4g} km/h, Gd(n0) = "
+                 f"{inp.get('gd_m3', math.nan):.3g} m$^3$ (class {inp.get('iso_class', '?')}); mean ± sem over "
+                 f"{n_ok} seeds x {inp.get('duration_s', math.nan):g} s", fontsize=10)
+    return _save(fig, path)
+
+
+def plot_one_at_a_time(result, path, *, mark=None, title=None, report=None):
+    """One-at-a-time sweep (the report's Figs. 23-27) of a ``gradients.OneAtATimeResult``:
+    a panel per axle (front, rear; the quarter car: one) with metric / nominal against
+    parameter / nominal for mean damper power, RMS xi and a_wz above that axle (mean ± sem
+    over common road seeds; thin dotted: a_wz at the CoG) and, dashed, the AD tangents
+    1 + E (f - 1) at 1. ``mark``: a factor (or (factor, label)) drawn as a vertical line, e.g.
+    (0.67, "empty car"); ``report``: [(factor, metric, point, ratio), ...] drawn as crosses.
+    Saves to ``path`` and returns it."""
+    f = np.asarray(result.factors, dtype=float)
+    r, s = np.asarray(result.ratio, dtype=float), np.asarray(result.ratio_sem, dtype=float)
+    points = [p for p in ("front", "rear", "Q") if any(pt == p for _, pt in result.outputs)]
+    fig, axes = plt.subplots(1, len(points), figsize=(5.6 * len(points), 4.6), sharey=True, constrained_layout=True,
+                             squeeze=False)
+    ff = np.linspace(f.min(), f.max(), 50)
+    for ax, pt in zip(axes[0], points):
+        for m in ("power_mean_W", "xi_rms", "awz_m_s2"):
+            if (m, pt) not in result.outputs:
+                continue
+            o = result.outputs.index((m, pt))
+            c = _METRIC_COLOURS.get(m, "C4")
+            ax.errorbar(f, r[:, o], yerr=s[:, o], fmt="o-", ms=4, capsize=2, color=c, label=_METRIC_LABELS.get(m, m))
+            if result.elasticity is not None:
+                ax.plot(ff, 1.0 + float(result.elasticity[o]) * (ff - 1.0), "--", lw=1, color=c,
+                        label=f"AD tangent, E = {float(result.elasticity[o]):+.3f}")
+        if ("awz_m_s2", "CoG") in result.outputs:
+            o = result.outputs.index(("awz_m_s2", "CoG"))
+            ax.plot(f, r[:, o], ":", marker=".", lw=1, color="0.4", label="a_wz at the CoG")
+        shown = [q for q in report or () if q[2] == pt]
+        for k, (fac, m, p, val) in enumerate(shown):
+            ax.plot([fac], [val], "kx", ms=8, mew=1.5, label="report (section 7.2)" if k == 0 else None)
+            ax.annotate(f"{_METRIC_LABELS.get(m, m).split(' (')[0]} {val:g}", (fac, val), fontsize=7,
+                        xytext=(6, 10 - 11 * k), textcoords="offset points", color=_METRIC_COLOURS.get(m, "k"))
+        if mark is not None:
+            fac, lab = mark if isinstance(mark, (tuple, list)) else (mark, f"{mark:g}")
+            ax.axvline(fac, color="k", lw=0.8, ls="-.", label=f"{lab} ({fac:g})")
+        ax.axhline(1.0, color="k", lw=0.5)
+        ax.axvline(1.0, color="k", lw=0.5)
+        ax.set_xlabel("parameter / nominal (-)")
+        ax.set_title({"front": "front suspension", "rear": "rear suspension", "Q": "quarter car"}[pt])
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0, 0].set_ylabel("metric / nominal (-)")
+    inp = result.inputs
+    n_ok = int(np.sum(~np.any(np.asarray(result.failed), axis=0)))
+    head = title or f"one-at-a-time: {result.parameter}"
+    fig.suptitle(f"{head}\n{inp.get('speed_m_s', math.nan) * 3.6:.4g} km/h, Gd(n0) = {inp.get('gd_m3', math.nan):.3g} m$^3$; "
+                 f"mean ± sem over {n_ok} common road seeds", fontsize=10)
+    return _save(fig, path)
+
+
+def plot_design(result, path):
+    """The EHSA design of a ``design.DesignResult``: against the external load resistance (ohm,
+    log axis) of its scan, the total electrical power of the four generator dampers (W; dashed:
+    mechanical power), a_wz (m/s^2) and RMS xi (-), with the constraint limits as horizontal
+    lines and the optimum marked (star: its value ± sem). Saves to ``path`` and returns it."""
+    sc, inp = result.scan, result.inputs
+    rs = np.asarray(sc["external_resistance_ohm"], dtype=float)
+    opt_r = [v for k, v in result.optimum.items() if k.startswith("external_resistance")]
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7.5, 9.0), sharex=True, constrained_layout=True)
+    a1.semilogx(rs, sc["power_electrical_W"], "o-", color="C0", label="electrical power (to the load)")
+    a1.semilogx(rs, sc["power_mechanical_W"], "s--", ms=3, color="0.5", label="mechanical power (damper F v)")
+    pe = result.power_electrical_W
+    a1.set_ylabel("total power, 4 dampers (W)")
+    a1.set_ylim(bottom=0)
+    lims = {"awz_m_s2": inp.get("awz_limit_m_s2"), "xi_rms": inp.get("xi_rms_max")}
+    for ax, m, unit in ((a2, "awz_m_s2", "a_wz (m/s$^2$)"), (a3, "xi_rms", "RMS xi (-)")):
+        for k, pt in enumerate(("CoG", "front", "rear")):
+            key = f"{m}[{pt}]"
+            if key in sc:
+                bound = key in result.constraints
+                ax.semilogx(rs, sc[key], "o-" if bound else ".:", ms=4 if bound else 3, color=_POINT_COLOURS[pt],
+                            lw=1.5 if bound else 0.8, label=f"{pt}" + (" (constrained)" if bound else ""))
+            c = result.constraints.get(key)
+            if c is not None and opt_r:
+                ax.errorbar([opt_r[0]], [c["value"]], yerr=[c["sem"]], fmt="*", ms=11, color=_POINT_COLOURS[pt], mec="k")
+        if lims[m] is not None:
+            ax.axhline(lims[m], color="C3", lw=1.2, ls="--", label=f"limit {lims[m]:.3g}")
+        ax.set_ylabel(unit)
+        ax.set_ylim(bottom=0)
+    for ax in (a1, a2, a3):
+        for v in opt_r:
+            ax.axvline(v, color="k", lw=0.8, ls="-.")
+        ax.grid(True, which="both", alpha=0.25)
+    if opt_r:
+        a1.errorbar([opt_r[0]], [pe["mean"]], yerr=[pe["sem"]], fmt="*", ms=13, color="C3", mec="k",
+                    label=f"optimum: {pe['mean']:.4g} W")
+    a1.legend(fontsize=8)
+    a2.legend(fontsize=8)
+    a3.legend(fontsize=8)
+    a3.set_xlabel("external load resistance R_e (ohm)")
+    opt = ", ".join(f"{k} = {v:.4g}" for k, v in result.optimum.items())
+    a1.set_title(f"EHSA design at {inp.get('speed_m_s', math.nan) * 3.6:.4g} km/h, Gd(n0) = {inp.get('gd_m3', math.nan):.3g} m$^3$ "
+                 f"(class {inp.get('iso_class', '?')}), {inp.get('seeds', '?')} seeds x {inp.get('duration_s', math.nan):g} s\n"
+                 f"optimum {opt}", fontsize=9)
+    return _save(fig, path)

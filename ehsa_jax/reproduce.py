@@ -16,7 +16,13 @@ Stages (the report's figure and table numbers):
 * ``wk``: Fig. 18, the Wk weighting filters against the ISO 2631-1 table;
 * ``cutoff``: Table 10 and Figs. 20-22, cut-off roughness per speed (``studies.cutoff_study``)
   and power against roughness and speed (``studies.sweep_study``);
-* ``calibration``: section 8.3, the roughness that gives the logged RMS front damper velocity.
+* ``calibration``: section 8.3, the roughness that gives the logged RMS front damper velocity
+  (``ehsa_jax.calibrate``: Newton on ln Gd with the AD slope);
+* ``sensitivity``: section 7.2, Figs. 23-27 by one-at-a-time sweeps (``one_at_a_time``, each
+  figure's dampers; Fig. 27 linear) with their AD tangents, every quoted ratio against ours,
+  and the elasticities of every parameter by AD (``ehsa_jax.sensitivity``);
+* ``design``: the EHSA generator load that maximises the electrical power within the comfort
+  and road-holding limits (``ehsa_jax.optimise_ehsa``), with the power-vs-resistance figure.
 
 **Re-runs.** A finished stage writes ``DIR/<stage>/done.json`` (atomically) with its entries
 and the arguments that determine its results (``Stage.args``: the stage's concrete settings
@@ -32,6 +38,11 @@ default is the serious study, about 5 minutes: the cut-off study 8 speeds x 256 
 (68-118 s, benchmarks/RESULTS.md), the Fig. 20-21 grid 8 speeds x 15 roughnesses x 64 seeds
 x 100 s (about 80 s: 7680 runs at 10 ms per 100-s run) and Fig. 22 8 x 4 x 64 (about 20 s),
 the calibration 64 seeds x 100 s per iteration (up to 8), road profiles 16 seeds x 200 s.
+The ``sensitivity`` and ``design`` stages (added later) took 64 s and 35 s of a 165-s cold
+``--quick`` run (4 seeds x 5 s; load about 4), 20 s and 17 s of 63 s with the compilation
+cache; their full settings (sensitivity 64 seeds x 50 s, its sweeps 16 seeds x 50 s at
+dt = 0.5 ms, which Fig. 26's lightest front wheel needs; design 16 seeds x 30 s in float64)
+have not been timed yet.
 
 **Adding a stage.** Write ``params(ctx) -> dict`` (JSON-ready settings, SI, including
 ``ctx.vehicle_signature()`` if the vehicle matters) and ``run(ctx) -> list[Entry]`` that
@@ -724,21 +735,28 @@ REPORT_CAL_GD_M3 = 6.4e-6
 REPORT_CAL_POWER_W = 8.3
 
 
+CAL_TOL = 1e-4
+
+
 def _cal_params(ctx: Context) -> dict:
     return dict(vehicle=ctx.vehicle_signature(), speed_kmh=CAL_SPEED_KMH, target_m_s=CAL_TARGET_M_S,
-                seeds=ctx.n_seeds(64, 8), duration_s=10.0 if ctx.quick else 100.0, corners=[0, 1])
+                seeds=max(2, ctx.n_seeds(64, 8)), duration_s=10.0 if ctx.quick else 100.0, corners=[0, 1],
+                method="ehsa_jax.calibrate (Newton on ln Gd, AD slope)", tol=CAL_TOL)
 
 
 def _cal_run(ctx: Context) -> list[Entry]:
     import numpy as np
 
-    from .measured import calibrate_roughness
+    from .gradients import calibrate
     from .road import REPORT_PSD_FACTOR, classify
+    from .simulate import simulate
 
     p = _cal_params(ctx)
-    cal = calibrate_roughness(ctx.vehicle, p["speed_kmh"] / 3.6, p["target_m_s"], corners=tuple(p["corners"]),
-                              seeds=p["seeds"], duration=p["duration_s"])
-    res = cal.pop("result")
+    result = calibrate(ctx.vehicle, p["speed_kmh"] / 3.6, p["target_m_s"], metric="damper_velocity_rms_m_s",
+                       point="front", seeds=p["seeds"], duration=p["duration_s"], tol=p["tol"])
+    cal = result.to_json()
+    # the same seeds at the calibrated roughness, per seed (figure, RMS power)
+    res = simulate(ctx.vehicle, p["speed_kmh"] / 3.6, result.gd_m3, seeds=p["seeds"], duration=p["duration_s"])
     ok = ~np.asarray(res.failed)
     idx = list(p["corners"])
     per_seed = {k: np.mean(np.asarray(res.metrics[k])[:, idx], axis=1)[ok]
@@ -788,8 +806,8 @@ def _cal_run(ctx: Context) -> list[Entry]:
               f"ours is ISO; {run}", "m^3", gd_sem, files),
         Entry("ISO 8608 class", "A", classify(gd), "", files=files),
         Entry("simulated RMS front damper velocity there (target: the logged value)", p["target_m_s"],
-              stat["damper_velocity_rms_m_s"][0], f"secant search to {100 * 1e-3:g} % on {run}", "m/s",
-              stat["damper_velocity_rms_m_s"][1], files),
+              result.simulated, f"Newton on ln Gd with the AD slope (d ln v / d ln Gd = {result.elasticity:.3f}), "
+              f"{result.iterations} iterations, to {100 * p['tol']:g} % on {run}", "m/s", result.simulated_sem, files),
         Entry("RMS power per front damper sqrt(mean (F v)^2)", REPORT_CAL_POWER_W, stat["power_rms_W"][0],
               "the report's 8.3 W is the logged RMS power its simulation matched; ours is simulated at our Gd",
               "W", stat["power_rms_W"][1], files),
@@ -797,6 +815,174 @@ def _cal_run(ctx: Context) -> list[Entry]:
               "the report quotes only the RMS power; mean = RMS / "
               f"{stat['power_rms_W'][0] / stat['power_mean_W'][0]:.2f} here", "W", stat["power_mean_W"][1], files),
     ]
+
+
+# --------------------------------------------------------------------------------------
+# stage: sensitivity (section 7.2, Figs. 23-27)
+
+SENS_SPEED_KMH = 60.0
+SENS_GD_M3 = 64e-6  # ISO 8608 class B, geometric mean
+SENS_MODE = "forward"  # 19 tangents: faster than 7 reverse passes here (benchmarks/RESULTS.md)
+
+
+def _sens_cars(ctx: Context) -> dict:
+    """The vehicle with each damper kind the sweeps use (REPORT_SWEEPS: table; Fig. 27 linear)."""
+    from .gradients import REPORT_SWEEPS
+
+    return {d: _load_vehicle(ctx.vehicle_spec, damper=d) for d in dict.fromkeys(s["damper"] for s in REPORT_SWEEPS.values())}
+
+
+def _sens_params(ctx: Context) -> dict:
+    from .cli_design import _stable_dt
+    from .gradients import REPORT_QUOTES, REPORT_SWEEPS
+    from .studies import vehicle_signature
+
+    cars = _sens_cars(ctx)
+    duration = 5.0 if ctx.quick else 50.0
+    return dict(
+        vehicles={d: dict(spec=ctx.vehicle_spec, **vehicle_signature(c)) for d, c in cars.items()},
+        speed_kmh=SENS_SPEED_KMH, gd_m3=SENS_GD_M3, seeds=max(2, ctx.n_seeds(64, 4)), duration_s=duration,
+        sweep_seeds=max(2, ctx.n_seeds(16, 4)), sweep_duration_s=duration, warmup_s=2.0, mode=SENS_MODE,
+        dt_s=_stable_dt(cars, list(REPORT_SWEEPS), 1e-3, duration, "iso2631"),
+        sweeps={k: dict(v, factors=list(v["factors"])) for k, v in REPORT_SWEEPS.items()},
+        quotes=[list(q) for q in REPORT_QUOTES],
+    )
+
+
+def _sens_run(ctx: Context) -> list[Entry]:
+    from . import gradients, plots
+    from .cli_design import SWEEP_TITLES, quote_rows, report_sweeps, write_sweeps
+    from .road import classify
+
+    p = _sens_params(ctx)
+    cars = _sens_cars(ctx)
+    out = ctx.folder
+    speed, gd = p["speed_kmh"] / 3.6, p["gd_m3"]
+    kw = dict(dt=p["dt_s"], warmup=p["warmup_s"], wk="iso2631", dtype="float32")
+    # one elasticity table of the table-damper car: every parameter, speed and Gd (the step
+    # of the sweeps, so that with equal seeds it also gives their tangents)
+    sens = gradients.sensitivity(cars["table"], speed, gd, seeds=p["seeds"], duration=p["duration_s"], mode=p["mode"], **kw)
+    doc = sens.to_json()
+    js = _write_json(out / "sensitivity.json", doc)
+    rows = sens.rows()
+    csv_path = _write_csv(out / "sensitivity.csv", list(rows[0]), [list(r.values()) for r in rows])
+    png = Path(plots.plot_sensitivity(sens, out / "sensitivity.png"))
+    log = (lambda m: ctx.log(f"  sensitivity: {m}")) if ctx.progress else None
+    results, step = report_sweeps(cars, speed, gd, seeds=p["sweep_seeds"], duration=p["sweep_duration_s"],
+                                  reuse={"table": sens}, log=log, **kw)
+    quotes = quote_rows(results)
+    written = write_sweeps(results, quotes, out, speed=speed, gd=gd, dt=step, rel=lambda q: Path(q).name)
+    md = next(w for w in written if w.name == "sweeps.md")
+    sweeps_js = next(w for w in written if w.name == "sweeps.json")
+    sens_files = tuple(ctx.rel(x) for x in (png, js, csv_path))
+    run = (f"{p['sweep_seeds']} seeds x {p['sweep_duration_s']:g} s at {p['speed_kmh']:g} km/h, "
+           f"class {classify(gd)}")
+    entries = []
+    for q in quotes:
+        fig = q["figure"]
+        files = (ctx.rel(out / f"{fig}.png"), ctx.rel(out / f"{fig}.json"), ctx.rel(md), ctx.rel(sweeps_js))
+        entries.append(Entry(
+            f"{SWEEP_TITLES[fig]} ({q['parameter']} x {q['factor']:g}): {q['metric']} [{q['point']}] / nominal",
+            q["report"], q["ours"], f"AD tangent {q['tangent']:.3f}" + (f"; {q['why']}" if q["why"] else ""), "",
+            q["ours_sem"], files))
+
+    def el(metric, point, parameter):
+        return sens.of(metric, point, parameter)
+
+    note = f"({p['seeds']} seeds x {p['duration_s']:g} s, AD {p['mode']} mode)"
+    e, s = el("power_mean_W", "front", "tyre_rate_front")
+    entries.append(Entry("elasticity d ln P[front] / d ln k_t,front (tyre stiffness)", 1.0, e,
+                         "quarter-car law P ∝ k_t (eq. 22); the body couples the axles " + note if abs(e - 1) > 2 * s + 0.02
+                         else note, "", s, sens_files))
+    e, s = el("power_mean_W", "front", "gd")
+    entries.append(Entry("elasticity d ln P[front] / d ln Gd (roughness)", 1.0, e,
+                         "P ∝ Gd for a linear car (Figs. 20-21); the table dampers are nonlinear " + note
+                         if abs(e - 1) > 2 * s + 0.02 else note, "", s, sens_files))
+    e, s = el("power_mean_W", "front", "speed")
+    entries.append(Entry("elasticity d ln P[front] / d ln u (speed)", 1.0, e,
+                         "P ∝ u (Fig. 22) holds for the seed mean; per seed a longer road per second adds scatter " + note
+                         if abs(e - 1) > 2 * s + 0.02 else note, "", s, sens_files))
+    e, s = el("power_mean_W", "front", "damper_front.force_values")
+    entries.append(Entry("elasticity d ln P[front] / d ln (front damper force scale)", "≈ 0 (insensitive, Fig. 27)", e,
+                         "quarter-car law: P independent of the damping " + note, "", s, sens_files))
+    e, s = el("awz_m_s2", "CoG", "body_mass")
+    entries.append(Entry("elasticity d ln a_wz[CoG] / d ln m_body", "-1 (a ∝ 1/m, section 7.2)", e,
+                         "" if abs(e + 1) <= 2 * s + 0.05 else "the body's suspension frequency moves with the mass " + note,
+                         "", s, sens_files))
+    j = int(abs(sens.elasticity[sens.index("power_mean_W", "front")]).argmax())
+    name = sens.parameters[j]
+    entries.append(Entry("parameter with the largest |elasticity| of P[front]", "tyre stiffness (section 9)",
+                         f"{name} ({sens.elasticity[sens.index('power_mean_W', 'front'), j]:+.2f})",
+                         "" if "tyre_rate" in name else "gd / speed are road inputs, not vehicle parameters",
+                         files=sens_files))
+    if log:
+        log(f"dt {step:g} s, sweeps on {run}")
+    return entries
+
+
+# --------------------------------------------------------------------------------------
+# stage: design (EHSA generator load)
+
+DESIGN_AWZ_LIMIT = 1.6
+REPORT_HARVEST_W = "18-20 (30 % of ~62 W)"
+
+
+def _design_car(ctx: Context):
+    return _load_vehicle(ctx.vehicle_spec, damper="ehsa")
+
+
+def _design_params(ctx: Context) -> dict:
+    from .design import XI_RMS_MAX
+    from .studies import vehicle_signature
+
+    q = ctx.quick
+    return dict(vehicle=dict(spec=ctx.vehicle_spec, **vehicle_signature(_design_car(ctx))), speed_kmh=SENS_SPEED_KMH,
+                gd_m3=SENS_GD_M3, awz_limit_m_s2=DESIGN_AWZ_LIMIT, xi_rms_max=XI_RMS_MAX, seeds=max(2, ctx.n_seeds(16, 4)),
+                duration_s=5.0 if q else 30.0, n_scan=6 if q else 12, resistance_range_ohm=[0.05, 20.0],
+                variables=["external_resistance"], barrier=[1e-2, 1e-3] if q else [1e-2, 1e-3, 1e-4],
+                max_steps=30 if q else 60, dtype="float32" if q else "float64")
+
+
+def _design_run(ctx: Context) -> list[Entry]:
+    from . import plots
+    from .design import optimise_ehsa
+    from .road import classify
+
+    p = _design_params(ctx)
+    car = _design_car(ctx)
+    res = optimise_ehsa(car, p["speed_kmh"] / 3.6, p["gd_m3"], variables=tuple(p["variables"]),
+                        resistance_range=tuple(p["resistance_range_ohm"]), awz_limit=p["awz_limit_m_s2"],
+                        xi_rms_max=p["xi_rms_max"], seeds=p["seeds"], duration=p["duration_s"], n_scan=p["n_scan"],
+                        barrier=tuple(p["barrier"]), max_steps=p["max_steps"], dtype=p["dtype"], batch_size=p["seeds"])
+    out = ctx.folder
+    js = _write_json(out / "design.json", res.to_json())
+    png = Path(plots.plot_design(res, out / "design.png"))
+    sc = res.scan
+    csv_path = _write_csv(out / "design_scan.csv", list(sc), [list(r) for r in zip(*sc.values())])
+    files = tuple(ctx.rel(x) for x in (png, js, csv_path))
+    run = f"{p['seeds']} seeds x {p['duration_s']:g} s at {p['speed_kmh']:g} km/h, class {classify(p['gd_m3'])}"
+    d = car.damper_front
+    eta = float(d.efficiency)
+    r_opt = res.optimum.get("external_resistance_ohm")
+    ri = float(d.internal_resistance)
+    pe, pm = res.power_electrical_W, res.power_mechanical_W
+    entries = [
+        Entry("optimum external load resistance R_e (all four generator dampers)", None, r_opt,
+              f"not in the report (it studies the dissipated power); log-barrier BFGS on {run}", "ohm", files=files),
+        Entry("electrical power per damper at the optimum", REPORT_HARVEST_W, pe["mean"] / 4,
+              f"the report: 30 % of its largest dissipated power (Table 10, at the cut-off roughness); ours: generator "
+              f"model, load fraction R_e/(R_i+R_e) = {r_opt / (ri + r_opt):.2f} x efficiency {eta:g} at {run}"
+              if r_opt else f"ours at {run}", "W", pe["sem"] / 4, files),
+        Entry("mechanical (dissipated) power per damper at the optimum", None, pm["mean"] / 4,
+              f"electrical / mechanical = {pe['mean'] / pm['mean']:.2f}", "W", pm["sem"] / 4, files),
+    ]
+    for k, c in res.constraints.items():
+        unit = "m/s^2" if k.startswith("awz") else ""
+        binding = c["value"] >= 0.97 * c["limit"]
+        entries.append(Entry(f"{k} at the optimum (limit {c['limit']:.3g})", c["limit"], c["value"],
+                             ("binding: it ends the gain in power" if binding else "not binding") +
+                             ("" if c["value"] <= c["limit"] else "; BROKEN"), unit, c["sem"], files))
+    return entries
 
 
 # --------------------------------------------------------------------------------------
@@ -808,7 +994,12 @@ STAGES: list[Stage] = [
     Stage("wk", "Fig. 18: Wk weighting filters against ISO 2631-1", _wk_run, _wk_args),
     Stage("cutoff", "Table 10 and Figs. 20-22: cut-off roughness, power against roughness and speed", _cutoff_run,
           _cutoff_params),
-    Stage("calibration", "Section 8.3: roughness calibrated to the logged damper velocity", _cal_run, _cal_params),
+    Stage("calibration", "Section 8.3: roughness calibrated to the logged damper velocity", _cal_run, _cal_params,
+          version=2),
+    Stage("sensitivity", "Figs. 23-27: parameter sensitivity by one-at-a-time sweeps and by AD gradients", _sens_run,
+          _sens_params),
+    Stage("design", "EHSA design: the generator load for the most electrical power within the ride limits", _design_run,
+          _design_params),
 ]
 
 
@@ -824,18 +1015,19 @@ def add_parser(subparsers) -> None:
         description="Run the report's simulation study stage by stage (" + stages + "). Each stage writes "
         "PNG figures and CSV + JSON tables into DIR/<stage>/; DIR/report.md puts the report's values beside ours "
         "with the reason for each difference (DIR/report.json: the same, machine readable). A re-run with the "
-        "same arguments reuses the finished stages. The full study takes about 5 minutes on 2 CPU cores; "
-        "--quick about 1 minute.",
+        "same arguments reuses the finished stages. The full study takes about 5 minutes on 2 CPU cores "
+        "(more with the sensitivity and design stages); --quick 1-3 minutes (less with the compilation cache).",
     )
     p.add_argument("--out", metavar="DIR", required=True, help="output folder (created; finished stages in it are reused)")
     p.add_argument("--quick", action="store_true",
-                   help="few seeds and 10-s runs: checks the pipeline in about a minute (the numbers are rough)")
+                   help="few seeds and 5-10-s runs: checks the pipeline in 1-3 minutes (the numbers are rough)")
     p.add_argument("--vehicle", metavar="NAME|FILE.toml", default="sunswift-vii",
                    help=f"vehicle preset ({', '.join(PRESET_VEHICLES)}) or TOML file, with its default dampers "
                    "(default sunswift-vii: Table 1, Table 6 dampers)")
     p.add_argument("--seeds", metavar="N", type=_count, default=None,
                    help="road seeds of every Monte Carlo stage (default: cut-off 256, sweeps 64, calibration 64, "
-                   f"road profiles 16; --quick: 4, 4, 8, 4; road profiles at most {ROAD_MAX_SEEDS})")
+                   "road profiles 16, sensitivity 64 (its Figs. 23-27 sweeps 16), design 16; --quick: 4, 4, 8, 4, 4 (4), 4; "
+                   f"road profiles at most {ROAD_MAX_SEEDS}; at least 2 for calibration, sensitivity and design)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars inside the long stages")
     p.set_defaults(func=cmd_reproduce)
 

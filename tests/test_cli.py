@@ -280,6 +280,9 @@ def toml_files(tmp_path_factory):
 
 SIM = ["simulate", "--speed-kmh", "60", "--iso-class", "C", "--seeds", "2", "--duration", "1"]
 ROAD = ["road", "--speed-kmh", "60", "--iso-class", "C", "--duration", "1", "--csv", "{d}/out.csv"]
+SENS = ["sensitivity", "--speed-kmh", "60", "--iso-class", "B", "--out", "{d}/sens"]
+CAL = ["calibrate", "--speed-kmh", "55.44", "--value", "0.0301"]
+DES = ["design", "--speed-kmh", "60", "--iso-class", "B", "--out", "{d}/design"]
 
 BAD = [
     # simulate
@@ -330,6 +333,27 @@ BAD = [
     (["vehicle", "{d}/nomass.toml"], ["nomass.toml", "missing key body.mass"]),
     (["vehicle", "{d}/negative.toml"], ["vehicle.body_mass", "-786"]),
     (["vehicle"], ["NAME|FILE.toml", "required"]),
+    # sensitivity, calibrate, design (checked before any simulation)
+    (SENS + ["--gd", "1e-4"], ["--gd", "not allowed with", "--iso-class"]),
+    (SENS[:-2], ["--out", "required"]),
+    (SENS + ["--seeds", "1"], ["--seeds", "'1'", ">= 2"]),
+    (SENS + ["--mode", "sideways"], ["--mode", "sideways", "reverse"]),
+    (SENS + ["--parameters", "wings"], ["--parameters", "'wings'", "tyre_rate_front"]),
+    (SENS + ["--metrics", "speed"], ["--metrics", "'speed'", "power_mean_W"]),
+    (SENS + ["--sweeps", "fig99"], ["--sweeps", "fig99", "fig23"]),
+    (SENS[:-1] + ["{d}/afile"], ["--out", "not a folder"]),
+    (CAL[:-2], ["--value", "required"]),
+    (CAL[:-1] + ["0"], ["--value", "'0'", "> 0"]),
+    (CAL + ["--target", "power"], ["--target", "'power'", "damper_velocity_rms_m_s"]),
+    (CAL + ["--target", "xi_rms", "--corner", "CoG"], ["--corner CoG", "xi_rms", "front, rear"]),
+    (CAL + ["--tol", "0.5"], ["--tol", "'0.5'", "[1e-06, 0.1]"]),
+    (CAL + ["--json", "{d}/no/such/dir/cal.json"], ["--json", "does not exist"]),
+    (DES + ["--resistance-range", "20:1"], ["--resistance-range", "'20:1'", "0 < LO < HI", "ohm"]),
+    (DES + ["--ratio-range", "100"], ["--ratio-range", "LO:HI", "rad/m"]),
+    (DES + ["--variables", "damping"], ["--variables", "'damping'", "external_resistance"]),
+    (DES + ["--awz-limit", "0"], ["--awz-limit", "'0'", "> 0"]),
+    (DES + ["--n-scan", "1"], ["--n-scan", "'1'", ">= 2"]),
+    (DES + ["--vehicle", "{d}/nomass.toml"], ["--vehicle", "body.mass"]),
     # wk and the top level
     (["wk", "--plot", "{d}/nodir/wk.png"], ["--plot", "does not exist"]),
     (["wk", "--plot", "{d}/wk.bmpx"], ["--plot", ".png"]),

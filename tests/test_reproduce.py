@@ -17,7 +17,7 @@ from ehsa_jax import cli, reproduce
 from ehsa_jax.reproduce import Context, Entry, Stage
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-STAGE_NAMES = ["static", "road", "wk", "cutoff", "calibration"]
+STAGE_NAMES = ["static", "road", "wk", "cutoff", "calibration", "sensitivity", "design"]
 EXPECTED = {
     "static": ["static.png", "static_corners.csv", "static_corners.json", "fig12_check.csv", "fig12_check.json"],
     "road": ["road.png", "road_psd_ratio.png", "road_psd_bands.csv", "road_psd_bands.json", "road_profile.csv"],
@@ -29,6 +29,9 @@ EXPECTED = {
         "fig20_21/sweep.json", "fig22/power_vs_speed.png", "fig22/sweep.csv", "fig22/sweep.json",
     ],
     "calibration": ["calibration.png", "calibration.json", "calibration_seeds.csv"],
+    "sensitivity": ["sensitivity.png", "sensitivity.json", "sensitivity.csv", "sweeps.md", "sweeps.json"]
+    + [f"fig{k}.{ext}" for k in range(23, 28) for ext in ("png", "json")],
+    "design": ["design.png", "design.json", "design_scan.csv"],
 }
 STAGE_LINE = re.compile(r"^reproduce \[(\d+)/(\d+)\] (\w+): (reused|[\d.]+ s)")
 REFERENCE_WK = Path(__file__).resolve().parents[1] / "shared" / "reference" / "iso2631_wk_table.csv"
@@ -74,6 +77,8 @@ def test_quick_run_writes_every_figure_and_table(quick):
             elif name.endswith(".csv"):
                 lines = data.decode().splitlines()
                 assert len(lines) >= 2 and "," in lines[0], path
+            elif name.endswith(".md"):
+                assert data.decode().count("\n|") >= 3, path  # a markdown table
             else:
                 assert json.loads(data), path
         done = json.loads((out / stage / "done.json").read_text())
@@ -141,6 +146,24 @@ def test_report_json_has_report_and_our_values(quick):
     assert gd["report"] == 6.4e-6 and 4e-6 < gd["ours"] < 12e-6 and gd["ours_sem"] > 0
     assert _find(cal, "ISO 8608 class")["ours"] == "A"
     assert _find(cal, "RMS power")["report"] == 8.3
+    sens = _entries(doc, "sensitivity")
+    from ehsa_jax.gradients import REPORT_QUOTES
+
+    quotes = [e for e in sens if e["title"].startswith("Fig. 2")]
+    assert len(quotes) == len(REPORT_QUOTES) and all(e["ours_sem"] > 0 for e in quotes)
+    assert all(e["why"].startswith("AD tangent ") for e in quotes)
+    xi25 = _find(sens, "body_mass x 0.67): xi_rms [front]")
+    assert xi25["report"] == 1.45 and 1.2 < xi25["ours"] < 1.7  # lighter body: worse road holding
+    p23 = _find(sens, "tyre_rate_front x 1.4): power_mean_W [front]")
+    assert 1.25 < p23["ours"] < 1.5  # P roughly proportional to the tyre rate
+    assert 0.8 < _find(sens, "d ln P[front] / d ln Gd")["ours"] < 1.2
+    assert "tyre_rate" in _find(sens, "largest |elasticity|")["ours"]
+    des = _entries(doc, "design")
+    assert 0.05 * 0.999 <= _find(des, "optimum external load resistance")["ours"] <= 20.0 * 1.001
+    assert _find(des, "electrical power per damper")["ours"] > 0
+    for k in ("awz_m_s2[CoG]", "xi_rms[front]", "xi_rms[rear]"):
+        c = _find(des, k + " at the optimum")
+        assert c["ours"] <= c["report"]  # within its limit
     side = json.loads((out / "cutoff" / "table10_vs_report.json").read_text())
     assert [r["speed_kmh"] for r in side["rows"]] == list(reproduce.REPORT_SPEEDS_KMH)
     assert side["rows"][3]["report_gd_iso_m3"] == pytest.approx(2 * 92e-6)
@@ -191,12 +214,17 @@ def test_stage_args_follow_the_options(quick):
     full = Context(out=quick[0], quick=False, vehicle=car)
     heavier = Context(out=quick[0], quick=True, vehicle=ej.sunswift_vii("linear"))
     by_name = {s.name: s for s in reproduce.STAGES}
-    for name in ("road", "cutoff", "calibration"):
+    for name in ("road", "cutoff", "calibration", "sensitivity", "design"):
         assert by_name[name].args(a) != by_name[name].args(b), name
         assert by_name[name].args(a) != by_name[name].args(full), name
     for name in ("static", "wk"):
         assert by_name[name].args(a) == by_name[name].args(b) == by_name[name].args(full), name
     assert by_name["cutoff"].args(a) != by_name["cutoff"].args(heavier)  # other dampers
+    sens = by_name["sensitivity"].args(full)
+    assert sens["seeds"] == 64 and sens["sweep_seeds"] == 16 and sens["duration_s"] == 50.0
+    assert set(sens["vehicles"]) == {"table", "linear"}  # Fig. 27 uses the linear dampers
+    des = by_name["design"].args(full)
+    assert des["seeds"] == 16 and des["duration_s"] == 30.0 and des["dtype"] == "float64"
     cut = by_name["cutoff"].args(full)
     assert cut["seeds"] == 256 and cut["duration_s"] == 100.0 and cut["speeds_kmh"] == list(reproduce.REPORT_SPEEDS_KMH)
 
