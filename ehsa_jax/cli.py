@@ -7,6 +7,13 @@ Subcommands::
     ehsa-jax road      ISO 8608 road profiles to CSV, with an optional profile/PSD figure
     ehsa-jax vehicle   print a preset's TOML, or check and summarise a vehicle TOML file
     ehsa-jax wk        table (and figure) of the ISO 2631-1 Wk weighting filters
+    ehsa-jax analyse   logged data (section 8): damper velocity, power, a_wz, calibration
+    ehsa-jax cutoff    cut-off roughness per speed and seed (Table 10), break probability
+    ehsa-jax sweep     grid of speed x roughness x seeds (Figs. 20-22)
+    ehsa-jax sensitivity  AD elasticities of every metric to every parameter (Figs. 23-27)
+    ehsa-jax calibrate    the roughness at which a simulated metric equals a measured value
+    ehsa-jax design    EHSA load resistance (and transmission) maximising harvested power
+    ehsa-jax reproduce every figure and table of the report's simulation study, report.md
 
 Speeds are in km/h on the command line (the Python API is SI, m/s); everything else is SI.
 Bad input gives a one-line message on stderr naming the option, its value and the allowed
@@ -812,7 +819,8 @@ def main(argv=None) -> int:
             print(f"{PROG} (version unknown)")
         return 0
     if args.command is None:
-        print(f"{PROG}: error: a command is required: simulate, spectral, road, vehicle, wk, analyse, cutoff or sweep (see '{PROG} --help')", file=sys.stderr)
+        names = ", ".join(parser._subparsers._group_actions[0].choices)
+        print(f"{PROG}: error: a command is required: one of {names} (see '{PROG} --help')", file=sys.stderr)
         return 2
     prefix = f"{PROG} {args.command}: error:"
     debug = os.environ.get("EHSA_JAX_DEBUG", "") not in _CACHE_OFF

@@ -42,7 +42,10 @@ ROAD_PARAMETERS = ("speed", "gd")
 DEFAULT_METRICS = ("power_mean_W", "xi_rms", "awz_m_s2")
 METRICS = PER_CORNER + ("awz_m_s2",)
 MODES = ("auto", "reverse", "forward")
-FORWARD_MAX_PARAMETERS = 1.0  # forward mode when parameters <= this x outputs (see _auto_mode)
+FORWARD_MAX_PARAMETERS = 1.7
+"""Forward mode when parameters <= this x outputs: measured costs per tangent and per output
+(``benchmarks/bench_gradients.py``, 64 seeds: 1.09 s per forward tangent, 1.86 s per reverse
+output, against 0.25 s for the forward run)."""
 # leaves that do not move the stationary statistics (limits are only checked) or are the
 # abscissae of a damper table (its force scale is the "damping" parameter)
 _NOT_PARAMETERS = ("stroke_compression_limit", "stroke_extension_limit", "contact_length", "velocity")
