@@ -850,6 +850,8 @@ def _sens_params(ctx: Context) -> dict:
 
 
 def _sens_run(ctx: Context) -> list[Entry]:
+    import numpy as np
+
     from . import gradients, plots
     from .cli_design import SWEEP_TITLES, quote_rows, report_sweeps, write_sweeps
     from .road import classify
@@ -909,12 +911,13 @@ def _sens_run(ctx: Context) -> list[Entry]:
     entries.append(Entry("elasticity d ln a_wz[CoG] / d ln m_body", "-1 (a ∝ 1/m, section 7.2)", e,
                          "" if abs(e + 1) <= 2 * s + 0.05 else "the body's suspension frequency moves with the mass " + note,
                          "", s, sens_files))
-    j = int(abs(sens.elasticity[sens.index("power_mean_W", "front")]).argmax())
+    row = np.abs(sens.elasticity[sens.index("power_mean_W", "front")])
+    vehicle_only = [j for j, p in enumerate(sens.parameters) if p not in ("speed", "gd")]
+    j = max(vehicle_only, key=lambda k: row[k])
     name = sens.parameters[j]
-    entries.append(Entry("parameter with the largest |elasticity| of P[front]", "tyre stiffness (section 9)",
+    entries.append(Entry("vehicle parameter with the largest |elasticity| of P[front]", "tyre stiffness (section 9)",
                          f"{name} ({sens.elasticity[sens.index('power_mean_W', 'front'), j]:+.2f})",
-                         "" if "tyre_rate" in name else "gd / speed are road inputs, not vehicle parameters",
-                         files=sens_files))
+                         "" if "tyre_rate" in name else "see the elasticity table", files=sens_files))
     if log:
         log(f"dt {step:g} s, sweeps on {run}")
     return entries
@@ -997,7 +1000,7 @@ STAGES: list[Stage] = [
     Stage("calibration", "Section 8.3: roughness calibrated to the logged damper velocity", _cal_run, _cal_params,
           version=2),
     Stage("sensitivity", "Figs. 23-27: parameter sensitivity by one-at-a-time sweeps and by AD gradients", _sens_run,
-          _sens_params),
+          _sens_params, version=2),
     Stage("design", "EHSA design: the generator load for the most electrical power within the ride limits", _design_run,
           _design_params),
 ]
