@@ -28,9 +28,9 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, Float
+from jaxtyping import Array
 
-from .comfort import COMFORT_LIMIT_M_S2, WK_KINDS, wk_filter
+from .comfort import WK_KINDS, wk_filter
 from .road import DEFAULT_CUTOFF, Road, classify, envelope_steps, history_length, seed_keys
 from .simulate import PER_CORNER, Settings, check_dt, run_batches, run_columns
 from .validate import InputError, check_choice, check_int, check_nonnegative, check_positive, check_roughness
