@@ -20,7 +20,7 @@ Stages (the report's figure and table numbers):
   (``ehsa_jax.calibrate``: Newton on ln Gd with the AD slope);
 * ``sensitivity``: section 7.2, Figs. 23-27 by one-at-a-time sweeps (``one_at_a_time``, each
   figure's dampers; Fig. 27 linear) with their AD tangents, every quoted ratio against ours,
-  and the elasticities of every parameter by AD (``ehsa_jax.sensitivity``);
+  and the elasticities of every parameter by AD (``ehsa_jax.sensitivity``, in ``gradients.py``);
 * ``design``: the EHSA generator load that maximises the electrical power within the comfort
   and road-holding limits (``ehsa_jax.optimise_ehsa``), with the power-vs-resistance figure.
 
@@ -31,18 +31,12 @@ arguments (``--seeds``, ``--quick``, another vehicle) it runs again. The Monte C
 also keep their finished chunks, so an interrupted full run resumes inside the cut-off stage.
 Progress: one line per stage on stderr, and the studies' progress bars.
 
-**Cost** (2 shared CPU cores, float32, dt = 1 ms): ``--quick`` (4 seeds, 10-s runs; the road
-and calibration stages 4 and 8 seeds) took 56 s, most of it compiling (16 s with the JAX
-compilation cache of an earlier run; measured with ``--no-progress``, load about 3). The full
-default is the serious study, about 5 minutes: the cut-off study 8 speeds x 256 seeds x 100 s
-(68-118 s, benchmarks/RESULTS.md), the Fig. 20-21 grid 8 speeds x 15 roughnesses x 64 seeds
-x 100 s (about 80 s: 7680 runs at 10 ms per 100-s run) and Fig. 22 8 x 4 x 64 (about 20 s),
-the calibration 64 seeds x 100 s per iteration (up to 8), road profiles 16 seeds x 200 s.
-The ``sensitivity`` and ``design`` stages (added later) took 64 s and 35 s of a 165-s cold
-``--quick`` run (4 seeds x 5 s; load about 4), 20 s and 17 s of 63 s with the compilation
-cache; their full settings (sensitivity 64 seeds x 50 s, its sweeps 16 seeds x 50 s at
-dt = 0.5 ms, which Fig. 26's lightest front wheel needs; design 16 seeds x 30 s in float64)
-have not been timed yet.
+**Cost** (this project's 2-core CPU, float32, dt = 1 ms): the full default run took 6 min
+26 s (2.4 GB peak RSS): cut-off study (8 speeds x 256 seeds x 100 s, the Fig. 20-22 sweeps)
+138 s, sensitivity (64 seeds x 50 s elasticities, five sweeps of 16 seeds x 50 s at 0.5 ms)
+136 s, design (16 seeds x 30 s, float64 BFGS) 80 s, calibration (64 seeds x 100 s) 22 s, the
+rest 5 s. ``--quick`` (a few seeds, short runs) takes 1-3 minutes, mostly compiling (about
+a minute with the JAX compilation cache of an earlier run).
 
 **Adding a stage.** Write ``params(ctx) -> dict`` (JSON-ready settings, SI, including
 ``ctx.vehicle_signature()`` if the vehicle matters) and ``run(ctx) -> list[Entry]`` that

@@ -562,7 +562,6 @@ simulator); (3) the same with the transmission ratio free; (4) the physics of wh
 where it is. Units are SI (ohm, rad/m, N s/m, W, m/s^2; xi is dimensionless)."""),
         ("code", SETUP + """
 import time
-import equinox as eqx
 from IPython.display import Markdown, display
 T_START = time.perf_counter()
 N_SEEDS = 2 if QUICK else 4             # road seeds shared by every evaluation (common random numbers)
@@ -642,12 +641,9 @@ lift-off, xi = 1, three standard deviations out), does not bind anywhere below 2
 and roughness: the optimum would then sit on the upper bound of Re. With 0.25 it binds inside the
 range. a_wz is also shown above each axle (where the report quoted it in section 7.2), but only
 the CoG value is constrained (`awz_points=("CoG",)`, the default, as in the cut-off study)."""),
-        ("code", """# optimise_ehsa moves front and rear together as one log-factor on the car's nominal values (and averages
-# their log bounds): with the nominal 0.66 / 0.33 ohm the rear would stay at half the front and the front
-# could leave resistance_range. Starting from equal nominal resistances makes "front = rear" exact.
-tied = eqx.tree_at(lambda c: c.damper_rear.external_resistance, ehsa, ehsa.damper_front.external_resistance)
+        ("code", """# one common external resistance for the four dampers (per_axle=True designs front and rear apart)
 t0 = time.perf_counter()
-des = ej.optimise_ehsa(tied, speed, gd, **design_kw)
+des = ej.optimise_ehsa(ehsa, speed, gd, **design_kw)
 print(f"optimise_ehsa (external resistance): {time.perf_counter() - t0:.0f} s, {N_SEEDS} seeds x {DURATION:.0f} s, feasible: {des.feasible}")
 print(f"scan start {des.start['external_resistance_ohm']:.3g} ohm ({des.start['power_electrical_W']:.2f} W)")
 for it in des.iterations:
@@ -689,15 +685,13 @@ for i, r in enumerate(r_s):
           f"  {sc['xi_rms[front]'][i]:.3f} / {sc['xi_rms[rear]'][i]:.3f}  {sc['awz_m_s2[CoG]'][i]:.3f} / {sc['awz_m_s2[front]'][i]:.3f} / {sc['awz_m_s2[rear]'][i]:.3f}")"""),
         ("md", """## 3 The transmission ratio too
 
-With the transmission ratio r free as well (the same front and rear; 157-1571 rad/m, ball-screw
-leads 40-4 mm), the damping c = r^2 Kt Ke / (R eta) and the load fraction eta Re / (Ri + Re) are
+With the transmission ratio r free as well (the same front and rear; the default range 157-628
+rad/m, ball-screw leads 40-10 mm: a finer lead with the smallest resistance would be too stiff for
+RK4 at dt = 1 ms, which `optimise_ehsa` checks up front), the damping c = r^2 Kt Ke / (R eta) and the load fraction eta Re / (Ri + Re) are
 no longer tied together: a larger Re raises the load fraction while a larger r restores the damping.
 The scan shown by this result is at the optimum's ratio."""),
         ("code", """t0 = time.perf_counter()
-# resistance_range from 2 ohm: the result's scan is redone at the optimum ratio, and at r = 1571 rad/m a
-# resistance below ~1.5 ohm gives c > 1.5e4 N s/m, a mode too stiff for RK4 at dt = 1 ms (InputError)
-des2 = ej.optimise_ehsa(tied, speed, gd, variables=("external_resistance", "transmission_ratio"),
-                        resistance_range=(2.0, 20.0), **design_kw)
+des2 = ej.optimise_ehsa(ehsa, speed, gd, variables=("external_resistance", "transmission_ratio"), **design_kw)
 print(f"optimise_ehsa (resistance and ratio): {time.perf_counter() - t0:.0f} s, feasible: {des2.feasible}")
 for it in des2.iterations:
     d = it["design"]
@@ -722,8 +716,8 @@ lines.append(f"| mechanical power (W) | - | {des.power_mechanical_W['mean']:.2f}
 display(Markdown("\\n".join(lines)))
 for label, d in (("resistance only", des), ("resistance and ratio", des2)):
     binding = [k for k, c in d.constraints.items() if c["value"] > 0.98 * c["limit"]]
-    bounds = [k for k, v in d.optimum.items() if k.startswith("external") and (v > 0.99 * 20.0)
-              or k.startswith("transmission") and v > 0.99 * 2 * np.pi / 0.004]
+    top = {"external": d.inputs["resistance_range_ohm"][1], "transmission": d.inputs["ratio_range_rad_m"][1]}
+    bounds = [k for k, v in d.optimum.items() if v > 0.99 * top[k.split("_")[0]]]
     print(f"{label}: binding constraints (within 2 % of the limit): {binding or 'none'}; design variables at their upper bound: {bounds or 'none'}")
 
 fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4))
@@ -768,13 +762,11 @@ plt.tight_layout(); plt.show()"""),
   the same resistance. Beyond the
   limit little is to be had: 20 ohm would give 89.9 W.
 * **The transmission ratio.** With r free the damping and the load fraction are decoupled
-  (c depends on r^2 / (Ri + Re)): the optimiser takes the largest Re (20 ohm, load fraction 0.887)
-  and the largest ratio (1571 rad/m, a 4 mm lead), where c = 1356 N s/m lies near the xi minimum,
-  so no constraint binds: the optimum is the corner of the box. It gains 3.1 % (92.0 ± 2.2 W): 1.5 %
-  from the load fraction, the rest from the slightly larger mechanical power at the larger damping.
-  A finer lead or a larger load would go on gaining a little until the over-damped side of the xi
-  constraint bound; the rotor speed r v and the inductive roll-off (p r v L / R) set the practical
-  limits there.
+  (c depends on r^2 / (Ri + Re)): a larger Re raises the load fraction and a larger r restores
+  the damping, so the optimiser moves towards the largest Re and ratio the box and the xi
+  constraint allow (printed above); what is left to gain is small, because the load fraction at
+  the resistance-only optimum is already close to its ceiling eta = 0.9. The rotor speed r v and
+  the inductive roll-off (p r v L / R) set the practical limits of a finer lead.
 * **Monte-Carlo caveat.** The optimum is that of the sample-average problem on these road seeds
   (common random numbers make it smooth and deterministic); the constraint values carry the
   standard errors shown, so a limit met at the optimum is met on these seeds, not with certainty
