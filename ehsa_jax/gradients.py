@@ -575,7 +575,8 @@ def one_at_a_time(
     if gradient:
         sens = sensitivity(vehicle, speed, gd, parameters=(parameter,), metrics=metrics, seeds=res.seeds,
                            duration=duration, mode="forward", **kw)
-        e, es = sens.elasticity[:, 0], sens.elasticity_sem[:, 0]
+        # the same seeds as the ratios: those that finished at every factor
+        e, es = _ratio_stats(sens.derivatives[:, 0, :], sens.values, sens.failed | np.any(res.failed, axis=0))
     inputs = dict(res.inputs, speed_m_s=float(speed), gd_m3=float(gd))
     return OneAtATimeResult(parameter=parameter, factors=f, outputs=outputs, values=np.moveaxis(vals, 1, 0),
                        failed=res.failed, elasticity=e, elasticity_sem=es, inputs=inputs)
