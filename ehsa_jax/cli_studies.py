@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import time
 from pathlib import Path
 
@@ -163,6 +164,9 @@ def _check_out(path: str) -> Path:
     parent = p.parent if str(p.parent) else Path(".")
     if not p.exists() and not parent.is_dir():
         raise CliError(f"--out {path!r}: folder {str(parent)!r} does not exist")
+    target = p if p.exists() else parent
+    if not os.access(target, os.W_OK | os.X_OK):
+        raise CliError(f"--out {path!r}: folder {str(target)!r} is not writable")
     return p
 
 

@@ -53,14 +53,13 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import shutil
 import sys
 import time
 from pathlib import Path
 from typing import Any, Callable
 
-from .cli import PRESET_VEHICLES, CliError, _count, _enable_compilation_cache, _load_vehicle, format_pm
+from .cli import PRESET_VEHICLES, _count, _enable_compilation_cache, _load_vehicle, format_pm
 
 __all__ = ["Entry", "Stage", "Context", "STAGES", "run_stages", "write_report", "ISO2631_WK_TABLE", "add_parser"]
 
@@ -1017,20 +1016,9 @@ def add_parser(subparsers) -> None:
     p.set_defaults(func=cmd_reproduce)
 
 
-def _check_out(path: str) -> Path:
-    p = Path(path).expanduser()
-    if p.exists() and not p.is_dir():
-        raise CliError(f"--out {path!r}: exists and is not a folder")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not p.exists() and not parent.is_dir():
-        raise CliError(f"--out {path!r}: folder {str(parent)!r} does not exist")
-    target = p if p.exists() else parent
-    if not os.access(target, os.W_OK | os.X_OK):
-        raise CliError(f"--out {path!r}: folder {str(target)!r} is not writable")
-    return p
-
-
 def cmd_reproduce(args) -> int:
+    from .cli_studies import _check_out  # one --out check for every study command
+
     out = _check_out(args.out)
     car = _load_vehicle(args.vehicle)
     _enable_compilation_cache()
