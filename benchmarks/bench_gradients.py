@@ -5,17 +5,20 @@
 
 Sunswift VII, table dampers, 60 km/h, Gd = 64e-6 m^3, float32, one compiled batch of 64 road
 seeds (one XLA program on one core), ``duration`` s per realisation + 2 s warm-up. Measured in
-the same run, after compilation, best of a few calls:
+the same run, after compilation, best of several calls (the first four rows interleaved, so
+a slow spell of the machine hits the baseline and the gradients alike):
 
-1. forward: the metrics of every seed (the Monte-Carlo run itself, ``run_columns``);
-   (``diffeqsolve``, as ``simulate`` runs it), and the same run with the solver stepped in a
+1. forward: the metrics of every seed (the Monte-Carlo run itself, ``run_columns`` with
+   ``diffeqsolve``, as ``simulate`` runs it), and the same run with the solver stepped in a
    ``lax.scan`` (``Settings.scan``, the primal of every gradient);
-2. gradient: ``jax.grad`` of one scalar (the seed-mean front damper power) w.r.t. all 19
-   parameters (17 vehicle leaves, speed, gd) -- reverse mode, checkpointed chunks;
+2. gradient: ``jax.grad`` of one scalar w.r.t. all 19 parameters (17 vehicle leaves, speed,
+   gd), reverse mode, checkpointed chunks: the seed-mean front damper power (the Wk filters
+   drop out of its reverse pass), and the sum of all 7 sensitivity outputs (every part of the
+   model is differentiated);
 3. sensitivity reverse: all 7 outputs (power, xi front/rear, a_wz CoG/front/rear) per seed
-   w.r.t. all 19 parameters per seed (``mode="reverse"``: 7 vmapped backward passes);
+   w.r.t. all 19 parameters per seed (``mode="reverse"``: 7 backward passes one after another);
 4. sensitivity forward: the same Jacobian with ``jacfwd``-style tangents (19 of them) through
-   ``diffrax.ForwardMode`` (``mode="forward"``).
+   the scan (``mode="forward"``).
 
 Memory: XLA's own accounting of each compiled program (temporary buffers) for 10 s and 100 s
 (1e5 steps) runs: the checkpointed reverse pass keeps one chunk of steps plus one carry per
@@ -65,6 +68,19 @@ def best_of(fn, args, reps):
     return best
 
 
+def interleaved(calls, rounds):
+    """Best wall time of each ``(fn, args)`` over ``rounds`` rounds that call each once."""
+    for fn, args in calls:
+        jax.block_until_ready(fn(*args))
+    best = [np.inf] * len(calls)
+    for _ in range(rounds):
+        for i, (fn, args) in enumerate(calls):
+            t0 = time.perf_counter()
+            jax.block_until_ready(fn(*args))
+            best[i] = min(best[i], time.perf_counter() - t0)
+    return best
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
@@ -87,11 +103,23 @@ def main():
             return jnp.mean(0.5 * (m["power_mean_W"][0] + m["power_mean_W"][1]))
         return jax.grad(f)(jnp.zeros((n_p, N_SEEDS), jnp.float32))
 
-    rows = []
-    t_fwd = best_of(forward, (p_mc,), reps)
-    rows.append(("forward Monte-Carlo run (metrics of 64 seeds, diffeqsolve as in simulate)", t_fwd))
-    rows.append(("forward run, solver steps in lax.scan (the gradient's primal)", best_of(forward, (p_rev,), reps)))
-    rows.append(("gradient of one scalar w.r.t. 19 parameters (reverse)", best_of(grad_scalar, (p_rev,), reps)))
+    @eqx.filter_jit
+    def grad_all(pb):  # a scalar that needs every part of the model: power, xi and the Wk filters
+        def f(theta):
+            m, _ = S._column_metrics(pb, names, theta)
+            return jnp.sum(jnp.mean(S._reduce(m, outputs, True), axis=1))
+        return jax.grad(f)(jnp.zeros((n_p, N_SEEDS), jnp.float32))
+
+    # the cheap rows interleaved, best of several rounds: the baseline is timed beside the
+    # gradient in every round, so a slow spell of the machine hits both
+    cheap = [("forward Monte-Carlo run (metrics of 64 seeds, diffeqsolve as in simulate)", forward, (p_mc,)),
+             ("forward run, solver steps in lax.scan (the gradient's primal)", forward, (p_rev,)),
+             ("gradient of one scalar (mean front damper power) w.r.t. 19 parameters (reverse)", grad_scalar, (p_rev,)),
+             (f"gradient of one scalar using all {len(outputs)} outputs (power, xi, a_wz) w.r.t. 19 parameters",
+              grad_all, (p_rev,))]
+    times = interleaved([(fn, args) for _, fn, args in cheap], 3 * reps + 1)
+    rows = [(label, t) for (label, _, _), t in zip(cheap, times)]
+    t_fwd = rows[0][1]
     rows.append((f"sensitivity, {len(outputs)} outputs x {n_p} parameters per seed, reverse",
                  best_of(S._jacobian, (p_rev, names, outputs, "reverse"), reps)))
     rows.append((f"sensitivity, {len(outputs)} outputs x {n_p} parameters per seed, forward (ForwardMode)",

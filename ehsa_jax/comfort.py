@@ -17,7 +17,6 @@ depends only on jax, equinox, numpy and jaxtyping.
 
 from __future__ import annotations
 
-import dataclasses
 
 import math
 
@@ -212,9 +211,14 @@ class WkFilter(eqx.Module):
         return self.A.shape[0]
 
     def derivative(self, x: Float[Array, "n *batch"], a: Float[ArrayLike, "*batch"]) -> Float[Array, "n *batch"]:
-        """dx/dt for states x (n, ...) and input acceleration a (...) in m/s^2."""
+        """dx/dt for states x (n, ...) and input acceleration a (...) in m/s^2.
+
+        ``x`` may also be a tuple of the n state arrays (what the simulator carries: no
+        slicing, so its reverse-mode derivative stays elementwise); dx/dt is then a tuple too.
+        """
         a = jnp.asarray(a)
         if not self.pattern:
+            x = jnp.stack(x) if isinstance(x, tuple) else x
             return jnp.tensordot(self.A, x, axes=1) + self.B.reshape((-1,) + (1,) * a.ndim) * a[None]
         # sparse, unrolled: the cascade has ~2 non-zeros per row (cheap inside the RK4 loop)
         n = self.n_states
@@ -222,20 +226,14 @@ class WkFilter(eqx.Module):
         for i, cols in enumerate(self.pattern):
             terms = [(self.A[i, j] * x[j]) if j < n else (self.B[i] * a) for j in cols]
             rows.append(sum(terms[1:], terms[0]) if terms else jnp.zeros_like(x[0]))
-        return jnp.stack(rows)
+        return tuple(rows) if isinstance(x, tuple) else jnp.stack(rows)
 
     def output(self, x: Float[Array, "n *batch"]) -> Float[Array, "*batch"]:
         """Weighted acceleration a_w = C x (m/s^2)."""
         if not self.pattern:
-            return jnp.tensordot(self.C, x, axes=1)
+            return jnp.tensordot(self.C, jnp.stack(x) if isinstance(x, tuple) else x, axes=1)
         cols = [j for j in range(self.n_states) if self.output_mask[j]]
         return sum((self.C[j] * x[j] for j in cols[1:]), self.C[cols[0]] * x[cols[0]])
-
-    def dense(self) -> "WkFilter":
-        """The same filter evaluated with dense matrix products: as fast forward on the CPU,
-        and about 3x faster to differentiate (the unrolled sparse rows transpose into many
-        small padded arrays)."""
-        return dataclasses.replace(self, pattern=(), output_mask=())
 
     def response(self, f_hz: Float[ArrayLike, "*f"]) -> Complex[Array, "*f"]:
         """C (j 2 pi f I - A)^-1 B at f_hz (Hz, any shape); dimensionless, complex."""

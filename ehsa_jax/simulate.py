@@ -23,6 +23,7 @@ Metrics (per corner unless stated), over the measured window after ``warmup``:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 from collections.abc import Sequence
@@ -105,7 +106,7 @@ class Settings(eqx.Module):
 
 class _Y(eqx.Module):
     ride: RideState
-    wk: Array  # (nw, nb, n) Wk filter states of the heave, pitch, roll accelerations
+    wk: Array | tuple  # (nw, nb, n) Wk filter states of the heave, pitch, roll accelerations (or nw (nb, n))
 
 
 def _lerp(road, t):
@@ -207,10 +208,10 @@ def _merge(stats: _Stats, acc: dict, offset) -> _Stats:
 def _chunk(carry, k0, length, model, wk, road, cfg: Settings):
     """Integrate ``length`` steps from step k0; fold the chunk into the running statistics."""
     y, rs, stats = carry
-    n = y.wk.shape[-1]
+    n = y.ride.q.shape[-1]
     rs, front, rear = road.advance(rs, k0, length, cfg.dt)
     zg = jnp.stack([(rear if r else front)[tr] for tr, r in zip(model.tracks, model.rear)])
-    start = jnp.asarray(cfg.warm_steps - k0, y.wk.dtype)
+    start = jnp.asarray(cfg.warm_steps - k0, y.ride.q.dtype)
     args = (model, wk, (zg, 0), start)
     monitor = _make_monitor(cfg.contact_loss)
     acc0 = Monitored.empty(jax.eval_shape(monitor, 0.0, y, args))
@@ -242,7 +243,7 @@ def _chunk(carry, k0, length, model, wk, road, cfg: Settings):
         ok = sol.result == diffrax.RESULTS.successful
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x.reshape(-1, n)), axis=0) for x in jax.tree.leaves(y1)]), axis=0)
     finite = finite & ok
-    offset = jnp.asarray(k0 - cfg.warm_steps, y.wk.dtype)
+    offset = jnp.asarray(k0 - cfg.warm_steps, y.ride.q.dtype)
     stats = _merge(stats, acc, offset)
     stats = _Stats(stats.acc, stats.finite & finite)
     return (y1, rs, stats), (sol.ys[1] if cfg.record else None)
@@ -265,7 +266,7 @@ def _scan_steps(term, solver, y0, model, wk, zg, start, length: int):
 
     state = solver.init(term, 0.0, 1.0, y0, args_at(k[0], pairs[0]))
 
-    @jax.checkpoint
+    @functools.partial(jax.checkpoint, prevent_cse=False)
     def body(carry, x):
         y, st = carry
         kk, pair = x
@@ -285,9 +286,10 @@ def run_columns(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
     violation steps, ``finite`` flags) and the time histories when ``cfg.record``.
     Gradients flow through the diffrax solver (checkpointed per chunk, memory bounded by one
     chunk): with ``cfg.scan`` (what ``ehsa_jax.gradients`` uses) the solver's steps run in a
-    checkpointed ``lax.scan``, about 5x cheaper in reverse mode than differentiating
-    ``diffeqsolve``'s loop (see ``benchmarks/bench_gradients.py``); ``cfg.forward_mode``
-    selects ``diffrax.ForwardMode`` for ``jax.jvp`` through ``diffeqsolve``.
+    checkpointed ``lax.scan`` with the Wk states as a tuple of arrays, 5-10x cheaper in
+    reverse mode than differentiating ``diffeqsolve``'s loop (see
+    ``benchmarks/bench_gradients.py``); ``jax.jvp`` goes through the same scan, or through
+    ``diffeqsolve`` with ``diffrax.ForwardMode`` when ``cfg.forward_mode`` without ``cfg.scan``.
     """
     dtype = model.tyre_rate.dtype
     n = road.keys.shape[-1]
@@ -299,11 +301,17 @@ def run_columns(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
     zg0 = jnp.stack([rear0[tr] if r else rs.front[tr, -1] for tr, r in zip(model.tracks, model.rear)])
     q0 = equilibrium(model, zg0).astype(dtype)
     nb = model.n_body
-    y = _Y(RideState(q0, jnp.zeros_like(q0)), jnp.zeros((wk.n_states, nb, n), dtype))
+    x = jnp.zeros((wk.n_states, nb, n), dtype)
+    # Wk states: one array (the fastest forward run) or, for gradients, a tuple of per-state
+    # arrays: no slicing, so the derivative passes stay elementwise (forward-mode Jacobian 1.6x,
+    # reverse a_wz gradients ~1.1x cheaper; benchmarks/bench_gradients.py)
+    y = _Y(RideState(q0, jnp.zeros_like(q0)), tuple(x) if cfg.scan else x)
     zg0b = jnp.zeros((model.n_corners, 2, n), dtype)  # shapes only
     acc = Monitored.empty(jax.eval_shape(_make_monitor(cfg.contact_loss), 0.0, y, (model, wk, (zg0b, 0), 0.0)))
     stats = _Stats(acc, jnp.ones((n,), bool))
-    step = jax.checkpoint(lambda carry, i: _chunk(carry, i * cfg.chunk, cfg.chunk, model, wk, road, cfg))
+    # (scan already prevents CSE between iterations: no optimisation barrier, which made the
+    # forward run ~25 % slower)
+    step = jax.checkpoint(lambda carry, i: _chunk(carry, i * cfg.chunk, cfg.chunk, model, wk, road, cfg), prevent_cse=False)
     carry, rec = jax.lax.scan(step, (y, rs, stats), jnp.arange(cfg.n_chunks))
     recs = [] if rec is None else [jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:]), rec)]
     if cfg.remainder:
