@@ -152,13 +152,22 @@ def _road_chunk(model, road, rs, k0, length, dt):
 
 
 def _lib_args(monitor, y, model, wk, zg, start):
-    """The ``args`` tuple the library's vf/monitor take: (model, wk, zg[, start of the measured
-    window in chunk steps]) depending on the library version; returns (args, masks_itself)."""
-    try:
-        jax.eval_shape(monitor, 0.0, y, (model, wk, zg, start))
-        return (model, wk, zg, start), True
-    except ValueError:  # older library: args = (model, wk, zg), warm-up masked per chunk
+    """The ``args`` tuple the library's vf/monitor take: (model, wk, (zg, 0) or zg[, start of
+    the measured window in chunk steps]) depending on the library version; returns
+    (args, masks_itself)."""
+    for road in ((zg, 0), zg):  # the road as (heights, first step) or, before, heights alone
+        try:
+            jax.eval_shape(monitor, 0.0, y, (model, wk, road, start))
+            return (model, wk, road, start), True
+        except ValueError:
+            pass
+    else:  # older library: args = (model, wk, zg), warm-up masked per chunk
         return (model, wk, zg), False
+
+
+def _road_arg(args, zg):
+    """The road entry of ``args`` (as ``_lib_args`` found it) for the heights zg."""
+    return (zg, 0) if isinstance(args[2], tuple) else zg
 
 
 class Stats(eqx.Module):
@@ -191,7 +200,7 @@ def scan_run(model, wk, road, rc: RunCfg):
         k0 = i * rc.chunk
         rs, zg = _road_chunk(model, road, rs, k0, rc.chunk, rc.dt)
         start = (rc.warm_steps - k0).astype(dtype)
-        args = (model, wk, zg, start) if masks_itself else (model, wk, zg)
+        args = (model, wk, _road_arg(args_shape, zg), start) if masks_itself else (model, wk, zg)
         t_start = jnp.zeros((), dtype)
         g0 = monitor(t_start, y, args)["sum"]
 
@@ -314,13 +323,13 @@ def tsit5_run(model, wk, road, rc: RunCfg):
     vf = sim._make_vf(rc.dt, rc.contact_loss)
     term = diffrax.ODETerm(vf)
     n = road.keys.shape[-1]
-    _, four = _lib_args(sim._make_monitor(rc.contact_loss), y, model, wk,
-                        jnp.zeros((model.n_corners, rc.chunk + 1, n), dtype), jnp.zeros((), dtype))
+    shape, four = _lib_args(sim._make_monitor(rc.contact_loss), y, model, wk,
+                            jnp.zeros((model.n_corners, rc.chunk + 1, n), dtype), jnp.zeros((), dtype))
 
     def chunk(carry, i):
         y, rs = carry
         rs, zg = _road_chunk(model, road, rs, i * rc.chunk, rc.chunk, rc.dt)
-        args = (model, wk, zg, jnp.zeros((), dtype)) if four else (model, wk, zg)
+        args = (model, wk, _road_arg(shape, zg), jnp.zeros((), dtype)) if four else (model, wk, zg)
         sol = diffrax.diffeqsolve(
             term, diffrax.Tsit5(), t0=0.0, t1=float(rc.chunk), dt0=1.0, y0=y, args=args,
             saveat=diffrax.SaveAt(t1=True), stepsize_controller=diffrax.ConstantStepSize(), max_steps=rc.chunk,
@@ -428,14 +437,16 @@ def scipy_case(car, seed: int, duration: float, check: bool = True):
     model = corner_model(car, jnp.float32)
     zg = np.stack([(rear if r else front)[tr, :, 0] for tr, r in zip(model.tracks, model.rear)], axis=1)  # (m, 4)
     m = NumpyFullCar(car, t, zg)
-    # Start from rest in static equilibrium on the heights simulate() uses at step 0. For the
-    # rear wheels it takes RoadState.bridge[:, -1], the profile a fraction of a step behind the
-    # *front* wheels, not the delayed height zg[0] (= bridge at step -D) the rear wheels see:
-    # the same initial state is used here so that the check compares like with like.
+    # Start from rest in static equilibrium on the heights simulate() uses at step 0: the front
+    # profile's last sample for the front wheels, the bridge sample D steps back (the delayed
+    # height the rear wheels see) for the rear ones.
     with jax.enable_x64(True):
         rc, ((cm, road, _),) = batches(car, 1, duration, warmup=0.0, dtype=jnp.float64, seeds=[seed])
         rs = road.init(rc.history, DT, jnp.float64)
-        zg0 = np.array([float((rs.bridge if r else rs.front)[tr, -1, 0]) for tr, r in zip(cm.tracks, cm.rear)])
+        d_int = int(np.asarray(road.constants(DT)[3]).reshape(-1)[0])
+        h = rs.bridge.shape[1]
+        zg0 = np.array([float(rs.bridge[tr, h - 1 - d_int, 0] if r else rs.front[tr, -1, 0])
+                        for tr, r in zip(cm.tracks, cm.rear)])
     q0 = m.equilibrium(zg0)
     y0 = np.concatenate([q0, np.zeros(m.nq), np.zeros(m.ns * m.nb)])
     t_eval = t[1:]
