@@ -58,16 +58,6 @@ def problem(car, duration, forward_mode=False, scan=True):
                       wk=wkf, cfg=cfg, env=env)
 
 
-def best_of(fn, args, reps):
-    jax.block_until_ready(fn(*args))
-    best = np.inf
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn(*args))
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
 def interleaved(calls, rounds):
     """Best wall time of each ``(fn, args)`` over ``rounds`` rounds that call each once."""
     for fn, args in calls:
@@ -121,9 +111,9 @@ def main():
     rows = [(label, t) for (label, _, _), t in zip(cheap, times)]
     t_fwd = rows[0][1]
     rows.append((f"sensitivity, {len(outputs)} outputs x {n_p} parameters per seed, reverse",
-                 best_of(S._jacobian, (p_rev, names, outputs, "reverse"), reps)))
+                 interleaved([(S._jacobian, (p_rev, names, outputs, "reverse"))], reps)[0]))
     rows.append((f"sensitivity, {len(outputs)} outputs x {n_p} parameters per seed, forward (ForwardMode)",
-                 best_of(S._jacobian, (p_fwd, names, outputs, "forward"), reps)))
+                 interleaved([(S._jacobian, (p_fwd, names, outputs, "forward"))], reps)[0]))
 
     mem = []
     for dur in (10.0, 100.0):

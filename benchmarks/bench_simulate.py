@@ -161,8 +161,7 @@ def _lib_args(monitor, y, model, wk, zg, start):
             return (model, wk, road, start), True
         except ValueError:
             pass
-    else:  # older library: args = (model, wk, zg), warm-up masked per chunk
-        return (model, wk, zg), False
+    return (model, wk, zg), False  # older library: args = (model, wk, zg), warm-up masked per chunk
 
 
 def _road_arg(args, zg):

@@ -17,7 +17,6 @@ depends only on jax, equinox, numpy and jaxtyping.
 
 from __future__ import annotations
 
-
 import math
 
 import equinox as eqx
@@ -188,6 +187,11 @@ def _peak_gain(num: np.ndarray, den: np.ndarray) -> float:
     return float(np.max(np.abs(np.polyval(num, s) / np.polyval(den, s))))
 
 
+def _stacked(x):
+    """Filter states as one (n, ...) array, from an array or a tuple of the n state arrays."""
+    return jnp.stack(x) if isinstance(x, tuple) else x
+
+
 class WkFilter(eqx.Module):
     """Continuous-time realisation dx/dt = A x + B a, a_w = C x (D = 0) of a Wk weighting.
 
@@ -218,8 +222,8 @@ class WkFilter(eqx.Module):
         """
         a = jnp.asarray(a)
         if not self.pattern:
-            x = jnp.stack(x) if isinstance(x, tuple) else x
-            return jnp.tensordot(self.A, x, axes=1) + self.B.reshape((-1,) + (1,) * a.ndim) * a[None]
+            dx = jnp.tensordot(self.A, _stacked(x), axes=1) + self.B.reshape((-1,) + (1,) * a.ndim) * a[None]
+            return tuple(dx) if isinstance(x, tuple) else dx
         # sparse, unrolled: the cascade has ~2 non-zeros per row (cheap inside the RK4 loop)
         n = self.n_states
         rows = []
@@ -231,7 +235,7 @@ class WkFilter(eqx.Module):
     def output(self, x: Float[Array, "n *batch"]) -> Float[Array, "*batch"]:
         """Weighted acceleration a_w = C x (m/s^2)."""
         if not self.pattern:
-            return jnp.tensordot(self.C, jnp.stack(x) if isinstance(x, tuple) else x, axes=1)
+            return jnp.tensordot(self.C, _stacked(x), axes=1)
         cols = [j for j in range(self.n_states) if self.output_mask[j]]
         return sum((self.C[j] * x[j] for j in cols[1:]), self.C[cols[0]] * x[cols[0]])
 

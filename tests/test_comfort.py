@@ -112,6 +112,21 @@ def test_derivative_and_output_batch_last():
     np.testing.assert_allclose(filt.output(x)[2, 3], filt.C @ x[:, 2, 3], rtol=1e-12)
 
 
+def test_tuple_states_match_the_stacked_array():
+    """The simulator's gradient runs carry the states as a tuple (sparse and dense forms)."""
+    import dataclasses
+
+    sparse = wk_filter("iso2631", jnp.float64)
+    x = jax.random.normal(jax.random.PRNGKey(1), (sparse.n_states, 3, 4))
+    a = jnp.arange(12.0).reshape(3, 4)
+    for filt in (sparse, dataclasses.replace(sparse, pattern=(), output_mask=())):
+        dx = filt.derivative(tuple(x), a)
+        assert isinstance(dx, tuple) and len(dx) == filt.n_states
+        np.testing.assert_allclose(jnp.stack(dx), filt.derivative(x, a), rtol=1e-12)
+        np.testing.assert_allclose(filt.output(tuple(x)), filt.output(x), rtol=1e-12)
+        np.testing.assert_allclose(filt.derivative(x, a)[:, 1, 2], filt.A @ x[:, 1, 2] + filt.B * a[1, 2], rtol=1e-12)
+
+
 def test_response_dtype_and_gradient():
     assert wk_response("iso2631", np.float32(4.0)).dtype == jnp.complex64
     assert wk_response("eq17", jnp.ones(3, jnp.float32)).dtype == jnp.complex64
