@@ -8,9 +8,10 @@ dt = 1 ms, the simulator's default chunk and batch_size):
 
 1. ``simulate``: the library (compile time reported separately: first call - second call).
 2. Baseline A: the same computation as a hand-written ``lax.scan`` RK4 loop (the library's
-   vector field, monitor and road generator; no diffrax, no ``Monitored``).
-3. Baseline B: the same vector field with ``diffrax.Tsit5()`` at a constant step in
-   ``diffeqsolve`` (SaveAt(t1=True), no metrics): the cost of the built-in solvers.
+   vector field, Wk step map, monitor and road generator; no diffrax, no ``MonitoredRK4``).
+3. Baseline B: the same equations as one coupled ODE (ride model + continuous Wk filters)
+   with ``diffrax.Tsit5()`` at a constant step in ``diffeqsolve`` (SaveAt(t1=True), no
+   metrics): the cost of the built-in solvers.
 4. Baseline C: SciPy ``solve_ivp`` (RK45) of an independent float64 NumPy implementation of
    the same equations, one seed, a short stretch of road, extrapolated.
 5. Peak RSS (and compile time) of ``simulate`` with 1024 seeds x 100 s in a subprocess.
@@ -49,7 +50,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import ehsa_jax
-from ehsa_jax.comfort import wk_filter
+from ehsa_jax.comfort import wk_discrete, wk_filter
 from ehsa_jax.road import Road, history_length, seed_keys
 from ehsa_jax.vehicle import RideState, corner_model, equilibrium
 from _machine import machine_info, write_section  # noqa: E402  (benchmarks/_machine.py)
@@ -85,7 +86,7 @@ def load() -> str:
 # --------------------------------------------------------------------------------------
 # the batches simulate() builds (scalar speed/gd, one vehicle, point contact)
 #
-# The baselines reuse the library's physics (vector field, monitor, road generator) but keep
+# The baselines reuse the library's physics (vector field, Wk filters, monitor, road generator) but keep
 # their own run configuration, so that they survive changes of the private ``Settings``.
 
 
@@ -134,14 +135,18 @@ def batches(car, n_seeds: int, duration: float, batch_size: int = BATCH, chunk: 
 
 
 def _start(model, wk, road, rc: RunCfg):
-    """Initial vehicle state and road state, as ``simulate._run`` starts them."""
+    """Initial (ride, Wk states) and road state, as ``simulate.run_columns`` starts them: at rest
+    in static equilibrium on the road the wheels see at step 0 (the rear wheels on the bridge
+    sample D steps back), Wk states zeros (n_states, n_body, n)."""
     dtype = model.tyre_rate.dtype
     n = road.keys.shape[-1]
     rs = road.init(rc.history, rc.dt, dtype)
-    zg0 = jnp.stack([(rs.bridge if r else rs.front)[tr, -1] for tr, r in zip(model.tracks, model.rear)])
+    d_int = jnp.broadcast_to(road.constants(rc.dt)[3], (n,))
+    rear0 = jnp.take_along_axis(rs.bridge, (rs.bridge.shape[1] - 1 - d_int)[None, None, :], axis=1)[:, 0]
+    zg0 = jnp.stack([rear0[tr] if r else rs.front[tr, -1] for tr, r in zip(model.tracks, model.rear)])
     q0 = equilibrium(model, zg0).astype(dtype)
-    y = sim._Y(RideState(q0, jnp.zeros_like(q0)), jnp.zeros((wk.n_states, model.n_body, n), dtype))
-    return y, rs
+    x0 = jnp.zeros((wk.n_states, model.n_body, n), dtype)
+    return (RideState(q0, jnp.zeros_like(q0)), x0), rs
 
 
 def _road_chunk(model, road, rs, k0, length, dt):
@@ -149,24 +154,6 @@ def _road_chunk(model, road, rs, k0, length, dt):
     rs, front, rear = road.advance(rs, k0, length, dt)
     zg = jnp.stack([(rear if r else front)[tr] for tr, r in zip(model.tracks, model.rear)])
     return rs, zg
-
-
-def _lib_args(monitor, y, model, wk, zg, start):
-    """The ``args`` tuple the library's vf/monitor take: (model, wk, (zg, 0) or zg[, start of
-    the measured window in chunk steps]) depending on the library version; returns
-    (args, masks_itself)."""
-    for road in ((zg, 0), zg):  # the road as (heights, first step) or, before, heights alone
-        try:
-            jax.eval_shape(monitor, 0.0, y, (model, wk, road, start))
-            return (model, wk, road, start), True
-        except ValueError:
-            pass
-    return (model, wk, zg), False  # older library: args = (model, wk, zg), warm-up masked per chunk
-
-
-def _road_arg(args, zg):
-    """The road entry of ``args`` (as ``_lib_args`` found it) for the heights zg."""
-    return (zg, 0) if isinstance(args[2], tuple) else zg
 
 
 class Stats(eqx.Module):
@@ -180,71 +167,68 @@ class Stats(eqx.Module):
 
 @eqx.filter_jit
 def scan_run(model, wk, road, rc: RunCfg):
-    """Same statistics as ``simulate._run``: outer scan over chunks, inner scan over RK4 steps."""
+    """Same statistics as ``simulate.run_columns``: outer scan over chunks, inner scan over RK4
+    steps. Per step: the four RK4 stages of the ride model (``simulate._make_evaluate``), the Wk
+    states stepped by ``wk.step`` (a ``DiscreteWk``, scheme "rk4") with the stages' body
+    accelerations, then ``simulate._monitor`` on the step-end values (evaluate at (t1, ride1))."""
     dtype = model.tyre_rate.dtype
     n = road.keys.shape[-1]
-    y, rs = _start(model, wk, road, rc)
-    vf = sim._make_vf(rc.dt, rc.contact_loss)
-    monitor = sim._make_monitor(rc.contact_loss)
-    zg_shape = jnp.zeros((model.n_corners, rc.chunk + 1, n), dtype)
-    args_shape, masks_itself = _lib_args(monitor, y, model, wk, zg_shape, jnp.zeros((), dtype))
-    ex = jax.eval_shape(monitor, 0.0, y, args_shape)
+    (ride, x), rs = _start(model, wk, road, rc)
+    evaluate = sim._make_evaluate(rc.dt, rc.contact_loss)
+    args_shape = (model, wk, (jnp.zeros((model.n_corners, rc.chunk + 1, n), dtype), 0), jnp.zeros((), dtype))
+    ex = jax.eval_shape(lambda: sim._monitor(0.0, ride, x, evaluate(0.0, ride, args_shape)[1], args_shape))
     full = lambda tree, v: jax.tree.map(lambda s: jnp.full(s.shape, v, s.dtype), tree)  # noqa: E731
     empty = dict(sum=full(ex["sum"], 0.0), max=full(ex["max"], -jnp.inf), min=full(ex["min"], jnp.inf),
                  first=jax.tree.map(lambda s: jnp.full(s.shape, jnp.inf, dtype), ex["first"]))
     axpy = lambda a, x, b: jax.tree.map(lambda u, v: u + a * v, x, b)  # noqa: E731
 
     def chunk(carry, i):
-        y, rs, stats, finite = carry
+        (ride, x), rs, stats, finite = carry
         k0 = i * rc.chunk
         rs, zg = _road_chunk(model, road, rs, k0, rc.chunk, rc.dt)
         start = (rc.warm_steps - k0).astype(dtype)
-        args = (model, wk, _road_arg(args_shape, zg), start) if masks_itself else (model, wk, zg)
+        args = (model, wk, (zg, 0), start)
         t_start = jnp.zeros((), dtype)
-        g0 = monitor(t_start, y, args)["sum"]
+        g0 = sim._monitor(t_start, ride, x, evaluate(t_start, ride, args)[1], args)["sum"]
 
         def step(c, j):
-            y, g, acc = c
+            ride, x, g, acc = c
             t0 = j.astype(dtype)
-            k1 = vf(t0, y, args)
-            k2 = vf(t0 + 0.5, axpy(0.5, y, k1), args)
-            k3 = vf(t0 + 0.5, axpy(0.5, y, k2), args)
-            k4 = vf(t0 + 1.0, axpy(1.0, y, k3), args)
-            y1 = jax.tree.map(lambda y, a, b, c, d: y + (a + 2.0 * (b + c) + d) / 6.0, y, k1, k2, k3, k4)
             t1 = t0 + 1.0
-            out = monitor(t1, y1, args)
+            k1, a1 = evaluate(t0, ride, args)
+            k2, a2 = evaluate(t0 + 0.5, axpy(0.5, ride, k1), args)
+            k3, a3 = evaluate(t0 + 0.5, axpy(0.5, ride, k2), args)
+            k4, a4 = evaluate(t1, axpy(1.0, ride, k3), args)
+            ride1 = jax.tree.map(lambda y, a, b, c, d: y + (1.0 / 6.0) * (a + 2.0 * (b + c) + d), ride, k1, k2, k3, k4)
+            x1 = wk.step(x, a1["u"], a2["u"], a3["u"], a4["u"])
+            out = sim._monitor(t1, ride1, x1, evaluate(t1, ride1, args)[1], args)
             acc = dict(
                 sum=jax.tree.map(lambda a, u, v: a + 0.5 * (u + v), acc["sum"], g, out["sum"]),
                 max=jax.tree.map(jnp.maximum, acc["max"], out["max"]),
                 min=jax.tree.map(jnp.minimum, acc["min"], out["min"]),
                 first=jax.tree.map(lambda a, b: jnp.where(b & jnp.isinf(a), t1, a), acc["first"], out["first"]),
             )
-            return (y1, out["sum"], acc), None
+            return (ride1, x1, out["sum"], acc), None
 
-        (y1, _, acc), _ = jax.lax.scan(step, (y, g0, empty), jnp.arange(rc.chunk))
-        ok = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x.reshape(-1, n)), axis=0) for x in jax.tree.leaves(y1)]), axis=0)
-        m = True if masks_itself else (k0 >= rc.warm_steps)
+        (ride1, x1, _, acc), _ = jax.lax.scan(step, (ride, x, g0, empty), jnp.arange(rc.chunk))
+        y1 = (ride1, x1)
+        ok = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v.reshape(-1, n)), axis=0) for v in jax.tree.leaves(y1)]), axis=0)
         off = (k0 - rc.warm_steps).astype(dtype)
-        stats = dict(
-            sum=jax.tree.map(lambda a, b: a + jnp.where(m, b, 0.0), stats["sum"], acc["sum"]),
-            max=jax.tree.map(lambda a, b: jnp.where(m, jnp.maximum(a, b), a), stats["max"], acc["max"]),
-            min=jax.tree.map(lambda a, b: jnp.where(m, jnp.minimum(a, b), a), stats["min"], acc["min"]),
-            first=jax.tree.map(lambda a, b: jnp.where(m, jnp.minimum(a, b + off), a), stats["first"], acc["first"]),
+        stats = dict(  # the monitor masks the warm-up itself (t < start)
+            sum=jax.tree.map(jnp.add, stats["sum"], acc["sum"]),
+            max=jax.tree.map(jnp.maximum, stats["max"], acc["max"]),
+            min=jax.tree.map(jnp.minimum, stats["min"], acc["min"]),
+            first=jax.tree.map(lambda a, b: jnp.minimum(a, b + off), stats["first"], acc["first"]),
         )
         return (y1, rs, stats, finite & ok), None
 
-    carry0 = (y, rs, empty, jnp.ones((n,), bool))
+    carry0 = ((ride, x), rs, empty, jnp.ones((n,), bool))
     (_, _, stats, finite), _ = jax.lax.scan(chunk, carry0, jnp.arange(rc.n_chunks))
     return Stats(stats, finite)
 
 
-HAS_WORKERS = "workers" in SIG
-
-
 def default_workers(n_seeds: int, batch_size: int = BATCH) -> int:
-    """Threads simulate uses by default for n_seeds columns (1 for a library without ``workers``)."""
-    if not HAS_WORKERS:
-        return 1
+    """Threads simulate uses by default for n_seeds columns."""
     n_dev = len(jax.devices())
     n_batches = -(-n_seeds // min(batch_size * n_dev, n_seeds))
     return min(max(1, (os.cpu_count() or 1) // n_dev), n_batches)
@@ -258,8 +242,8 @@ def run_scan(car, n_seeds, duration, batch_size=BATCH, threads: int = 1):
     Returns (stats per batch as numpy, RunCfg).
     """
     rc, bs = batches(car, n_seeds, duration, batch_size)
-    wkf = wk_filter(WK, DTYPE)
-    one = lambda mrs: jax.tree.map(np.asarray, scan_run(mrs[0], wkf, mrs[1], rc))  # noqa: E731
+    wkd = wk_discrete(WK, DT, DTYPE, "rk4")  # what simulate steps its Wk filters with
+    one = lambda mrs: jax.tree.map(np.asarray, scan_run(mrs[0], wkd, mrs[1], rc))  # noqa: E731
     if threads > 1:
         with ThreadPoolExecutor(threads) as pool:
             outs = list(pool.map(one, bs))
@@ -317,18 +301,25 @@ def run_road(car, n_seeds, duration, batch_size=BATCH):
 
 @eqx.filter_jit
 def tsit5_run(model, wk, road, rc: RunCfg):
+    """The coupled continuous ODE of ride model and Wk filters (time in steps): the ride
+    derivative of ``simulate._make_evaluate`` and dx/dt = ``wk.filter.derivative(x, aux["u"]) * dt``
+    (the continuous filter of the ``DiscreteWk``), integrated by ``diffrax.Tsit5`` with constant
+    unit steps. Returns the final (ride, Wk states)."""
     dtype = model.tyre_rate.dtype
     y, rs = _start(model, wk, road, rc)
-    vf = sim._make_vf(rc.dt, rc.contact_loss)
+    evaluate = sim._make_evaluate(rc.dt, rc.contact_loss)
+
+    def vf(t, y, args):
+        ride, x = y
+        dride, aux = evaluate(t, ride, args)
+        return dride, rc.dt * args[1].filter.derivative(x, aux["u"])
+
     term = diffrax.ODETerm(vf)
-    n = road.keys.shape[-1]
-    shape, four = _lib_args(sim._make_monitor(rc.contact_loss), y, model, wk,
-                            jnp.zeros((model.n_corners, rc.chunk + 1, n), dtype), jnp.zeros((), dtype))
 
     def chunk(carry, i):
         y, rs = carry
         rs, zg = _road_chunk(model, road, rs, i * rc.chunk, rc.chunk, rc.dt)
-        args = (model, wk, _road_arg(shape, zg), jnp.zeros((), dtype)) if four else (model, wk, zg)
+        args = (model, wk, (zg, 0), jnp.zeros((), dtype))
         sol = diffrax.diffeqsolve(
             term, diffrax.Tsit5(), t0=0.0, t1=float(rc.chunk), dt0=1.0, y0=y, args=args,
             saveat=diffrax.SaveAt(t1=True), stepsize_controller=diffrax.ConstantStepSize(), max_steps=rc.chunk,
@@ -341,8 +332,8 @@ def tsit5_run(model, wk, road, rc: RunCfg):
 
 def run_tsit5(car, n_seeds, duration, batch_size=BATCH):
     rc, bs = batches(car, n_seeds, duration, batch_size, warmup=0.0)
-    wkf = wk_filter(WK, DTYPE)
-    out = [np.asarray(tsit5_run(model, wkf, road, rc).ride.q) for model, road, _ in bs]
+    wkd = wk_discrete(WK, DT, DTYPE, "rk4")
+    out = [np.asarray(tsit5_run(model, wkd, road, rc)[0].q) for model, road, _ in bs]
     return out, rc.n_chunks * rc.chunk
 
 
@@ -600,7 +591,7 @@ def main(argv=None):
     med = lambda x, y: float(np.median([p / q for p, q in zip(times[x], times[y])]))  # noqa: E731
     log(f"    ratio simulate / A = {ms['simulate'] / a_ms:.3f} (best of {reps}); per-call ratios {pairs('simulate', 'A')} "
         f"(median {med('simulate', 'A'):.2f})")
-    rows.append(("simulate (diffrax + Monitored RK4)", f"{n} x {d:g} s", ms["simulate"], thr))
+    rows.append(("simulate (diffrax + MonitoredRK4)", f"{n} x {d:g} s", ms["simulate"], thr))
     rows.append(("A: lax.scan RK4 (same model + statistics)", f"{n} x {d:g} s", a_ms, thr))
     notes.append(f"simulate / A = {ms['simulate'] / a_ms:.3f} on the best of {reps} interleaved calls; ratios of "
                  f"neighbouring calls {pairs('simulate', 'A')} (median {med('simulate', 'A'):.2f}, the statistic least "

@@ -22,7 +22,6 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import jax.scipy.linalg
 import numpy as np
 from jaxtyping import Array, ArrayLike, Complex, Float
 
@@ -34,6 +33,9 @@ __all__ = [
     "wk_response",
     "WkFilter",
     "wk_filter",
+    "DiscreteWk",
+    "wk_discrete",
+    "SCHEMES",
     "comfort_rating",
     "awz_from_psd",
     "weight_signal",
@@ -265,11 +267,8 @@ class WkFilter(eqx.Module):
         return out
 
 
-def wk_filter(kind: str, dtype=jnp.float32) -> WkFilter:
-    """State-space cascade realisation of the Wk weighting ``kind`` (one of WK_KINDS).
-
-    Input and output accelerations in m/s^2, time in s (A in 1/s); ``dtype`` of the matrices.
-    """
+def _realisation(kind: str):
+    """(A, B, C, section sizes) of the normalised cascade of ``kind``, float64 numpy."""
     secs = _sections(_check_kind(kind))
     gain = 1.0
     for j, (nm, dn) in enumerate(secs[:-1]):  # unit peak gain for all but the last section
@@ -288,16 +287,134 @@ def wk_filter(kind: str, dtype=jnp.float32) -> WkFilter:
         cy, dy = np.concatenate([d_k * cy, c_k]), d_k * dy
         sizes.append(m)
     assert dy == 0.0, "Wk realisation must be strictly proper (D = 0)"
-    AB = np.concatenate([A, B[:, None]], axis=1)
-    pattern = tuple(tuple(int(j) for j in np.flatnonzero(row)) for row in AB)
+    return A, B, cy, tuple(sizes)
+
+
+def _nonzero_columns(m: np.ndarray) -> tuple[tuple[int, ...], ...]:
+    return tuple(tuple(int(j) for j in np.flatnonzero(row)) for row in m)
+
+
+def wk_filter(kind: str, dtype=jnp.float32) -> WkFilter:
+    """State-space cascade realisation of the Wk weighting ``kind`` (one of WK_KINDS).
+
+    Input and output accelerations in m/s^2, time in s (A in 1/s); ``dtype`` of the matrices.
+    """
+    A, B, C, sizes = _realisation(kind)
     return WkFilter(
         A=jnp.asarray(A, dtype),
         B=jnp.asarray(B, dtype),
-        C=jnp.asarray(cy, dtype),
+        C=jnp.asarray(C, dtype),
         kind=kind,
-        block_sizes=tuple(sizes),
-        pattern=pattern,
-        output_mask=tuple(bool(c != 0) for c in cy),
+        block_sizes=sizes,
+        pattern=_nonzero_columns(np.concatenate([A, B[:, None]], axis=1)),
+        output_mask=tuple(bool(c != 0) for c in C),
+    )
+
+
+def _expm(m: np.ndarray) -> np.ndarray:
+    """exp(m) of a small float64 matrix: Taylor series after scaling to norm <= 1/4, squared back."""
+    s = max(0, math.ceil(math.log2(max(np.linalg.norm(m, 1), 1e-300) / 0.25)))
+    a = m / 2.0**s
+    out = term = np.eye(m.shape[0])
+    for k in range(1, 20):  # (1/4)^20 / 20! ~ 1e-30
+        term = term @ a / k
+        out = out + term
+    for _ in range(s):
+        out = out @ out
+    return out
+
+
+SCHEMES = ("linear", "rk4")
+
+
+class DiscreteWk(eqx.Module):
+    """A Wk filter stepped over an interval ``dt`` (s) as one linear map of its states and the
+    input accelerations (m/s^2) the interval provides:
+
+        x[k+1] = Phi x[k] + sum_j G_j a_j,   a_w = C x.
+
+    ``scheme="linear"``: exact for an input linear between samples (first-order hold: Phi =
+    exp(A dt), inputs a[k], a[k+1]; a sampled record). ``"rk4"``: exactly the classical RK4 step
+    of dx/dt = A x + B a with the four stage inputs (what the simulator integrates, its stages
+    driven by the body accelerations of the ride model's RK4 stages), precomputed once instead
+    of four evaluations. States batch-last, x (n, ...) or a tuple of the n state arrays.
+    """
+
+    filter: WkFilter
+    phi: Float[Array, "n n"]
+    g: Float[Array, "k n"]
+    """G_j (rows), one per input."""
+    dt: float = eqx.field(static=True)
+    scheme: str = eqx.field(static=True)
+    pattern: tuple[tuple[int, ...], ...] = eqx.field(static=True, default=())
+    """Column indices of the non-zeros of each row of [Phi | G_0 | G_1 ...]."""
+
+    @property
+    def n_states(self) -> int:
+        return self.filter.n_states
+
+    def step(self, x: Float[Array, "n *batch"], *a: Float[ArrayLike, "*batch"]):
+        """States one interval on from x, for the interval's inputs ``a`` (m/s^2): (a[k], a[k+1])
+        for "linear", the four stage inputs for "rk4"."""
+        n = self.n_states
+        if len(a) != self.g.shape[0]:
+            raise ValueError(f"the {self.scheme!r} scheme takes {self.g.shape[0]} inputs per step, got {len(a)}")
+        inputs = [jnp.asarray(v) for v in a]
+        coef = lambda i, j: self.phi[i, j] if j < n else self.g[j - n, i]  # noqa: E731
+        val = lambda j: x[j] if j < n else inputs[j - n]  # noqa: E731
+        rows = []
+        for i, cols in enumerate(self.pattern):  # unrolled lower-triangular product
+            terms = [coef(i, j) * val(j) for j in cols]
+            rows.append(sum(terms[1:], terms[0]) if terms else jnp.zeros_like(inputs[0]))
+        return tuple(rows) if isinstance(x, tuple) else jnp.stack(rows)
+
+    def output(self, x: Float[Array, "n *batch"]) -> Float[Array, "*batch"]:
+        """Weighted acceleration a_w = C x (m/s^2)."""
+        return self.filter.output(x)
+
+
+def _rk4_map(A: np.ndarray, B: np.ndarray, h: float):
+    """Phi and the four G_j of one classical RK4 step of dx/dt = A x + B a_j (stage inputs a_j)."""
+    n = A.shape[0]
+
+    def step(x, a):
+        k1 = A @ x + B * a[0]
+        k2 = A @ (x + 0.5 * h * k1) + B * a[1]
+        k3 = A @ (x + 0.5 * h * k2) + B * a[2]
+        k4 = A @ (x + h * k3) + B * a[3]
+        return x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+    phi = np.stack([step(e, np.zeros(4)) for e in np.eye(n)], axis=1)
+    g = np.stack([step(np.zeros(n), e) for e in np.eye(4)])
+    return phi, g
+
+
+def wk_discrete(kind: str, dt: float, dtype=jnp.float32, scheme: str = "linear") -> DiscreteWk:
+    """The Wk weighting ``kind`` as a one-step linear map for interval dt (s): ``scheme="linear"``
+    exact for inputs linear between samples, ``"rk4"`` the classical RK4 step with stage inputs.
+    Computed in float64 and cast to ``dtype``.
+    """
+    if not (isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+    if scheme not in SCHEMES:
+        raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
+    A, B, _, _ = _realisation(kind)
+    n = A.shape[0]
+    if scheme == "rk4":
+        phi, g = _rk4_map(A, B, dt)
+    else:
+        m = np.zeros((n + 2, n + 2))
+        m[:n, :n], m[:n, n], m[n, n + 1] = A * dt, B * dt, 1.0
+        e = _expm(m)  # exp([[A, B, 0], [0, 0, 1], [0, 0, 0]] dt): a(s) = a0 + (a1 - a0) s, s in [0, 1]
+        phi, ramp = e[:n, :n], e[:n, n + 1]
+        g = np.stack([e[:n, n] - ramp, ramp])
+    return DiscreteWk(
+        filter=wk_filter(kind, dtype),
+        phi=jnp.asarray(phi, dtype),
+        g=jnp.asarray(g, dtype),
+        dt=float(dt),
+        scheme=scheme,
+        pattern=_nonzero_columns(np.concatenate([phi, g.T], axis=1)),
     )
 
 
@@ -324,25 +441,19 @@ def awz_from_psd(
 
 
 @eqx.filter_jit
-def _foh_filter(filt: WkFilter, a: Array, dt: float) -> Array:
-    n = filt.n_states
-    dtype = a.dtype
-    m = jnp.zeros((n + 2, n + 2), dtype)
-    m = m.at[:n, :n].set(filt.A * dt).at[:n, n].set(filt.B * dt).at[n, n + 1].set(1.0)
-    e = jax.scipy.linalg.expm(m)  # exp([[A, B, 0], [0, 0, 1], [0, 0, 0]] dt) with u' scaled by dt
-    phi, g0, g1 = e[:n, :n], e[:n, n], e[:n, n + 1]
+def _foh_filter(disc: DiscreteWk, a: Array) -> Array:
+    filt = disc.filter
     a_t = jnp.moveaxis(a, -1, 0)  # time first, batch after
     bshape = (-1,) + (1,) * (a_t.ndim - 1)
     # Start in the steady state of a constant input a[0] (removes the step transient of an offset).
     x0 = jnp.linalg.solve(filt.A, -filt.B).reshape(bshape) * a_t[0][None]
 
     def step(x, ak):
-        a0, a1 = ak
-        x = jnp.tensordot(phi, x, axes=1) + g0.reshape(bshape) * a0[None] + g1.reshape(bshape) * (a1 - a0)[None]
-        return x, filt.output(x)
+        x = disc.step(x, *ak)
+        return x, disc.output(x)
 
     _, ys = jax.lax.scan(step, x0, (a_t[:-1], a_t[1:]))
-    return jnp.moveaxis(jnp.concatenate([filt.output(x0)[None], ys], axis=0), 0, -1)
+    return jnp.moveaxis(jnp.concatenate([disc.output(x0)[None], ys], axis=0), 0, -1)
 
 
 def weight_signal(a: Float[ArrayLike, "*batch n_t"], dt: float, kind: str = "iso2631") -> Float[Array, "*batch n_t"]:
@@ -350,7 +461,7 @@ def weight_signal(a: Float[ArrayLike, "*batch n_t"], dt: float, kind: str = "iso
     sample interval ``dt`` in s.
 
     Exact first-order-hold (linear interpolation between samples) discretisation of the
-    state-space filter (matrix exponential, jax.scipy.linalg.expm), run with lax.scan. The filter
+    state-space filter (:class:`DiscreteWk`), run with lax.scan. The filter
     starts in the steady state for a constant input a[0]. Float dtype follows a.
     """
     _check_kind(kind)
@@ -361,7 +472,7 @@ def weight_signal(a: Float[ArrayLike, "*batch n_t"], dt: float, kind: str = "iso
         raise ValueError("a must have a non-empty time axis (last)")
     if not dt > 0:
         raise ValueError(f"dt must be positive, got {dt!r}")
-    return _foh_filter(wk_filter(kind, a.dtype), a, float(dt))
+    return _foh_filter(wk_discrete(kind, float(dt), a.dtype), a)
 
 
 def awz_from_signal(

@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from .comfort import WK_KINDS, wk_filter
+from .comfort import WK_KINDS, wk_discrete
 from .road import DEFAULT_CUTOFF, Road, classify, envelope_steps, history_length, seed_keys
 from .simulate import PER_CORNER, Settings, check_dt, run_batches, run_columns
 from .validate import InputError, check_choice, check_int, check_nonnegative, check_positive, check_roughness
@@ -207,8 +207,8 @@ def _setup(vehicle, speed, gd, *, seeds, seed, duration, dt, warmup, wk, cutoff,
         raise InputError(f"duration must be a positive multiple of dt = {dt:g} s; got {duration!r}")
     jdt = jnp.float64 if dtype == "float64" else jnp.float32
     with jax.enable_x64(dtype == "float64"):
-        wkf = wk_filter(wk, jdt)
-        check_dt(corner_model(vehicle, jdt), wkf, dt)
+        wkf = wk_discrete(wk, dt, jdt, "rk4")
+        check_dt(corner_model(vehicle, jdt), wkf.filter, dt)
     wheelbase = float(np.asarray(vehicle.wheelbase))
     contact = float(np.asarray(vehicle.contact_length)) if envelope else 0.0
     env = envelope_steps(np.asarray([contact]), float(speed), dt) if envelope else 0

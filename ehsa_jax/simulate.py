@@ -36,9 +36,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from .comfort import COMFORT_LIMIT_M_S2, WK_KINDS, WkFilter, wk_filter
+from .comfort import COMFORT_LIMIT_M_S2, WK_KINDS, DiscreteWk, WkFilter, wk_discrete
 from .road import DEFAULT_CUTOFF, Road, envelope_steps, history_length, seed_keys
-from .solver import RK4, Monitored
+from .solver import MonitoredRK4
 from .validate import (
     InputError,
     check_choice,
@@ -104,11 +104,6 @@ class Settings(eqx.Module):
         return (self.warm_steps + self.n_steps) % self.chunk
 
 
-class _Y(eqx.Module):
-    ride: RideState
-    wk: Array | tuple  # (nw, nb, n) Wk filter states of the heave, pitch, roll accelerations (or nw (nb, n))
-
-
 def _lerp(road, t):
     """Road heights at time t (in steps) from ``road = (zg, origin)``: grid values zg
     (nc, m, n) at steps origin, origin+1, ..."""
@@ -121,67 +116,66 @@ def _lerp(road, t):
     return z0 + frac * (z1 - z0)
 
 
-def _make_vf(dt: float, contact_loss: bool):
-    """Vector field of the ride model and the Wk filters; time is counted in steps."""
+def _make_evaluate(dt: float, contact_loss: bool):
+    """Vector field of the ride model (time counted in steps) and the step-end quantities the
+    monitor and the Wk filters need (``aux["u"]``: heave, pitch, roll accelerations)."""
 
-    def vf(t, y: _Y, args):
-        model, wk, zg, _ = args
-        f = ride_forces(model, y.ride, _lerp(zg, t), contact_loss)
+    def evaluate(t, ride: RideState, args):
+        model, _, zg, _ = args
+        f = ride_forces(model, ride, _lerp(zg, t), contact_loss)
         ab, au = ride_accelerations(model, f)
-        dy = _Y(ride=RideState(q=y.ride.v, v=jnp.concatenate([ab, au], axis=0)), wk=wk.derivative(y.wk, ab))
-        return jax.tree.map(lambda x: dt * x, dy)
+        dx = RideState(q=dt * ride.v, v=dt * jnp.concatenate([ab, au], axis=0))
+        return dx, dict(f, u=ab, au=au)
 
-    return vf
-
-
-def _make_monitor(contact_loss: bool):
-    """Step-end outputs folded into the run statistics by ``Monitored``."""
-
-    def monitor(t, y: _Y, args):
-        model, wk, zg, start = args
-        f = ride_forces(model, y.ride, _lerp(zg, t), contact_loss)
-        p = f["fd"] * f["vd"]
-        aw = wk.output(y.wk)  # (nb, n) weighted heave, pitch, roll accelerations
-        lim_c, lim_e = model.stroke_compression_limit, model.stroke_extension_limit
-        out = {
-            "sum": dict(
-                power=p,
-                power_sq=p**2,
-                vd_sq=f["vd"] ** 2,
-                xi_sq=f["xi"] ** 2,
-                stroke_sq=f["stroke"] ** 2,
-                tyre_power=f["ft"] * y.ride.v[model.n_body :],
-                aw=aw[:, None] * aw[None, :],
-            ),
-            "max": dict(xi=f["xi"], stroke=f["stroke"]),
-            "min": dict(stroke=f["stroke"]),
-            "first": dict(
-                xi=jnp.any(f["xi"] >= 1.0, axis=0),
-                stroke=jnp.any((f["stroke"] > lim_c) | (f["stroke"] < -lim_e), axis=0),
-            ),
-        }
-        # only the measured window counts: steps before ``start`` (the warm-up) are masked
-        m = t >= start
-        return {
-            "sum": jax.tree.map(lambda x: jnp.where(m, x, 0.0), out["sum"]),
-            "max": jax.tree.map(lambda x: jnp.where(m, x, -jnp.inf), out["max"]),
-            "min": jax.tree.map(lambda x: jnp.where(m, x, jnp.inf), out["min"]),
-            "first": jax.tree.map(lambda x: x & m, out["first"]),
-        }
-
-    return monitor
+    return evaluate
 
 
-def _make_recorder(contact_loss: bool):
-    def fn(t, ya, args):
-        model, wk, zg, _ = args
-        y = ya[0]
-        zgt = _lerp(zg, t)
-        f = ride_forces(model, y.ride, zgt, contact_loss)
-        ab, au = ride_accelerations(model, f)
+def _update_wk(x, stages, args):
+    """Wk filter states one RK4 step on, from the body accelerations of the four ride stages
+    (``DiscreteWk``, scheme "rk4": the coupled RK4 step, as one precomputed linear map)."""
+    return args[1].step(x, *stages)
+
+
+def _monitor(t, ride: RideState, x, f, args):
+    """Step-end outputs folded into the run statistics by ``MonitoredRK4``."""
+    model, wk, _, start = args
+    p = f["fd"] * f["vd"]
+    aw = wk.output(x)  # (nb, n) weighted heave, pitch, roll accelerations
+    lim_c, lim_e = model.stroke_compression_limit, model.stroke_extension_limit
+    out = {
+        "sum": dict(
+            power=p,
+            power_sq=p**2,
+            vd_sq=f["vd"] ** 2,
+            xi_sq=f["xi"] ** 2,
+            stroke_sq=f["stroke"] ** 2,
+            tyre_power=f["ft"] * ride.v[model.n_body :],
+            aw=aw[:, None] * aw[None, :],
+        ),
+        "max": dict(xi=f["xi"], stroke=f["stroke"]),
+        "min": dict(stroke=f["stroke"]),
+        "first": dict(
+            xi=jnp.any(f["xi"] >= 1.0, axis=0),
+            stroke=jnp.any((f["stroke"] > lim_c) | (f["stroke"] < -lim_e), axis=0),
+        ),
+    }
+    # only the measured window counts: steps before ``start`` (the warm-up) are masked
+    m = t >= start
+    return {
+        "sum": jax.tree.map(lambda x: jnp.where(m, x, 0.0), out["sum"]),
+        "max": jax.tree.map(lambda x: jnp.where(m, x, -jnp.inf), out["max"]),
+        "min": jax.tree.map(lambda x: jnp.where(m, x, jnp.inf), out["min"]),
+        "first": jax.tree.map(lambda x: x & m, out["first"]),
+    }
+
+
+def _make_recorder(evaluate):
+    def fn(t, state, args):
+        ride, x, _ = state
+        _, f = evaluate(t, ride, args)
         return dict(
-            stroke=f["stroke"], xi=f["xi"], vd=f["vd"], fd=f["fd"], power=f["fd"] * f["vd"], zg=zgt,
-            ft=f["ft"], body_acc=ab, wheel_acc=au, aw=wk.output(y.wk), q=y.ride.q, v=y.ride.v,
+            stroke=f["stroke"], xi=f["xi"], vd=f["vd"], fd=f["fd"], power=f["fd"] * f["vd"], zg=_lerp(args[2], t),
+            ft=f["ft"], body_acc=f["u"], wheel_acc=f["au"], aw=args[1].output(x), q=ride.q, v=ride.v,
         )
 
     return fn
@@ -207,21 +201,22 @@ def _merge(stats: _Stats, acc: dict, offset) -> _Stats:
 
 def _chunk(carry, k0, length, model, wk, road, cfg: Settings):
     """Integrate ``length`` steps from step k0; fold the chunk into the running statistics."""
-    y, rs, stats = carry
-    n = y.ride.q.shape[-1]
+    (ride, x), rs, stats = carry
+    n = ride.q.shape[-1]
     rs, front, rear = road.advance(rs, k0, length, cfg.dt)
     zg = jnp.stack([(rear if r else front)[tr] for tr, r in zip(model.tracks, model.rear)])
-    start = jnp.asarray(cfg.warm_steps - k0, y.ride.q.dtype)
+    start = jnp.asarray(cfg.warm_steps - k0, ride.q.dtype)
     args = (model, wk, (zg, 0), start)
-    monitor = _make_monitor(cfg.contact_loss)
-    acc0 = Monitored.empty(jax.eval_shape(monitor, 0.0, y, args))
-    term = Monitored.term(_make_vf(cfg.dt, cfg.contact_loss))
-    solver = Monitored(RK4(), monitor)
+    evaluate = _make_evaluate(cfg.dt, cfg.contact_loss)
+    acc0 = _empty_acc(evaluate, ride, x, args)
+    solver = MonitoredRK4(evaluate, _update_wk, _monitor)
+    term = solver.term()
     if cfg.scan and not cfg.record:
-        y1, acc, ok = _scan_steps(term, solver, (y, acc0), model, wk, zg, start, length)
+        y1, acc = _scan_steps(term, solver, (ride, x, acc0), model, wk, zg, start, length)
+        ok = jnp.asarray(True)
     else:
         if cfg.record:
-            saveat = diffrax.SaveAt(subs=[diffrax.SubSaveAt(t1=True), diffrax.SubSaveAt(steps=True, fn=_make_recorder(cfg.contact_loss))])
+            saveat = diffrax.SaveAt(subs=[diffrax.SubSaveAt(t1=True), diffrax.SubSaveAt(steps=True, fn=_make_recorder(evaluate))])
         else:
             saveat = diffrax.SaveAt(t1=True)
         sol = diffrax.diffeqsolve(
@@ -230,7 +225,7 @@ def _chunk(carry, k0, length, model, wk, road, cfg: Settings):
             t0=0.0,
             t1=float(length),
             dt0=1.0,
-            y0=(y, acc0),
+            y0=(ride, x, acc0),
             args=args,
             saveat=saveat,
             stepsize_controller=diffrax.ConstantStepSize(),
@@ -239,14 +234,21 @@ def _chunk(carry, k0, length, model, wk, road, cfg: Settings):
             throw=False,
         )
         ys = sol.ys[0] if cfg.record else sol.ys
-        y1, acc = jax.tree.map(lambda x: x[0], ys)
+        ride1, x1, acc = jax.tree.map(lambda v: v[0], ys)
+        y1 = (ride1, x1)
         ok = sol.result == diffrax.RESULTS.successful
-    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x.reshape(-1, n)), axis=0) for x in jax.tree.leaves(y1)]), axis=0)
+    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v.reshape(-1, n)), axis=0) for v in jax.tree.leaves(y1)]), axis=0)
     finite = finite & ok
-    offset = jnp.asarray(k0 - cfg.warm_steps, y.ride.q.dtype)
+    offset = jnp.asarray(k0 - cfg.warm_steps, ride.q.dtype)
     stats = _merge(stats, acc, offset)
     stats = _Stats(stats.acc, stats.finite & finite)
     return (y1, rs, stats), (sol.ys[1] if cfg.record else None)
+
+
+def _empty_acc(evaluate, ride, x, args) -> dict:
+    """The run statistics' initial accumulator (shapes from one monitor evaluation)."""
+    shapes = jax.eval_shape(lambda: _monitor(0.0, ride, x, evaluate(0.0, ride, args)[1], args))
+    return MonitoredRK4.empty(shapes)
 
 
 def _scan_steps(term, solver, y0, model, wk, zg, start, length: int):
@@ -256,7 +258,7 @@ def _scan_steps(term, solver, y0, model, wk, zg, start, length: int):
     ``diffeqsolve``'s loop adds a cotangent of the whole chunk road ``zg`` at every step
     (O(length^2) per chunk) on top of its per-step bookkeeping; here each step reads its two
     road samples as scan inputs, whose cotangents are stacked, and recomputes one step in
-    the backward pass. Memory: one carry per step of the chunk.
+    the backward pass. Memory: one carry per step of the chunk. Returns ((ride, x), acc).
     """
     pairs = jnp.moveaxis(jnp.stack([zg[:, :-1], zg[:, 1:]], axis=2), 1, 0)  # (L, nc, 2, n)
     k = jnp.arange(length)
@@ -267,18 +269,18 @@ def _scan_steps(term, solver, y0, model, wk, zg, start, length: int):
     state = solver.init(term, 0.0, 1.0, y0, args_at(k[0], pairs[0]))
 
     @functools.partial(jax.checkpoint, prevent_cse=False)
-    def body(carry, x):
+    def body(carry, xs):
         y, st = carry
-        kk, pair = x
+        kk, pair = xs
         t0 = kk.astype(pair.dtype)
-        y, _, _, st, res = solver.step(term, t0, t0 + 1, y, args_at(kk, pair), st, False)
+        y, _, _, st, _ = solver.step(term, t0, t0 + 1, y, args_at(kk, pair), st, False)
         return (y, st), None
 
-    (y1, _), _ = jax.lax.scan(body, (y0, state), (k, pairs))
-    return y1[0], y1[1], jnp.asarray(True)
+    ((ride1, x1, acc), _), _ = jax.lax.scan(body, (y0, state), (k, pairs))
+    return (ride1, x1), acc
 
 
-def run_columns(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
+def run_columns(model: CornerModel, wk: DiscreteWk, road: Road, cfg: Settings):
     """Simulate one batch of columns; pure, jit-able and differentiable.
 
     Returns ``(metrics, stats, record)``: ``metrics[name]`` of shape (points, n) (see the
@@ -305,9 +307,9 @@ def run_columns(model: CornerModel, wk: WkFilter, road: Road, cfg: Settings):
     # Wk states: one array (the fastest forward run) or, for gradients, a tuple of per-state
     # arrays: no slicing, so the derivative passes stay elementwise (forward-mode Jacobian 1.6x,
     # reverse a_wz gradients ~1.1x cheaper; benchmarks/bench_gradients.py)
-    y = _Y(RideState(q0, jnp.zeros_like(q0)), tuple(x) if cfg.scan else x)
+    y = (RideState(q0, jnp.zeros_like(q0)), tuple(x) if cfg.scan else x)
     zg0b = jnp.zeros((model.n_corners, 2, n), dtype)  # shapes only
-    acc = Monitored.empty(jax.eval_shape(_make_monitor(cfg.contact_loss), 0.0, y, (model, wk, (zg0b, 0), 0.0)))
+    acc = _empty_acc(_make_evaluate(cfg.dt, cfg.contact_loss), *y, (model, wk, (zg0b, 0), 0.0))
     stats = _Stats(acc, jnp.ones((n,), bool))
     # (scan already prevents CSE between iterations: no optimisation barrier, which made the
     # forward run ~25 % slower)
@@ -583,10 +585,10 @@ def simulate(
         wheelbase_p = np.zeros(np.shape(vehicle.sprung_mass))
     with jax.enable_x64(dtype == "float64"):
         jdt = jnp.float64 if dtype == "float64" else jnp.float32
-        wkf = wk_filter(wk, jdt)
+        wkf = wk_discrete(wk, dt, jdt, "rk4")
         probe = corner_model(jax.tree.map(lambda x: x[0], vehicle) if p else vehicle, jdt)
         batch_last = jax.tree.map(lambda x: jnp.moveaxis(jnp.asarray(x), 0, -1), vehicle) if p else vehicle
-        check_dt(corner_model(batch_last, jdt), wkf, dt)
+        check_dt(corner_model(batch_last, jdt), wkf.filter, dt)
         n_sets = p or 1
         n_cols = n_sets * n_seeds
         speed_c = np.broadcast_to(speed, (n_sets,)).repeat(n_seeds)

@@ -17,11 +17,13 @@ from ehsa_jax.comfort import (
     COMFORT_LIMIT_M_S2,
     COMFORT_RATINGS,
     WK_KINDS,
+    SCHEMES,
     WkFilter,
     awz_from_psd,
     awz_from_signal,
     comfort_rating,
     weight_signal,
+    wk_discrete,
     wk_filter,
     wk_response,
     wk_transfer,
@@ -253,24 +255,67 @@ def test_bad_kind():
 
 
 @pytest.mark.parametrize("kind", WK_KINDS)
+def test_discrete_linear_hold_is_exact(kind):
+    """'linear': Phi = expm(A dt) (scipy), and one step equals the ODE's solution for an input
+    linear over the step (scipy solve_ivp, tight tolerances)."""
+    dt = 2e-3
+    filt, disc = wk_filter(kind, jnp.float64), wk_discrete(kind, dt, jnp.float64)
+    A, B = np.asarray(filt.A), np.asarray(filt.B)
+    np.testing.assert_allclose(disc.phi, scipy.linalg.expm(A * dt), rtol=1e-12, atol=1e-14)
+    x0 = np.random.default_rng(3).normal(size=filt.n_states)
+    a0, a1 = 0.7, -1.3
+    sol = scipy.integrate.solve_ivp(lambda t, x: A @ x + B * (a0 + (a1 - a0) * t / dt), (0.0, dt), x0,
+                                    method="DOP853", rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(disc.step(jnp.asarray(x0), a0, a1), sol.y[:, -1], rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", WK_KINDS)
+def test_discrete_rk4_is_the_rk4_step(kind):
+    """'rk4' (what the simulator uses): the classical RK4 step of the continuous filter with the
+    four stage inputs, as one linear map; batch-last arrays and tuple states alike."""
+    dt = 1e-3
+    filt, disc = wk_filter(kind, jnp.float64), wk_discrete(kind, dt, jnp.float64, "rk4")
+    key = jax.random.split(jax.random.PRNGKey(4), 5)
+    x = jax.random.normal(key[0], (filt.n_states, 3, 4))
+    a = [jax.random.normal(k, (3, 4)) for k in key[1:]]
+    k1 = filt.derivative(x, a[0])
+    k2 = filt.derivative(x + dt / 2 * k1, a[1])
+    k3 = filt.derivative(x + dt / 2 * k2, a[2])
+    k4 = filt.derivative(x + dt * k3, a[3])
+    expected = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    np.testing.assert_allclose(disc.step(x, *a), expected, rtol=1e-12, atol=1e-14)
+    out = disc.step(tuple(x), *a)
+    assert isinstance(out, tuple) and len(out) == filt.n_states
+    np.testing.assert_allclose(jnp.stack(out), expected, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(disc.output(out), filt.output(expected), rtol=1e-12)
+
+
+def test_discrete_bad_input():
+    for kw, word in ((dict(dt=0.0), "dt"), (dict(dt=float("nan")), "dt"), (dict(scheme="zoh"), "scheme")):
+        args = dict(kind="iso2631", dt=1e-3) | kw
+        with pytest.raises(ValueError, match=word):
+            wk_discrete(**args)
+    assert set(SCHEMES) == {"linear", "rk4"}
+    disc = wk_discrete("iso2631", 1e-3, jnp.float64, "rk4")
+    with pytest.raises(ValueError, match="4 inputs"):
+        disc.step(jnp.zeros(disc.n_states), 0.0, 1.0)
+
+
+@pytest.mark.parametrize("kind", WK_KINDS)
 def test_rk4_float32_10hz(kind):
-    """As the simulator will: classical RK4, dt = 1 ms, float32, states batch-last."""
-    filt = wk_filter(kind, jnp.float32)
+    """As the simulator does: the RK4 step map, dt = 1 ms, float32, states batch-last."""
     dt, f0, n = 1e-3, 10.0, 5000
+    filt = wk_filter(kind, jnp.float32)
+    disc = wk_discrete(kind, dt, jnp.float32, "rk4")
     t = np.arange(n) * dt
     sine = lambda tt: np.sin(2 * np.pi * f0 * tt)[:, None].astype(np.float32)  # (n, batch=1)
     xs = (jnp.asarray(sine(t)), jnp.asarray(sine(t + dt / 2)), jnp.asarray(sine(t + dt)))
-    h = jnp.float32(dt)
     assert float(filt.max_abs_eigenvalue) * dt < 2.78  # RK4 stability limit on the real axis
 
     def step(x, a):
         a0, ah, a1 = a
-        k1 = filt.derivative(x, a0)
-        k2 = filt.derivative(x + h / 2 * k1, ah)
-        k3 = filt.derivative(x + h / 2 * k2, ah)
-        k4 = filt.derivative(x + h * k3, a1)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        return x, filt.output(x)
+        x = disc.step(x, a0, ah, ah, a1)
+        return x, disc.output(x)
 
     x_end, y = jax.lax.scan(step, jnp.zeros((filt.n_states, 1), jnp.float32), xs)
     assert x_end.dtype == jnp.float32 and y.shape == (n, 1)

@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import ehsa_jax as ej
-from ehsa_jax.comfort import wk_filter
+from ehsa_jax.comfort import wk_discrete
 from ehsa_jax.road import Road, history_length, seed_keys
 from helpers import SIM
 
@@ -24,7 +24,7 @@ def _objective(params):
     speed = params["speed"]
     road = Road(speed=jnp.full((N,), speed), gd=jnp.full((N,), params["gd"]), cutoff=jnp.asarray(0.01),
                 delay=car.wheelbase / speed * jnp.ones(N), contact_length=jnp.zeros(N), keys=seed_keys(np.arange(N)))
-    m, _, _ = SIM.run_columns(SIM.corner_model(car, jnp.float64), wk_filter("iso2631", jnp.float64), road, CFG)
+    m, _, _ = SIM.run_columns(SIM.corner_model(car, jnp.float64), wk_discrete("iso2631", CFG.dt, jnp.float64, "rk4"), road, CFG)
     return jnp.mean(m["power_mean_W"][:2]), jnp.mean(m["awz_m_s2"][0])
 
 
