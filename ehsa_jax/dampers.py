@@ -53,6 +53,12 @@ class AbstractDamper(eqx.Module):
             f"{type(self).__name__} is nonlinear: the spectral (linear) engine needs damper 'linear'"
         )
 
+    def for_integration(self) -> "AbstractDamper":
+        """The same force law in the form the simulator evaluates at every RK4 stage (constants
+        computed once per run, so reverse-mode gradients accumulate on them, not on the raw
+        parameters, at every stage)."""
+        return self
+
 
 class LinearDamper(AbstractDamper):
     """Viscous damper F = c v; ``coefficient`` c in N s/m at the damper."""
@@ -117,14 +123,33 @@ class TableDamper(AbstractDamper):
         return jnp.max(jnp.abs(slopes), axis=0)
 
     def force(self, v):
-        v = jnp.asarray(v)
+        return self.for_integration().force(v)
+
+    def for_integration(self) -> "HingeDamper":
+        """The table as a sum of hinges (offset, slope and kinks computed once)."""
         vk, fk = self.velocity, self.force_values  # (m,) or batch-last (m, n)
         slopes = (fk[1:] - fk[:-1]) / (vk[1:] - vk[:-1])
-        out = fk[0] + slopes[0] * (v - vk[0])
-        if vk.shape[0] > 2:
-            expand = lambda x: x.reshape(x.shape[:1] + (1,) * (jnp.ndim(v) - (vk.ndim - 1)) + x.shape[1:])  # noqa: E731
-            hinge = jnp.maximum(v[None] - expand(vk[1:-1]), 0.0)
-            out = out + jnp.sum(expand(slopes[1:] - slopes[:-1]) * hinge, axis=0)
+        return HingeDamper(knots=vk[1:-1], offset=fk[0] - slopes[0] * vk[0], slope=slopes[0], kinks=slopes[1:] - slopes[:-1])
+
+
+class HingeDamper(AbstractDamper):
+    """F(v) = offset + slope v + sum_k kinks_k max(v - knots_k, 0) (N, v in m/s): a
+    piecewise-linear damper as the simulator evaluates it (``TableDamper.for_integration``).
+
+    ``knots`` (m/s) and ``kinks`` (N s/m, slope changes) of shape (k,) or batch-last (k, n).
+    """
+
+    knots: Float[Array, "k *b"]
+    offset: Float[Array, "*b"]
+    slope: Float[Array, "*b"]
+    kinks: Float[Array, "k *b"]
+
+    def force(self, v):
+        v = jnp.asarray(v)
+        out = self.offset + self.slope * v
+        if self.knots.shape[0]:
+            expand = lambda x: x.reshape(x.shape[:1] + (1,) * (jnp.ndim(v) - (x.ndim - 1)) + x.shape[1:])  # noqa: E731
+            out = out + jnp.sum(expand(self.kinks) * jnp.maximum(v[None] - expand(self.knots), 0.0), axis=0)
         return out
 
 

@@ -4,9 +4,11 @@ The work is laid out batch-last: every array carries the columns (road seeds x p
 on its last axis, which vectorises far better on the CPU than vmap's leading batch axis. A run
 is a ``lax.scan`` over chunks of ``chunk`` steps; each chunk draws its road (see ``road.py``)
 and integrates the vehicle, the Wk filters and the metric integrals with one
-``diffrax.diffeqsolve`` (classical RK4, fixed steps on the road grid). Integrals of the
-metrics are extra ODE states (reset every chunk, so float32 keeps its precision); extrema and
-constraint crossings are read from the per-step monitor values. No trajectory is kept unless
+``diffrax.diffeqsolve`` (``solver.MonitoredRK4``: classical RK4, fixed steps on the road grid;
+the linear Wk filters take the same RK4 step as one precomputed linear map of their states and
+the four stage body accelerations, ``comfort.DiscreteWk``). Integrals of the metrics are
+accumulated beside the state (reset every chunk, so float32 keeps its precision), as are the
+extrema and the first constraint crossings. No trajectory is kept unless
 ``record=True``.
 
 Metrics (per corner unless stated), over the measured window after ``warmup``:
@@ -91,8 +93,8 @@ class Settings(eqx.Module):
     """True: integrate with ``diffrax.ForwardMode`` (for ``jax.jvp``/``jacfwd``); False: a
     checkpointed reverse-mode adjoint (for ``jax.grad``/``vjp``), memory bounded by one chunk."""
     scan: bool = eqx.field(static=True, default=False)
-    """True: step the same diffrax solver in a ``lax.scan`` with per-step checkpoints instead
-    of ``diffeqsolve``'s loop (for reverse-mode gradients: see ``_chunk``)."""
+    """True (differentiated runs): values from ``diffeqsolve``'s loop, derivatives through the
+    same solver steps in a ``lax.scan`` with per-step checkpoints (see ``_integrate``)."""
 
     @property
     def n_chunks(self) -> int:
@@ -210,29 +212,17 @@ def _chunk(carry, k0, length, model, wk, road, cfg: Settings):
     evaluate = _make_evaluate(cfg.dt, cfg.contact_loss)
     acc0 = _empty_acc(evaluate, ride, x, args)
     solver = MonitoredRK4(evaluate, _update_wk, _monitor)
-    term = solver.term()
     if cfg.scan and not cfg.record:
-        y1, acc = _scan_steps(term, solver, (ride, x, acc0), model, wk, zg, start, length)
+        ride1, x1, acc = _integrate(solver, length, (ride, x, acc0), model, wk, zg, start)
+        y1 = (ride1, x1)
         ok = jnp.asarray(True)
     else:
         if cfg.record:
             saveat = diffrax.SaveAt(subs=[diffrax.SubSaveAt(t1=True), diffrax.SubSaveAt(steps=True, fn=_make_recorder(evaluate))])
         else:
             saveat = diffrax.SaveAt(t1=True)
-        sol = diffrax.diffeqsolve(
-            term,
-            solver,
-            t0=0.0,
-            t1=float(length),
-            dt0=1.0,
-            y0=(ride, x, acc0),
-            args=args,
-            saveat=saveat,
-            stepsize_controller=diffrax.ConstantStepSize(),
-            adjoint=diffrax.ForwardMode() if cfg.forward_mode else diffrax.RecursiveCheckpointAdjoint(checkpoints=length),
-            max_steps=length,
-            throw=False,
-        )
+        adjoint = diffrax.ForwardMode() if cfg.forward_mode else diffrax.RecursiveCheckpointAdjoint(checkpoints=length)
+        sol = _solve(solver, length, (ride, x, acc0), args, saveat, adjoint)
         ys = sol.ys[0] if cfg.record else sol.ys
         ride1, x1, acc = jax.tree.map(lambda v: v[0], ys)
         y1 = (ride1, x1)
@@ -245,21 +235,51 @@ def _chunk(carry, k0, length, model, wk, road, cfg: Settings):
     return (y1, rs, stats), (sol.ys[1] if cfg.record else None)
 
 
+def _solve(solver, length: int, y0, args, saveat, adjoint):
+    """``length`` unit steps of ``solver`` from y0 with ``diffrax.diffeqsolve``."""
+    return diffrax.diffeqsolve(
+        solver.term(), solver, t0=0.0, t1=float(length), dt0=1.0, y0=y0, args=args, saveat=saveat,
+        stepsize_controller=diffrax.ConstantStepSize(), adjoint=adjoint, max_steps=length, throw=False,
+    )
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1))
+def _integrate(solver, length: int, y0, model, wk, zg, start):
+    """The chunk's steps, (ride, x, acc) at its end: values from ``diffeqsolve``'s loop (the
+    fastest forward run), derivatives from the same steps in the checkpointed scan
+    (``_scan_steps``, 5-10x cheaper in reverse mode). Under the chunk checkpoint of
+    ``run_columns`` the forward pass then runs ``diffeqsolve`` and the backward pass recomputes
+    the chunk in the scan."""
+    ride, x, acc = y0
+    split = isinstance(x, tuple)  # the scan's Wk states are a tuple: diffeqsolve is fastest on one array
+    sol = _solve(solver, length, (ride, jnp.stack(x) if split else x, acc), (model, wk, (zg, 0), start),
+                 diffrax.SaveAt(t1=True), diffrax.RecursiveCheckpointAdjoint(checkpoints=length))
+    ride1, x1, acc1 = jax.tree.map(lambda v: v[0], sol.ys)
+    return ride1, tuple(x1) if split else x1, acc1
+
+
+@_integrate.defjvp
+def _integrate_jvp(solver, length, primals, tangents):
+    _, dout = jax.jvp(functools.partial(_scan_steps, solver, length), primals, tangents)
+    return _integrate(solver, length, *primals), dout
+
+
 def _empty_acc(evaluate, ride, x, args) -> dict:
     """The run statistics' initial accumulator (shapes from one monitor evaluation)."""
     shapes = jax.eval_shape(lambda: _monitor(0.0, ride, x, evaluate(0.0, ride, args)[1], args))
     return MonitoredRK4.empty(shapes)
 
 
-def _scan_steps(term, solver, y0, model, wk, zg, start, length: int):
+def _scan_steps(solver, length: int, y0, model, wk, zg, start):
     """The chunk's ``length`` steps of ``solver`` in a ``lax.scan``, one checkpoint per step.
 
     Same arithmetic as ``diffeqsolve`` with constant unit steps. Reverse-mode AD of
     ``diffeqsolve``'s loop adds a cotangent of the whole chunk road ``zg`` at every step
     (O(length^2) per chunk) on top of its per-step bookkeeping; here each step reads its two
     road samples as scan inputs, whose cotangents are stacked, and recomputes one step in
-    the backward pass. Memory: one carry per step of the chunk. Returns ((ride, x), acc).
+    the backward pass. Memory: one carry per step of the chunk. Returns (ride, x, acc).
     """
+    term = solver.term()
     pairs = jnp.moveaxis(jnp.stack([zg[:, :-1], zg[:, 1:]], axis=2), 1, 0)  # (L, nc, 2, n)
     k = jnp.arange(length)
 
@@ -276,8 +296,8 @@ def _scan_steps(term, solver, y0, model, wk, zg, start, length: int):
         y, _, _, st, _ = solver.step(term, t0, t0 + 1, y, args_at(kk, pair), st, False)
         return (y, st), None
 
-    ((ride1, x1, acc), _), _ = jax.lax.scan(body, (y0, state), (k, pairs))
-    return (ride1, x1), acc
+    (y1, _), _ = jax.lax.scan(body, (y0, state), (k, pairs))
+    return y1
 
 
 def run_columns(model: CornerModel, wk: DiscreteWk, road: Road, cfg: Settings):
@@ -287,11 +307,13 @@ def run_columns(model: CornerModel, wk: DiscreteWk, road: Road, cfg: Settings):
     module docstring; a_wz points CoG then corners), the raw statistics (extrema, first
     violation steps, ``finite`` flags) and the time histories when ``cfg.record``.
     Gradients flow through the diffrax solver (checkpointed per chunk, memory bounded by one
-    chunk): with ``cfg.scan`` (what ``ehsa_jax.gradients`` uses) the solver's steps run in a
-    checkpointed ``lax.scan`` with the Wk states as a tuple of arrays, 5-10x cheaper in
-    reverse mode than differentiating ``diffeqsolve``'s loop (see
-    ``benchmarks/bench_gradients.py``); ``jax.jvp`` goes through the same scan, or through
-    ``diffeqsolve`` with ``diffrax.ForwardMode`` when ``cfg.forward_mode`` without ``cfg.scan``.
+    chunk): with ``cfg.scan`` (what ``ehsa_jax.gradients`` uses) the forward pass runs
+    ``diffeqsolve`` and the derivatives come from the solver's steps in a checkpointed
+    ``lax.scan`` with the Wk states as a tuple of arrays, 5-10x cheaper in reverse mode than
+    differentiating ``diffeqsolve``'s loop (see ``benchmarks/bench_gradients.py``); ``jax.jvp``
+    goes through the same scan, or through ``diffeqsolve`` with ``diffrax.ForwardMode`` when
+    ``cfg.forward_mode`` without ``cfg.scan``. Table dampers are evaluated in hinge form
+    (``CornerModel.for_integration``: constants computed once, outside the step loops).
     """
     dtype = model.tyre_rate.dtype
     n = road.keys.shape[-1]
@@ -313,12 +335,13 @@ def run_columns(model: CornerModel, wk: DiscreteWk, road: Road, cfg: Settings):
     stats = _Stats(acc, jnp.ones((n,), bool))
     # (scan already prevents CSE between iterations: no optimisation barrier, which made the
     # forward run ~25 % slower)
-    step = jax.checkpoint(lambda carry, i: _chunk(carry, i * cfg.chunk, cfg.chunk, model, wk, road, cfg), prevent_cse=False)
+    stepped = model.for_integration()  # per-run damper constants computed once, outside the loops
+    step = jax.checkpoint(lambda carry, i: _chunk(carry, i * cfg.chunk, cfg.chunk, stepped, wk, road, cfg), prevent_cse=False)
     carry, rec = jax.lax.scan(step, (y, rs, stats), jnp.arange(cfg.n_chunks))
     recs = [] if rec is None else [jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:]), rec)]
     if cfg.remainder:
         k0 = cfg.n_chunks * cfg.chunk
-        carry, rec = _chunk(carry, jnp.asarray(k0), cfg.remainder, model, wk, road, cfg)
+        carry, rec = _chunk(carry, jnp.asarray(k0), cfg.remainder, stepped, wk, road, cfg)
         if rec is not None:
             recs.append(rec)
     stats = carry[2]

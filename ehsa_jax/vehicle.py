@@ -218,6 +218,11 @@ class CornerModel(eqx.Module):
         """True when every damper is linear (the spectral engine applies)."""
         return all(d.is_linear for d in self.dampers)
 
+    def for_integration(self) -> "CornerModel":
+        """The model with every damper in the form evaluated at each RK4 stage
+        (``AbstractDamper.for_integration``); same forces."""
+        return eqx.tree_at(lambda m: m.dampers, self, tuple(d.for_integration() for d in self.dampers))
+
 
 def _col(x, dtype):
     """Leaf -> batch-last column array: () -> (1,), (n,) stays (n,)."""

@@ -69,3 +69,26 @@ def test_generator_equations_1_to_4():
         GeneratorDamper(efficiency=1.5)
     with pytest.raises(ValueError, match="damping coefficient"):
         LinearDamper(-1.0)
+
+
+def test_for_integration_keeps_the_force_law():
+    """The simulator evaluates a table as hinges (constants once per run): same forces, per
+    column tables too; linear and generator dampers are already in that form."""
+    from ehsa_jax.dampers import HingeDamper
+
+    d = sunswift_table("rear")
+    h = d.for_integration()
+    assert isinstance(h, HingeDamper) and h.knots.shape == (len(SUNSWIFT_REAR_TABLE[0]) - 2,)
+    v = jnp.linspace(-1.0, 1.0, 201)
+    f, vk = np.asarray(SUNSWIFT_REAR_TABLE[1]), np.asarray(SUNSWIFT_REAR_TABLE[0]) / 100
+    inside = (v >= vk[0]) & (v <= vk[-1])
+    np.testing.assert_allclose(np.asarray(h.force(v))[inside], np.interp(np.asarray(v)[inside], vk, f), atol=1e-9)
+    per_column = TableDamper.__new__(TableDamper)  # batch-last table values, as the sensitivity builds them
+    object.__setattr__(per_column, "velocity", jnp.stack([d.velocity] * 2, axis=-1))
+    object.__setattr__(per_column, "force_values", d.force_values[:, None] * jnp.array([1.0, 2.0]))
+    np.testing.assert_allclose(per_column.for_integration().force(jnp.full((3, 2), 0.2)),
+                               np.outer(np.ones(3), [1.0, 2.0]) * float(d.force(0.2)), rtol=1e-12)
+    two_point = TableDamper([-1.0, 1.0], [-5.0, 5.0]).for_integration()
+    assert two_point.knots.shape == (0,) and np.isclose(float(two_point.force(0.3)), 1.5)
+    for lin in (LinearDamper(4550.0), GeneratorDamper()):
+        assert lin.for_integration() is lin

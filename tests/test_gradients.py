@@ -46,3 +46,37 @@ def test_gradients_match_central_differences_with_common_random_numbers():
     p, _ = f(p0)
     assert abs(float(jac[0]["kt"]) * p0["kt"] / float(p) - 1.0) < 0.1
     assert abs(float(jac[0]["gd"]) * p0["gd"] / float(p) - 1.0) < 0.05  # P proportional to Gd
+
+
+def test_derivative_routes_agree():
+    """Three routes to the same derivative of the full table-damper run (float64): tangents
+    through the checkpointed scan (``cfg.scan``, values from diffeqsolve), through diffeqsolve
+    with ``diffrax.ForwardMode``, and the reverse pass (the dot-product test <u, J v> = <J^T u, v>)."""
+    import dataclasses
+
+    wk = wk_discrete("iso2631", CFG.dt, jnp.float64, "rk4")
+    road = Road(speed=jnp.full((N,), 16.7), gd=jnp.full((N,), 64e-6), cutoff=jnp.asarray(0.01),
+                delay=CAR.wheelbase / 16.7 * jnp.ones(N), contact_length=jnp.zeros(N), keys=seed_keys(np.arange(N)))
+    names = ("power_mean_W", "xi_rms", "awz_m_s2", "stroke_max_m")
+
+    def run(theta, cfg):  # theta: log-factors on (tyre rate front, body mass, front table, gd)
+        car = eqx.tree_at(lambda c: (c.tyre_rate_front, c.body_mass, c.damper_front.force_values), CAR,
+                          (CAR.tyre_rate_front * jnp.exp(theta[0]), CAR.body_mass * jnp.exp(theta[1]),
+                           CAR.damper_front.force_values * jnp.exp(theta[2])))
+        r = dataclasses.replace(road, gd=road.gd * jnp.exp(theta[3]))
+        m, _, _ = SIM.run_columns(SIM.corner_model(car, jnp.float64), wk, r, cfg)
+        return jnp.concatenate([m[k].reshape(-1) for k in names])
+
+    scan = dataclasses.replace(CFG, scan=True)
+    fwd = dataclasses.replace(CFG, forward_mode=True)
+    theta, v = jnp.zeros(4), jnp.array([0.3, -0.7, 0.5, 0.2])
+    y_s, t_s = jax.jit(lambda: jax.jvp(lambda th: run(th, scan), (theta,), (v,)))()
+    y_f, t_f = jax.jit(lambda: jax.jvp(lambda th: run(th, fwd), (theta,), (v,)))()
+    np.testing.assert_allclose(y_s, y_f, rtol=1e-12)
+    np.testing.assert_allclose(y_s, jax.jit(lambda: run(theta, CFG))(), rtol=1e-12)
+    scale = np.max(np.abs(np.asarray(t_f)))
+    np.testing.assert_allclose(t_s, t_f, rtol=1e-9, atol=1e-12 * scale)
+    assert np.max(np.abs(np.asarray(t_s))) > 0
+    u = jax.random.normal(jax.random.PRNGKey(0), y_s.shape, jnp.float64)
+    (g,) = jax.jit(lambda: jax.vjp(lambda th: run(th, scan), theta)[1](u))()
+    np.testing.assert_allclose(float(jnp.dot(g, v)), float(jnp.dot(u, t_s)), rtol=1e-9)
