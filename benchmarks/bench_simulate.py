@@ -135,18 +135,8 @@ def batches(car, n_seeds: int, duration: float, batch_size: int = BATCH, chunk: 
 
 
 def _start(model, wk, road, rc: RunCfg):
-    """Initial (ride, Wk states) and road state, as ``simulate.run_columns`` starts them: at rest
-    in static equilibrium on the road the wheels see at step 0 (the rear wheels on the bridge
-    sample D steps back), Wk states zeros (n_states, n_body, n)."""
-    dtype = model.tyre_rate.dtype
-    n = road.keys.shape[-1]
-    rs = road.init(rc.history, rc.dt, dtype)
-    d_int = jnp.broadcast_to(road.constants(rc.dt)[3], (n,))
-    rear0 = jnp.take_along_axis(rs.bridge, (rs.bridge.shape[1] - 1 - d_int)[None, None, :], axis=1)[:, 0]
-    zg0 = jnp.stack([rear0[tr] if r else rs.front[tr, -1] for tr, r in zip(model.tracks, model.rear)])
-    q0 = equilibrium(model, zg0).astype(dtype)
-    x0 = jnp.zeros((wk.n_states, model.n_body, n), dtype)
-    return (RideState(q0, jnp.zeros_like(q0)), x0), rs
+    """Initial (ride, Wk states) and road state, as ``simulate.run_columns`` starts them."""
+    return sim.initial_state(model, wk, road, rc.history, rc.dt)
 
 
 def _road_chunk(model, road, rs, k0, length, dt):

@@ -1,7 +1,7 @@
 """ehsa-jax: a JAX-differentiable, vectorised simulator of vehicle ride dynamics for studying
 energy-harvesting shock absorbers (EHSA)."""
 
-from .comfort import COMFORT_LIMIT_M_S2, WK_KINDS, WkFilter, comfort_rating, wk_filter, wk_response
+from .comfort import COMFORT_LIMIT_M_S2, WK_KINDS, DiscreteWk, WkFilter, comfort_rating, wk_discrete, wk_filter, wk_response
 from .design import DesignResult, optimise_ehsa
 from .dampers import GeneratorDamper, LinearDamper, TableDamper, sunswift_damper
 from .gradients import (

@@ -300,6 +300,20 @@ def _scan_steps(solver, length: int, y0, model, wk, zg, start):
     return y1
 
 
+def initial_state(model: CornerModel, wk: DiscreteWk, road: Road, history: int, dt: float):
+    """((ride state, Wk states), road state) at step 0: the car at rest in static equilibrium on
+    the road its wheels see (the rear wheels on the bridge sample D steps back), Wk states
+    zero (n_states, n_body, n); ``history`` steps of road kept, step ``dt`` s."""
+    dtype = model.tyre_rate.dtype
+    n = road.keys.shape[-1]
+    rs = road.init(history, dt, dtype)
+    d_int = jnp.broadcast_to(road.constants(dt)[3], (n,))
+    rear0 = jnp.take_along_axis(rs.bridge, (rs.bridge.shape[1] - 1 - d_int)[None, None, :], axis=1)[:, 0]
+    zg0 = jnp.stack([rear0[tr] if r else rs.front[tr, -1] for tr, r in zip(model.tracks, model.rear)])
+    q0 = equilibrium(model, zg0).astype(dtype)
+    return (RideState(q0, jnp.zeros_like(q0)), jnp.zeros((wk.n_states, model.n_body, n), dtype)), rs
+
+
 def run_columns(model: CornerModel, wk: DiscreteWk, road: Road, cfg: Settings):
     """Simulate one batch of columns; pure, jit-able and differentiable.
 
@@ -317,19 +331,11 @@ def run_columns(model: CornerModel, wk: DiscreteWk, road: Road, cfg: Settings):
     """
     dtype = model.tyre_rate.dtype
     n = road.keys.shape[-1]
-    rs = road.init(cfg.history, cfg.dt, dtype)
-    # start at rest in static equilibrium on the road the wheels see at step 0 (the rear
-    # wheels see the bridge sample D steps back)
-    d_int = jnp.broadcast_to(road.constants(cfg.dt)[3], (n,))
-    rear0 = jnp.take_along_axis(rs.bridge, (rs.bridge.shape[1] - 1 - d_int)[None, None, :], axis=1)[:, 0]
-    zg0 = jnp.stack([rear0[tr] if r else rs.front[tr, -1] for tr, r in zip(model.tracks, model.rear)])
-    q0 = equilibrium(model, zg0).astype(dtype)
-    nb = model.n_body
-    x = jnp.zeros((wk.n_states, nb, n), dtype)
+    (ride0, x), rs = initial_state(model, wk, road, cfg.history, cfg.dt)
     # Wk states: one array (the fastest forward run) or, for gradients, a tuple of per-state
     # arrays: no slicing, so the derivative passes stay elementwise (forward-mode Jacobian 1.6x,
     # reverse a_wz gradients ~1.1x cheaper; benchmarks/bench_gradients.py)
-    y = (RideState(q0, jnp.zeros_like(q0)), tuple(x) if cfg.scan else x)
+    y = (ride0, tuple(x) if cfg.scan else x)
     zg0b = jnp.zeros((model.n_corners, 2, n), dtype)  # shapes only
     acc = _empty_acc(_make_evaluate(cfg.dt, cfg.contact_loss), *y, (model, wk, (zg0b, 0), 0.0))
     stats = _Stats(acc, jnp.ones((n,), bool))
