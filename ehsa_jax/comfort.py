@@ -189,6 +189,16 @@ def _peak_gain(num: np.ndarray, den: np.ndarray) -> float:
     return float(np.max(np.abs(np.polyval(num, s) / np.polyval(den, s))))
 
 
+def _unrolled(pattern, coef, vals, x):
+    """Rows sum_j coef(i, j) vals[j] over the structural non-zeros ``pattern`` (unrolled, cheap
+    inside the step loop); a tuple when the states x are a tuple, else one stacked array."""
+    rows = []
+    for i, cols in enumerate(pattern):
+        terms = [coef(i, j) * vals[j] for j in cols]
+        rows.append(sum(terms[1:], terms[0]) if terms else jnp.zeros_like(vals[-1]))
+    return tuple(rows) if isinstance(x, tuple) else jnp.stack(rows)
+
+
 def _stacked(x):
     """Filter states as one (n, ...) array, from an array or a tuple of the n state arrays."""
     return jnp.stack(x) if isinstance(x, tuple) else x
@@ -226,13 +236,10 @@ class WkFilter(eqx.Module):
         if not self.pattern:
             dx = jnp.tensordot(self.A, _stacked(x), axes=1) + self.B.reshape((-1,) + (1,) * a.ndim) * a[None]
             return tuple(dx) if isinstance(x, tuple) else dx
-        # sparse, unrolled: the cascade has ~2 non-zeros per row (cheap inside the RK4 loop)
+        # sparse: the cascade has ~2 non-zeros per row
         n = self.n_states
-        rows = []
-        for i, cols in enumerate(self.pattern):
-            terms = [(self.A[i, j] * x[j]) if j < n else (self.B[i] * a) for j in cols]
-            rows.append(sum(terms[1:], terms[0]) if terms else jnp.zeros_like(x[0]))
-        return tuple(rows) if isinstance(x, tuple) else jnp.stack(rows)
+        coef = lambda i, j: self.A[i, j] if j < n else self.B[i]  # noqa: E731
+        return _unrolled(self.pattern, coef, [x[j] for j in range(n)] + [a], x)
 
     def output(self, x: Float[Array, "n *batch"]) -> Float[Array, "*batch"]:
         """Weighted acceleration a_w = C x (m/s^2)."""
@@ -359,14 +366,8 @@ class DiscreteWk(eqx.Module):
         n = self.n_states
         if len(a) != self.g.shape[0]:
             raise ValueError(f"the {self.scheme!r} scheme takes {self.g.shape[0]} inputs per step, got {len(a)}")
-        inputs = [jnp.asarray(v) for v in a]
         coef = lambda i, j: self.phi[i, j] if j < n else self.g[j - n, i]  # noqa: E731
-        val = lambda j: x[j] if j < n else inputs[j - n]  # noqa: E731
-        rows = []
-        for i, cols in enumerate(self.pattern):  # unrolled lower-triangular product
-            terms = [coef(i, j) * val(j) for j in cols]
-            rows.append(sum(terms[1:], terms[0]) if terms else jnp.zeros_like(inputs[0]))
-        return tuple(rows) if isinstance(x, tuple) else jnp.stack(rows)
+        return _unrolled(self.pattern, coef, [x[j] for j in range(n)] + [jnp.asarray(v) for v in a], x)
 
     def output(self, x: Float[Array, "n *batch"]) -> Float[Array, "*batch"]:
         """Weighted acceleration a_w = C x (m/s^2)."""

@@ -73,8 +73,9 @@ class MonitoredRK4(diffrax.AbstractSolver):
     four RK4 stages of the step (a linear ODE driven by u, integrated with the same RK4 as x
     when ``update`` is its RK4 step map). ``acc`` holds trapezoidal integrals over [t0, t] of
     the "sum" outputs, running "max"/"min" of the step-end values and, for each "first"
-    condition, the first step-end time at which it held. Pass ``diffeqsolve`` the term ``solver.term()`` (the
-    vector field on the whole state; the solver evaluates ``evaluate`` itself, for ``aux``).
+    condition, the first step-end time at which it held. Pass ``diffeqsolve`` the term
+    ``solver.term()`` (the vector field on the whole state; the solver evaluates ``evaluate``
+    itself, for ``aux``).
     """
 
     evaluate: Callable = eqx.field(static=True)
