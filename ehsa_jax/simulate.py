@@ -56,6 +56,7 @@ from .vehicle import (
     FullCar,
     QuarterCar,
     RideState,
+    body_wheel,
     check_vehicle,
     corner_model,
     equilibrium,
@@ -108,9 +109,12 @@ class Settings(eqx.Module):
 
 def _lerp(road, t):
     """Road heights at time t (in steps) from ``road = (zg, origin)``: grid values zg
-    (nc, m, n) at steps origin, origin+1, ..."""
+    (nc, m, n) at steps origin, origin+1, ..., or a pair (zg at origin, zg at origin + 1)."""
     zg, origin = road
     t = t - origin
+    if isinstance(zg, tuple):  # the two samples bracketing one step (the scan's steps)
+        z0, z1 = zg
+        return z0 + t.astype(z0.dtype) * (z1 - z0)
     i = jnp.clip(jnp.floor(t).astype(jnp.int32), 0, zg.shape[1] - 2)
     frac = (t - i).astype(zg.dtype)
     z0 = jax.lax.dynamic_index_in_dim(zg, i, axis=1, keepdims=False)
@@ -126,7 +130,8 @@ def _make_evaluate(dt: float, contact_loss: bool):
         model, _, zg, _ = args
         f = ride_forces(model, ride, _lerp(zg, t), contact_loss)
         ab, au = ride_accelerations(model, f)
-        dx = RideState(q=dt * ride.v, v=dt * jnp.concatenate([ab, au], axis=0))
+        acc = (ab, au) if isinstance(ride.v, tuple) else jnp.concatenate([ab, au], axis=0)
+        dx = jax.tree.map(lambda x: dt * x, RideState(q=ride.v, v=acc))
         return dx, dict(f, u=ab, au=au)
 
     return evaluate
@@ -151,7 +156,7 @@ def _monitor(t, ride: RideState, x, f, args):
             vd_sq=f["vd"] ** 2,
             xi_sq=f["xi"] ** 2,
             stroke_sq=f["stroke"] ** 2,
-            tyre_power=f["ft"] * ride.v[model.n_body :],
+            tyre_power=f["ft"] * body_wheel(ride.v, model.n_body)[1],
             aw=aw[:, None] * aw[None, :],
         ),
         "max": dict(xi=f["xi"], stroke=f["stroke"]),
@@ -280,24 +285,28 @@ def _scan_steps(solver, length: int, y0, model, wk, zg, start):
     the backward pass. Memory: one carry per step of the chunk. Returns (ride, x, acc).
     """
     term = solver.term()
-    pairs = jnp.moveaxis(jnp.stack([zg[:, :-1], zg[:, 1:]], axis=2), 1, 0)  # (L, nc, 2, n)
+    pairs = (jnp.moveaxis(zg[:, :-1], 1, 0), jnp.moveaxis(zg[:, 1:], 1, 0))  # each (L, nc, n)
     k = jnp.arange(length)
 
     def args_at(kk, pair):
-        return (model, wk, (pair, kk.astype(pair.dtype)), start)
+        return (model, wk, (pair, kk.astype(pair[0].dtype)), start)
 
-    state = solver.init(term, 0.0, 1.0, y0, args_at(k[0], pairs[0]))
+    state = solver.init(term, 0.0, 1.0, y0, args_at(k[0], jax.tree.map(lambda p: p[0], pairs)))
 
     @functools.partial(jax.checkpoint, prevent_cse=False)
     def body(carry, xs):
         y, st = carry
         kk, pair = xs
-        t0 = kk.astype(pair.dtype)
+        t0 = kk.astype(pair[0].dtype)
         y, _, _, st, _ = solver.step(term, t0, t0 + 1, y, args_at(kk, pair), st, False)
         return (y, st), None
 
-    (y1, _), _ = jax.lax.scan(body, (y0, state), (k, pairs))
-    return y1
+    # the ride state split into body and wheel arrays: the transposed steps then need no pads
+    # of slices (~20 % fewer kernels per backward step)
+    nb = model.n_body
+    split = lambda y: (y[0].split(nb),) + tuple(y[1:])  # noqa: E731
+    (y1, _), _ = jax.lax.scan(body, (split(y0), state), (k, pairs))
+    return (y1[0].joined(),) + tuple(y1[1:])
 
 
 def initial_state(model: CornerModel, wk: DiscreteWk, road: Road, history: int, dt: float):

@@ -10,6 +10,7 @@ deflection divided by the motion ratio MR and the wheel sees the spring rate K /
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -20,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from .dampers import DAMPER_KINDS, AbstractDamper, GeneratorDamper, LinearDamper, TableDamper
+from .dampers import DAMPER_KINDS, AbstractDamper, GeneratorDamper, HingeDamper, LinearDamper, TableDamper
 from .validate import InputError, _traced, check_choice, check_nonnegative, check_positive
 
 GRAVITY = 9.81
@@ -220,8 +221,14 @@ class CornerModel(eqx.Module):
 
     def for_integration(self) -> "CornerModel":
         """The model with every damper in the form evaluated at each RK4 stage
-        (``AbstractDamper.for_integration``); same forces."""
-        return eqx.tree_at(lambda m: m.dampers, self, tuple(d.for_integration() for d in self.dampers))
+        (``AbstractDamper.for_integration``); same forces. Hinge dampers on different corners
+        become one hinge over all corners (knots padded with zero kinks): one evaluation per
+        stage instead of one per damper and a concatenation."""
+        dampers = tuple(d.for_integration() for d in self.dampers)
+        if len(dampers) > 1 and all(isinstance(d, HingeDamper) for d in dampers):
+            dampers = (HingeDamper.merge(dampers, self.damper_corners),)
+            return dataclasses.replace(self, dampers=dampers, damper_corners=((0, self.n_corners),))
+        return eqx.tree_at(lambda m: m.dampers, self, dampers)
 
 
 def _col(x, dtype):
@@ -322,10 +329,26 @@ class PointMetrics:
 
 
 class RideState(eqx.Module):
-    """Mechanical state: body DOFs then wheel heights (m, rad) and their rates, (nb+nc, n)."""
+    """Mechanical state: body DOFs then wheel heights (m, rad) and their rates, (nb+nc, n);
+    or, split (as the simulator's derivative passes step it), each a pair (body (nb, n),
+    wheels (nc, n)): no slicing in the vector field."""
 
-    q: Float[Array, "nq n"]
-    v: Float[Array, "nq n"]
+    q: Float[Array, "nq n"] | tuple[Float[Array, "nb n"], Float[Array, "nc n"]]
+    v: Float[Array, "nq n"] | tuple[Float[Array, "nb n"], Float[Array, "nc n"]]
+
+    def split(self, nb: int) -> "RideState":
+        """The state as (body, wheels) pairs."""
+        return RideState(body_wheel(self.q, nb), body_wheel(self.v, nb))
+
+    def joined(self) -> "RideState":
+        """The state as (nb+nc, n) arrays."""
+        join = lambda x: jnp.concatenate(x, axis=0) if isinstance(x, tuple) else x  # noqa: E731
+        return RideState(join(self.q), join(self.v))
+
+
+def body_wheel(x, nb: int):
+    """(body DOFs, wheels) of a stacked (nb+nc, n) state array, or of a pair as is."""
+    return x if isinstance(x, tuple) else (x[:nb], x[nb:])
 
 
 def ride_forces(model: CornerModel, state: RideState, zg, contact_loss: bool = False):
@@ -335,10 +358,9 @@ def ride_forces(model: CornerModel, state: RideState, zg, contact_loss: bool = F
     velocity, m/s), ``fd`` (damper force, N), ``ft`` (tyre force on the wheel, N, dynamic
     part), ``fc`` (suspension force on the body at the corner, N), ``xi`` (eq. 20).
     """
-    nb = model.n_body
-    zc = model.corner_motion(state.q[:nb])
-    vc = model.corner_motion(state.v[:nb])
-    zu, vu = state.q[nb:], state.v[nb:]
+    (qb, zu), (vb, vu) = body_wheel(state.q, model.n_body), body_wheel(state.v, model.n_body)
+    zc = model.corner_motion(qb)
+    vc = model.corner_motion(vb)
     mr = model.motion_ratio
     stroke = (zu - zc) / mr
     vd = (vu - vc) / mr
