@@ -42,10 +42,10 @@ ROAD_PARAMETERS = ("speed", "gd")
 DEFAULT_METRICS = ("power_mean_W", "xi_rms", "awz_m_s2")
 METRICS = PER_CORNER + ("awz_m_s2",)
 MODES = ("auto", "reverse", "forward")
-FORWARD_MAX_PARAMETERS = 1.6
+FORWARD_MAX_PARAMETERS = 1.3
 """Forward mode when parameters <= this x outputs: measured costs per tangent and per output
-(``benchmarks/bench_gradients.py``, 64 seeds x 22 s: 0.72 s per forward tangent, 1.16 s per
-reverse output, against 0.17 s for the forward run)."""
+(``benchmarks/bench_gradients.py``, 64 seeds x 22 s: 0.75 s per forward tangent, 0.97 s per
+reverse output, against 0.20 s for the forward run)."""
 # leaves that do not move the stationary statistics (limits are only checked) or are the
 # abscissae of a damper table (its force scale is the "damping" parameter)
 _NOT_PARAMETERS = ("stroke_compression_limit", "stroke_extension_limit", "contact_length", "velocity")
