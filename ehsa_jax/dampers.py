@@ -8,10 +8,7 @@ travel / damper travel), so the mechanical power ``F v`` is the same seen from e
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
@@ -146,25 +143,6 @@ class HingeDamper(AbstractDamper):
     offset: Float[Array, "*b"]
     slope: Float[Array, "*b"]
     kinks: Float[Array, "k *b"]
-
-    @staticmethod
-    def merge(dampers: Sequence[HingeDamper], corners: Sequence[tuple[int, int]]) -> HingeDamper:
-        """One hinge damper for all corners from hinges on the corner ranges ``corners``
-        (leaves batch-last (k, n) or (n,) -> (k, nc, n) and (nc, n); missing knots get zero kinks)."""
-        k = max(d.knots.shape[0] for d in dampers)
-        width = max(x.shape[-1] for d in dampers for x in jax.tree.leaves(d))
-
-        def cols(x, lo, hi, rows=None):
-            x = jnp.asarray(x)
-            x = x.reshape((rows, 1, -1) if rows is not None else (1, -1))
-            if rows is not None and rows < k:
-                x = jnp.concatenate([x, jnp.zeros((k - rows,) + x.shape[1:], x.dtype)], axis=0)
-            return jnp.broadcast_to(x, x.shape[:-2] + (hi - lo, width))
-
-        parts = [(cols(d.knots, lo, hi, d.knots.shape[0]), cols(d.offset, lo, hi), cols(d.slope, lo, hi),
-                  cols(d.kinks, lo, hi, d.kinks.shape[0])) for d, (lo, hi) in zip(dampers, corners)]
-        knots, offset, slope, kinks = (jnp.concatenate(p, axis=-2) for p in zip(*parts))
-        return HingeDamper(knots=knots, offset=offset, slope=slope, kinks=kinks)
 
     def force(self, v):
         v = jnp.asarray(v)

@@ -130,8 +130,8 @@ def _make_evaluate(dt: float, contact_loss: bool):
         model, _, zg, _ = args
         f = ride_forces(model, ride, _lerp(zg, t), contact_loss)
         ab, au = ride_accelerations(model, f)
-        acc = (ab, au) if isinstance(ride.v, tuple) else jnp.concatenate([ab, au], axis=0)
-        dx = jax.tree.map(lambda x: dt * x, RideState(q=ride.v, v=acc))
+        accel = (ab, au) if isinstance(ride.v, tuple) else jnp.concatenate([ab, au], axis=0)
+        dx = jax.tree.map(lambda x: dt * x, RideState(q=ride.v, v=accel))
         return dx, dict(f, u=ab, au=au)
 
     return evaluate
@@ -287,11 +287,15 @@ def _scan_steps(solver, length: int, y0, model, wk, zg, start):
     term = solver.term()
     pairs = (jnp.moveaxis(zg[:, :-1], 1, 0), jnp.moveaxis(zg[:, 1:], 1, 0))  # each (L, nc, n)
     k = jnp.arange(length)
+    # the ride state split into body and wheel arrays: the transposed steps then need no pads
+    # of slices (~20 % fewer kernels per backward step)
+    ride, x, acc = y0
+    y0 = (ride.split(model.n_body), x, acc)
 
     def args_at(kk, pair):
         return (model, wk, (pair, kk.astype(pair[0].dtype)), start)
 
-    state = solver.init(term, 0.0, 1.0, y0, args_at(k[0], jax.tree.map(lambda p: p[0], pairs)))
+    state = solver.init(term, 0.0, 1.0, y0, args_at(k[0], (zg[:, 0], zg[:, 1])))
 
     @functools.partial(jax.checkpoint, prevent_cse=False)
     def body(carry, xs):
@@ -301,12 +305,8 @@ def _scan_steps(solver, length: int, y0, model, wk, zg, start):
         y, _, _, st, _ = solver.step(term, t0, t0 + 1, y, args_at(kk, pair), st, False)
         return (y, st), None
 
-    # the ride state split into body and wheel arrays: the transposed steps then need no pads
-    # of slices (~20 % fewer kernels per backward step)
-    nb = model.n_body
-    split = lambda y: (y[0].split(nb),) + tuple(y[1:])  # noqa: E731
-    (y1, _), _ = jax.lax.scan(body, (split(y0), state), (k, pairs))
-    return (y1[0].joined(),) + tuple(y1[1:])
+    ((ride1, x1, acc1), _), _ = jax.lax.scan(body, (y0, state), (k, pairs))
+    return ride1.joined(), x1, acc1
 
 
 def initial_state(model: CornerModel, wk: DiscreteWk, road: Road, history: int, dt: float):

@@ -222,13 +222,21 @@ class CornerModel(eqx.Module):
     def for_integration(self) -> "CornerModel":
         """The model with every damper in the form evaluated at each RK4 stage
         (``AbstractDamper.for_integration``); same forces. Hinge dampers on different corners
-        become one hinge over all corners (knots padded with zero kinks): one evaluation per
-        stage instead of one per damper and a concatenation."""
-        dampers = tuple(d.for_integration() for d in self.dampers)
-        if len(dampers) > 1 and all(isinstance(d, HingeDamper) for d in dampers):
-            dampers = (HingeDamper.merge(dampers, self.damper_corners),)
-            return dataclasses.replace(self, dampers=dampers, damper_corners=((0, self.n_corners),))
-        return eqx.tree_at(lambda m: m.dampers, self, dampers)
+        become one hinge over all corners (the shorter tables padded with zero kinks): one
+        evaluation per stage instead of one per damper and a concatenation."""
+        model = eqx.tree_at(lambda m: m.dampers, self, tuple(d.for_integration() for d in self.dampers))
+        if len(model.dampers) < 2 or not all(isinstance(d, HingeDamper) for d in model.dampers):
+            return model
+        k = max(d.knots.shape[0] for d in model.dampers)
+        row = lambda x, j: x[j] if j < x.shape[0] else jnp.zeros(x.shape[1:], x.dtype)  # noqa: E731
+        offset, slope = model.per_corner(lambda d: d.offset), model.per_corner(lambda d: d.slope)
+        knots, kinks = (
+            jnp.stack([model.per_corner(lambda d, j=j: row(getattr(d, name), j)) for j in range(k)])
+            if k else jnp.zeros((0,) + offset.shape, offset.dtype)
+            for name in ("knots", "kinks")
+        )
+        hinge = HingeDamper(knots=knots, offset=offset, slope=slope, kinks=kinks)
+        return dataclasses.replace(model, dampers=(hinge,), damper_corners=((0, self.n_corners),))
 
 
 def _col(x, dtype):

@@ -110,6 +110,10 @@ def test_integration_model_merges_hinge_dampers():
     assert car.damper_front.velocity.shape != car.damper_rear.velocity.shape  # padding is exercised
     vd = jnp.asarray(np.random.default_rng(0).uniform(-0.6, 0.6, (4, 3)))
     np.testing.assert_allclose(stepped.damper_forces(vd), model.damper_forces(vd), rtol=1e-12, atol=1e-9)
+    two_point = TableDamper([-1.0, 1.0], [-5.0, 5.0])  # tables without inner knots: no hinges at all
+    flat = corner_model(eqx_replace(car, damper_front=two_point, damper_rear=two_point), jnp.float64).for_integration()
+    assert flat.dampers[0].knots.shape[0] == 0
+    np.testing.assert_allclose(flat.damper_forces(vd), 5.0 * vd, rtol=1e-12)
     generator = corner_model(ej.sunswift_vii("ehsa"))
     assert generator.for_integration().dampers == generator.dampers
 
