@@ -38,7 +38,7 @@ sys.path.insert(0, str(ROOT))
 import jax  # noqa: E402
 
 import ehsa_jax as ej  # noqa: E402
-from ehsa_jax import studies  # noqa: E402
+from ehsa_jax.studies import _studies as studies
 from _machine import machine_info, write_section  # noqa: E402  (benchmarks/_machine.py)
 
 MARK = "<!-- bench_cutoff -->"

@@ -39,7 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import ehsa_jax as ej
-from ehsa_jax import gradients as S
+from ehsa_jax.analysis import _sensitivity as S
 from _machine import machine_info, write_section  # noqa: E402  (benchmarks/_machine.py)
 
 MARK = "<!-- bench_gradients -->"

@@ -34,7 +34,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import ehsa_jax  # noqa: E402
-from ehsa_jax.spectral import N_FREQ, spectral_metrics  # noqa: E402
+from ehsa_jax._spectral import N_FREQ, spectral_metrics  # noqa: E402
 from _machine import machine_info, write_section  # noqa: E402  (benchmarks/_machine.py)
 
 SPEED = 60.0 / 3.6

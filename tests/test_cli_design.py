@@ -17,8 +17,9 @@ import re
 import jax
 import pytest
 
-from ehsa_jax import cli, cli_design
-from ehsa_jax.cli import format_pm
+from ehsa_jax.cli import _main as cli
+from ehsa_jax.cli import _design as cli_design
+from ehsa_jax.cli._main import format_pm
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 TINY = ["--seeds", "2", "--duration", "1", "--warmup", "0.5"]
@@ -103,7 +104,7 @@ def test_sensitivity_writes_json_csv_png(sens):
 
 
 def test_sensitivity_sweeps_and_quotes(sens):
-    from ehsa_jax.gradients import REPORT_QUOTES, REPORT_SWEEPS
+    from ehsa_jax.analysis._sensitivity import REPORT_QUOTES, REPORT_SWEEPS
 
     out, stdout = sens
     for fig in ("fig25", "fig27"):
@@ -255,7 +256,8 @@ def test_bad_input_exit_2(argv, expected, tmp_path):
 
 
 def test_choices_match_the_library():
-    from ehsa_jax import design, gradients
+    from ehsa_jax.analysis import _design as design
+    from ehsa_jax.analysis import _sensitivity as gradients
 
     assert cli_design.METRICS == gradients.METRICS
     assert cli_design.MODES == gradients.MODES

@@ -13,7 +13,7 @@ import scipy.integrate
 import scipy.linalg
 import scipy.signal
 
-from ehsa_jax.comfort import (
+from ehsa_jax.comfort._wk import (
     COMFORT_LIMIT_M_S2,
     COMFORT_RATINGS,
     WK_KINDS,

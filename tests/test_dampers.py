@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from ehsa_jax.dampers import (
+from ehsa_jax.dampers._dampers import (
     SUNSWIFT_FRONT_TABLE,
     SUNSWIFT_REAR_TABLE,
     GeneratorDamper,
@@ -74,7 +74,7 @@ def test_generator_equations_1_to_4():
 def test_for_integration_keeps_the_force_law():
     """The simulator evaluates a table as hinges (constants once per run): same forces, per
     column tables too; linear and generator dampers are already in that form."""
-    from ehsa_jax.dampers import HingeDamper
+    from ehsa_jax.dampers._dampers import HingeDamper
 
     d = sunswift_table("rear")
     h = d.for_integration()

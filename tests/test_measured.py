@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import ehsa_jax as ej
-from ehsa_jax import measured as M
+from ehsa_jax.analysis import _logged as M
 
 CAR = ej.sunswift_vii("table")
 
@@ -87,7 +87,7 @@ def test_malformed_logs_give_clear_errors(tmp_path, text, match):
 def test_cli_analyse_example_log(tmp_path, capsys):
     from importlib import resources
 
-    from ehsa_jax.cli import main
+    from ehsa_jax.cli._main import main
 
     log = resources.files("ehsa_jax").joinpath("data/example_log.csv")
     out = tmp_path / "a.json"
@@ -129,7 +129,7 @@ def test_savgol_derivative_is_exact_for_cubics_and_passes_wheel_hop():
 
 
 def test_cli_malformed_logs_exit_2(tmp_path, capsys):
-    from ehsa_jax.cli import main
+    from ehsa_jax.cli._main import main
 
     cases = {
         "empty.csv": "",

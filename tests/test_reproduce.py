@@ -13,8 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ehsa_jax import cli, reproduce
-from ehsa_jax.reproduce import Context, Entry, Stage
+from ehsa_jax.cli import _main as cli
+from ehsa_jax.report import _reproduce as reproduce
+from ehsa_jax.report._reproduce import Context, Entry, Stage
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 STAGE_NAMES = ["static", "road", "wk", "cutoff", "calibration", "sensitivity", "design"]
@@ -147,7 +148,7 @@ def test_report_json_has_report_and_our_values(quick):
     assert _find(cal, "ISO 8608 class")["ours"] == "A"
     assert _find(cal, "RMS power")["report"] == 8.3
     sens = _entries(doc, "sensitivity")
-    from ehsa_jax.gradients import REPORT_QUOTES
+    from ehsa_jax.analysis._sensitivity import REPORT_QUOTES
 
     quotes = [e for e in sens if e["title"].startswith("Fig. 2")]
     assert len(quotes) == len(REPORT_QUOTES) and all(e["ours_sem"] > 0 for e in quotes)
@@ -304,7 +305,7 @@ def test_reuse_rerun_and_interrupted_stage(tmp_path):
 
 
 def test_study_folder_of_other_arguments_is_replaced(tmp_path):
-    from ehsa_jax.studies import StudyError
+    from ehsa_jax.studies._studies import StudyError
 
     folder = tmp_path / "table10"
     folder.mkdir()

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from ehsa_jax import road as R
+from ehsa_jax.road import _generator as R
 
 SPEED = 60 / 3.6
 

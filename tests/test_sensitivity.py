@@ -24,8 +24,8 @@ import numpy as np
 import pytest
 
 import ehsa_jax as ej
-from ehsa_jax.gradients import REPORT_QUOTES, REPORT_SWEEPS
-from ehsa_jax.spectral import spectral_metrics
+from ehsa_jax.analysis._sensitivity import REPORT_QUOTES, REPORT_SWEEPS
+from ehsa_jax._spectral import spectral_metrics
 
 DT = 1e-3
 GD = 64e-6  # class B, m^3

@@ -16,8 +16,10 @@ import numpy as np
 import pytest
 
 import ehsa_jax as ej
-from ehsa_jax import cli, cli_studies, studies
-from ehsa_jax.road import classify
+from ehsa_jax.cli import _main as cli
+from ehsa_jax.cli import _studies as cli_studies
+from ehsa_jax.studies import _studies as studies
+from ehsa_jax.road._generator import classify
 
 SPEEDS = np.array([20.0, 60.0, 140.0]) / 3.6
 SMALL = dict(duration=5.0, dtype="float64", progress=False, batch_size=12)
@@ -305,7 +307,7 @@ jax.config.update("jax_compilation_cache_dir", os.environ["STUDY_TEST_CACHE"])
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
 import numpy as np
 import ehsa_jax as ej
-from ehsa_jax import studies
+from ehsa_jax.studies import _studies as studies
 out, batch = sys.argv[1], int(sys.argv[2])
 r = studies.cutoff_study(ej.sunswift_vii("table"), np.array([20.0, 60.0, 140.0]) / 3.6, seeds=6, chunk_seeds=2,
                          duration=5.0, dtype="float64", out=out, batch_size=batch, progress=False)
@@ -382,7 +384,7 @@ jax.distributed.initialize(coordinator_address=f"localhost:{port}", num_processe
                            initialization_timeout=120)
 import numpy as np
 import ehsa_jax as ej
-from ehsa_jax import studies
+from ehsa_jax.studies import _studies as studies
 from jax.experimental import multihost_utils
 car = ej.sunswift_vii("table")
 speeds = np.array([20.0, 60.0, 140.0]) / 3.6

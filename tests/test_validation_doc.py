@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 
 import ehsa_jax
-from ehsa_jax import cli
+from ehsa_jax.cli import _main as cli
 from test_cli import BAD
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "validation.md"

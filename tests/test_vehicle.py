@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import ehsa_jax as ej
-from ehsa_jax.vehicle import GRAVITY, corner_model, linear_matrices, vehicle_from_dict
+from ehsa_jax.vehicle._vehicle import GRAVITY, corner_model, linear_matrices, vehicle_from_dict
 
 
 def test_static_verification_fig12():
@@ -96,7 +96,7 @@ def test_integration_model_merges_hinge_dampers():
     """for_integration turns the front and rear tables (different knot counts, one of them per
     column) into one hinge over all four corners with the same forces; other damper kinds
     stay as they are."""
-    from ehsa_jax.dampers import HingeDamper, TableDamper
+    from ehsa_jax.dampers._dampers import HingeDamper, TableDamper
 
     car = ej.sunswift_vii("table")
     front = car.damper_front
@@ -121,7 +121,7 @@ def test_integration_model_merges_hinge_dampers():
 def test_split_ride_state_same_forces():
     """The (body, wheels) split form of the ride state, which the derivative passes step, gives
     bit-identical forces and joins back to the stacked state."""
-    from ehsa_jax.vehicle import RideState, ride_forces
+    from ehsa_jax.vehicle._vehicle import RideState, ride_forces
 
     model = corner_model(ej.sunswift_vii("table"), jnp.float64).for_integration()
     rng = np.random.default_rng(1)

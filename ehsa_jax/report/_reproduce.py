@@ -59,7 +59,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-from .cli import PRESET_VEHICLES, _count, _enable_compilation_cache, _load_vehicle, format_pm
+from ..cli._main import PRESET_VEHICLES, _count, _enable_compilation_cache, _load_vehicle, format_pm
 
 __all__ = ["Entry", "Stage", "Context", "STAGES", "run_stages", "write_report", "ISO2631_WK_TABLE", "add_parser"]
 
@@ -140,7 +140,7 @@ class Context:
 
     def vehicle_signature(self) -> dict:
         """The vehicle's type and parameters (changing any reruns the stages that use it)."""
-        from .studies import vehicle_signature
+        from ..studies._studies import vehicle_signature
 
         return dict(spec=self.vehicle_spec, **vehicle_signature(self.vehicle))
 
@@ -192,7 +192,7 @@ def _canonical(args: dict) -> dict:
 
 def _atomic_write_text(path: Path, text: str) -> None:
     """Write ``text`` to a temporary file beside ``path``, then ``os.replace`` it."""
-    from .studies import _atomic_text  # one implementation (imported late: the parser stays light)
+    from ..studies._studies import _atomic_text  # one implementation (imported late: the parser stays light)
 
     _atomic_text(Path(path), text)
 
@@ -203,7 +203,7 @@ def _write_json(path: Path, obj) -> Path:
 
 
 def _write_csv(path: Path, header, rows) -> Path:
-    from .studies import _csv_text
+    from ..studies._studies import _csv_text
 
     _atomic_write_text(path, _csv_text(list(header), [[_num(v) if not isinstance(v, float) else v for v in r] for r in rows]))
     return Path(path)
@@ -314,7 +314,7 @@ def write_report(ctx: Context, records: list[dict], command: str = "") -> tuple[
 
 
 def _plt():
-    from . import plots  # noqa: F401  (selects the Agg backend)
+    from ..plots import _plots as plots  # noqa: F401  (selects the Agg backend)
     import matplotlib.pyplot as plt
 
     return plt
@@ -341,7 +341,7 @@ def _static_run(ctx: Context) -> list[Entry]:
     import jax
     import numpy as np
 
-    from .vehicle import GRAVITY, corner_model, static_equilibrium
+    from ..vehicle._vehicle import GRAVITY, corner_model, static_equilibrium
 
     car = ctx.vehicle
     lift = 0.5
@@ -429,8 +429,8 @@ def _road_run(ctx: Context) -> list[Entry]:
     import jax
     import numpy as np
 
-    from .plots import plot_road, welch_psd
-    from .road import DEFAULT_CUTOFF, N0, classify, filter_psd, profile
+    from ..plots._plots import plot_road, welch_psd
+    from ..road._generator import DEFAULT_CUTOFF, N0, classify, filter_psd, profile
 
     p = _road_params(ctx)
     u, gd, dt = p["speed_kmh"] / 3.6, p["gd_m3"], p["dt_s"]
@@ -516,8 +516,8 @@ def _wk_args(ctx: Context) -> dict:
 def _wk_run(ctx: Context) -> list[Entry]:
     import numpy as np
 
-    from .comfort import WK_KINDS, wk_response
-    from .plots import plot_wk
+    from ..comfort._wk import WK_KINDS, wk_response
+    from ..plots._plots import plot_wk
 
     f = np.array([r[0] for r in ISO2631_WK_TABLE])
     ref = np.array([r[1] for r in ISO2631_WK_TABLE])
@@ -581,7 +581,7 @@ def _cutoff_params(ctx: Context) -> dict:
 
 def _study(run, folder: Path):
     """Run a chunked study in ``folder``; a folder left by other arguments is cleared first."""
-    from .studies import StudyError
+    from ..studies._studies import StudyError
 
     try:
         return run(folder)
@@ -606,8 +606,8 @@ def _loglog_slopes(gd, mean, p_broken):
 def _cutoff_run(ctx: Context) -> list[Entry]:
     import numpy as np
 
-    from . import studies
-    from .road import REPORT_PSD_FACTOR
+    from ..studies import _studies as studies
+    from ..road._generator import REPORT_PSD_FACTOR
 
     p = _cutoff_params(ctx)
     car, out = ctx.vehicle, ctx.folder
@@ -728,9 +728,9 @@ def _cal_params(ctx: Context) -> dict:
 def _cal_run(ctx: Context) -> list[Entry]:
     import numpy as np
 
-    from .gradients import calibrate
-    from .road import REPORT_PSD_FACTOR, classify
-    from .simulate import simulate
+    from ..analysis._sensitivity import calibrate
+    from ..road._generator import REPORT_PSD_FACTOR, classify
+    from .._simulate import simulate
 
     p = _cal_params(ctx)
     result = calibrate(ctx.vehicle, p["speed_kmh"] / 3.6, p["target_m_s"], metric="damper_velocity_rms_m_s",
@@ -808,15 +808,15 @@ SENS_MODE = "forward"  # 19 tangents: faster than 7 reverse passes here (benchma
 
 def _sens_cars(ctx: Context) -> dict:
     """The vehicle with each damper kind the sweeps use (REPORT_SWEEPS: table; Fig. 27 linear)."""
-    from .gradients import REPORT_SWEEPS
+    from ..analysis._sensitivity import REPORT_SWEEPS
 
     return {d: _load_vehicle(ctx.vehicle_spec, damper=d) for d in dict.fromkeys(s["damper"] for s in REPORT_SWEEPS.values())}
 
 
 def _sens_params(ctx: Context) -> dict:
-    from .cli_design import _stable_dt
-    from .gradients import REPORT_QUOTES, REPORT_SWEEPS
-    from .studies import vehicle_signature
+    from ..cli._design import _stable_dt
+    from ..analysis._sensitivity import REPORT_QUOTES, REPORT_SWEEPS
+    from ..studies._studies import vehicle_signature
 
     cars = _sens_cars(ctx)
     duration = 5.0 if ctx.quick else 50.0
@@ -833,9 +833,10 @@ def _sens_params(ctx: Context) -> dict:
 def _sens_run(ctx: Context) -> list[Entry]:
     import numpy as np
 
-    from . import gradients, plots
-    from .cli_design import SWEEP_TITLES, quote_rows, report_sweeps, write_sweeps
-    from .road import classify
+    from ..analysis import _sensitivity as gradients
+    from ..plots import _plots as plots
+    from ..cli._design import SWEEP_TITLES, quote_rows, report_sweeps, write_sweeps
+    from ..road._generator import classify
 
     p = _sens_params(ctx)
     cars = _sens_cars(ctx)
@@ -916,8 +917,8 @@ def _design_car(ctx: Context):
 
 
 def _design_params(ctx: Context) -> dict:
-    from .design import XI_RMS_MAX
-    from .studies import vehicle_signature
+    from ..analysis._design import XI_RMS_MAX
+    from ..studies._studies import vehicle_signature
 
     q = ctx.quick
     return dict(vehicle=dict(spec=ctx.vehicle_spec, **vehicle_signature(_design_car(ctx))), speed_kmh=SENS_SPEED_KMH,
@@ -928,9 +929,9 @@ def _design_params(ctx: Context) -> dict:
 
 
 def _design_run(ctx: Context) -> list[Entry]:
-    from . import plots
-    from .design import optimise_ehsa
-    from .road import classify
+    from ..plots import _plots as plots
+    from ..analysis._design import optimise_ehsa
+    from ..road._generator import classify
 
     p = _design_params(ctx)
     car = _design_car(ctx)
@@ -1017,7 +1018,7 @@ def add_parser(subparsers) -> None:
 
 
 def cmd_reproduce(args) -> int:
-    from .cli_studies import _check_out  # one --out check for every study command
+    from ..cli._studies import _check_out  # one --out check for every study command
 
     out = _check_out(args.out)
     car = _load_vehicle(args.vehicle)

@@ -33,12 +33,12 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
-from .comfort import COMFORT_LIMIT_M_S2
-from .dampers import GeneratorDamper
-from .road import DEFAULT_CUTOFF, classify, seed_keys
-from .gradients import _column_metrics, _leaf_names, _mean_sem, _Problem, _reduce, _setup
-from .validate import InputError, check_choice, check_int, check_positive, check_roughness
-from .vehicle import FullCar
+from ..comfort._wk import COMFORT_LIMIT_M_S2
+from ..dampers._dampers import GeneratorDamper
+from ..road._generator import DEFAULT_CUTOFF, classify, seed_keys
+from ._sensitivity import _column_metrics, _leaf_names, _mean_sem, _Problem, _reduce, _setup
+from .._validate import InputError, check_choice, check_int, check_positive, check_roughness
+from ..vehicle._vehicle import FullCar
 
 VARIABLES = ("external_resistance", "transmission_ratio")
 XI_RMS_MAX = 1.0 / 3.0
@@ -85,7 +85,7 @@ class DesignResult:
 
 def _scan(vehicle, speed, gd, resistances, seeds, sim_kw):
     """Total electrical / mechanical power and the constraint metrics vs external resistance."""
-    from .simulate import simulate
+    from .._simulate import simulate
 
     cars = [eqx.tree_at(lambda c: (c.damper_front.external_resistance, c.damper_rear.external_resistance), vehicle,
                         (jnp.asarray(r, float), jnp.asarray(r, float))) for r in resistances]
@@ -103,9 +103,9 @@ def _scan(vehicle, speed, gd, resistances, seeds, sim_kw):
 
 def _check_box_dt(vehicle, variables, resistance_range, ratio_range, dt, wk):
     """The stiffest design in the box (least resistance, largest ratio) must be RK4-stable."""
-    from .comfort import wk_filter
-    from .simulate import check_dt
-    from .vehicle import corner_model
+    from ..comfort._wk import wk_filter
+    from .._simulate import check_dt
+    from ..vehicle._vehicle import corner_model
 
     r = jnp.asarray(resistance_range[0], float)
     stiff = eqx.tree_at(lambda c: (c.damper_front.external_resistance, c.damper_rear.external_resistance), vehicle, (r, r))
@@ -262,7 +262,7 @@ def optimise_ehsa(
     for name, val in zip(names, values):
         flat[leaf_names.index(name)] = jnp.asarray(val, float)
     optimum_car = jax.tree.unflatten(treedef, flat)
-    from .simulate import simulate
+    from .._simulate import simulate
 
     res = simulate(optimum_car, speed, gd, seeds=ids, **sim_kw)
     cols = {k: np.moveaxis(v, -1, 0) for k, v in res.metrics.items()}  # (points, N)

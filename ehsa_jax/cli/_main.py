@@ -266,13 +266,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="PATH.png", help="figure to write, time histories, power and histograms; .png, .pdf or .svg (default: none)")
     p.set_defaults(func=cmd_analyse)
 
-    from .cli_studies import add_parsers as _add_study_parsers  # cutoff, sweep
+    from ._studies import add_parsers as _add_study_parsers  # cutoff, sweep
 
     _add_study_parsers(sub)
-    from .cli_design import add_parsers as _add_design_parsers  # sensitivity, calibrate, design
+    from ._design import add_parsers as _add_design_parsers  # sensitivity, calibrate, design
 
     _add_design_parsers(sub)
-    from .reproduce import add_parser as _add_reproduce_parser  # reproduce (the whole study)
+    from ..report._reproduce import add_parser as _add_reproduce_parser  # reproduce (the whole study)
 
     _add_reproduce_parser(sub)
     return parser
@@ -348,7 +348,7 @@ def _atomic_write(path: Path, write) -> None:
 def _roughness(args) -> tuple[float, str | None]:
     """(Gd(n0) in m^3, the --iso-class letter or None)."""
     if args.iso_class is not None:
-        from .road import iso_class_gd
+        from ..road._generator import iso_class_gd
 
         return float(iso_class_gd(args.iso_class)), args.iso_class
     return float(args.roughness), None
@@ -366,7 +366,7 @@ def _check_steps(args) -> None:
 
 def _load_vehicle(spec: str, damper: str | None = None, option: str | None = "--vehicle"):
     """load_vehicle; its errors (which name the file or value) are prefixed with ``option``."""
-    from . import load_vehicle
+    from .. import load_vehicle
 
     try:
         return load_vehicle(spec, damper=damper)
@@ -384,7 +384,7 @@ _LIBRARY_NAMES = {
 
 def _model_vehicle(args):
     """The --vehicle / --damper car, or its --corner quarter car with --model quarter."""
-    from .vehicle import QuarterCar
+    from ..vehicle._vehicle import QuarterCar
 
     car = _load_vehicle(args.vehicle, damper=args.damper)
     return QuarterCar.from_full(car, args.corner) if args.model == "quarter" else car
@@ -392,7 +392,7 @@ def _model_vehicle(args):
 
 def _record_inputs(doc: dict, args, gd: float, letter) -> None:
     """Add the command-line inputs (km/h, class letter, ...) to a result's JSON ``inputs``."""
-    from .road import classify
+    from ..road._generator import classify
 
     doc["inputs"].update(
         vehicle=args.vehicle,
@@ -443,7 +443,7 @@ def format_pm(mean, sem) -> str:
 
 def format_simulation(doc: dict) -> str:
     """The human-readable report of ``ehsa-jax simulate`` from its JSON document."""
-    from .comfort import comfort_rating
+    from ..comfort._wk import comfort_rating
 
     inp, metrics = doc["inputs"], doc["metrics"]
     points = list(metrics["awz_m_s2"])
@@ -501,7 +501,7 @@ def format_simulation(doc: dict) -> str:
 
 def run_simulation(vehicle, args, gd: float):
     """``ehsa_jax.simulate`` with the options of ``ehsa-jax simulate`` (speed in m/s)."""
-    from .simulate import simulate
+    from .._simulate import simulate
 
     return simulate(
         vehicle,
@@ -548,7 +548,7 @@ def cmd_simulate(args) -> int:
 
 def format_spectral(doc: dict) -> str:
     """The human-readable report of ``ehsa-jax spectral`` from its JSON document."""
-    from .comfort import comfort_rating
+    from ..comfort._wk import comfort_rating
 
     inp, metrics = doc["inputs"], doc["metrics"]
     points = list(metrics["awz_m_s2"])
@@ -590,7 +590,7 @@ def cmd_spectral(args) -> int:
             "--damper linear (use 'ehsa-jax simulate' for nonlinear dampers)"
         )
     _enable_compilation_cache()
-    from .spectral import spectral
+    from .._spectral import spectral
 
     vehicle = _model_vehicle(args)
     t0 = time.perf_counter()
@@ -622,7 +622,7 @@ def cmd_road(args) -> int:
     import jax
     import numpy as np
 
-    from .road import classify, profile
+    from ..road._generator import classify, profile
 
     wheelbase = args.wheelbase
     if wheelbase is None:
@@ -648,7 +648,7 @@ def cmd_road(args) -> int:
         np.savetxt(fh, table, delimiter=",", fmt="%.10g")
 
     _atomic_write(csv_path, write)
-    from .plots import road_psd
+    from ..plots._plots import road_psd
 
     n, g = road_psd(front, speed, args.dt, axis=1)
     band = (n >= 0.05) & (n <= min(2.83, 0.25 / (speed * args.dt)))  # ISO band, clear of cut-off and aliasing
@@ -662,7 +662,7 @@ def cmd_road(args) -> int:
         print(f"PSD       Welch estimate of Gd(n0) over {n[band][0]:.3g}-{n[band][-1]:.3g} cycles/m: {fit:.4g} m^3 (target {gd:.4g})")
     print(f"wrote     {csv_path} ({table.shape[0]} rows: {','.join(names)}; first seed)")
     if plot_path is not None:
-        from .plots import plot_road
+        from ..plots._plots import plot_road
 
         plot_road(t, front, rear, speed, gd, plot_path, wheelbase=wheelbase if wheelbase > 0 else None)
         print(f"wrote     {plot_path}")
@@ -672,7 +672,7 @@ def cmd_road(args) -> int:
 def _describe_damper(d) -> str:
     import numpy as np
 
-    from .dampers import GeneratorDamper, LinearDamper, TableDamper
+    from ..dampers._dampers import GeneratorDamper, LinearDamper, TableDamper
 
     if isinstance(d, TableDamper):
         v = np.asarray(d.velocity)
@@ -688,7 +688,7 @@ def _describe_damper(d) -> str:
 def cmd_vehicle(args) -> int:
     name = args.vehicle
     if name in PRESET_VEHICLES:
-        from . import preset_text
+        from .. import preset_text
 
         text = preset_text(name)
         sys.stdout.write(text if text.endswith("\n") else text + "\n")
@@ -720,7 +720,7 @@ def cmd_wk(args) -> int:
     plot_path = _check_output("--plot", args.plot, PLOT_SUFFIXES)
     import numpy as np
 
-    from .comfort import WK_KINDS, wk_response
+    from ..comfort._wk import WK_KINDS, wk_response
 
     f = np.asarray(ONE_THIRD_OCTAVE_HZ)
     mags = {k: np.abs(np.asarray(wk_response(k, f))) for k in WK_KINDS}
@@ -729,7 +729,7 @@ def cmd_wk(args) -> int:
     for i, fi in enumerate(f):
         print(f"{fi:>8g}" + "".join(f"{mags[k][i]:>10.4g}" for k in WK_KINDS))
     if plot_path is not None:
-        from .plots import plot_wk
+        from ..plots._plots import plot_wk
 
         plot_wk(plot_path)
         print(f"wrote {plot_path}")
@@ -739,7 +739,7 @@ def cmd_wk(args) -> int:
 def cmd_analyse(args) -> int:
     json_path = _check_output("--json", args.json, (".json",))
     plot_path = _check_output("--plot", args.plot, PLOT_SUFFIXES)
-    from . import measured
+    from ..analysis import _logged as measured
 
     columns = {}
     for item in args.columns:
@@ -772,7 +772,7 @@ def cmd_analyse(args) -> int:
         if not front or "speed_mean_m_s" not in s:
             raise CliError("--calibrate needs front stroke (stroke_FL/stroke_FR) and speed columns")
         target = sum(s["corners"][c]["damper_velocity_rms_m_s"] for c in front) / len(front)
-        from .gradients import calibrate
+        from ..analysis._sensitivity import calibrate
 
         cal = calibrate(car, s["speed_mean_m_s"], target, metric="damper_velocity_rms_m_s", point="front", seeds=args.seeds)
         s["calibration"] = cal.to_json()
@@ -782,7 +782,7 @@ def cmd_analyse(args) -> int:
         _atomic_write(json_path, lambda fh: json.dump(_json_safe(s), fh, indent=2))
         print(f"wrote {json_path}")
     if plot_path is not None:
-        from .plots import plot_log
+        from ..plots._plots import plot_log
 
         plot_log(a, plot_path)
         print(f"wrote {plot_path}")
@@ -854,7 +854,3 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -351,7 +351,7 @@ def profile(
     ``cutoff`` the shape-filter cut-off in cycles/m, ``contact_length`` in m (0: point contact;
     > 0: the profile is averaged over the contact patch).
     """
-    from .validate import check_positive, check_nonnegative  # local import: no cycle
+    from .._validate import check_positive, check_nonnegative  # local import: no cycle
 
     check_positive("speed", speed)
     check_nonnegative("gd", gd)

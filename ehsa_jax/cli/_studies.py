@@ -18,7 +18,7 @@ import os
 import time
 from pathlib import Path
 
-from .cli import (
+from ._main import (
     DAMPER_CHOICES,
     ISO_LETTERS,
     MAX_SEED,
@@ -231,7 +231,7 @@ def cmd_cutoff(args) -> int:
     _enable_compilation_cache()
     import numpy as np
 
-    from . import studies
+    from ..studies import _studies as studies
 
     car = _load_vehicle(args.vehicle, damper=args.damper)
     t0 = time.perf_counter()
@@ -264,8 +264,8 @@ def cmd_sweep(args) -> int:
     _enable_compilation_cache()
     import numpy as np
 
-    from . import studies
-    from .road import iso_class_gd
+    from ..studies import _studies as studies
+    from ..road._generator import iso_class_gd
 
     if args.iso_classes is not None:
         gds = [iso_class_gd(c) for c in args.iso_classes]

@@ -38,10 +38,10 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from .comfort import COMFORT_LIMIT_M_S2, WK_KINDS, DiscreteWk, WkFilter, wk_discrete
-from .road import DEFAULT_CUTOFF, Road, envelope_steps, history_length, seed_keys
-from .solver import MonitoredRK4
-from .validate import (
+from .comfort._wk import COMFORT_LIMIT_M_S2, WK_KINDS, DiscreteWk, WkFilter, wk_discrete
+from .road._generator import DEFAULT_CUTOFF, Road, envelope_steps, history_length, seed_keys
+from .solve._rk4 import MonitoredRK4
+from ._validate import (
     InputError,
     check_choice,
     check_int,
@@ -50,7 +50,7 @@ from .validate import (
     check_roughness,
     rk4_stable_dt,
 )
-from .vehicle import (
+from .vehicle._vehicle import (
     CornerModel,
     PointMetrics,
     FullCar,

@@ -21,8 +21,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from .dampers import DAMPER_KINDS, AbstractDamper, GeneratorDamper, HingeDamper, LinearDamper, TableDamper
-from .validate import InputError, _traced, check_choice, check_nonnegative, check_positive
+from ..dampers._dampers import DAMPER_KINDS, AbstractDamper, GeneratorDamper, HingeDamper, LinearDamper, TableDamper
+from .._validate import InputError, _traced, check_choice, check_nonnegative, check_positive
 
 GRAVITY = 9.81
 """Gravitational acceleration, m/s^2."""

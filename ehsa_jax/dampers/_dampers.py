@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from .validate import InputError, _traced, check_finite, check_nonnegative, check_positive, check_range
+from .._validate import InputError, _traced, check_finite, check_nonnegative, check_positive, check_range
 
 # The report's Table 6 (Bilstein dynamometer, multilinear fit), velocity cm/s -> force N.
 SUNSWIFT_FRONT_TABLE = (

@@ -22,7 +22,7 @@ import math
 import time
 from pathlib import Path
 
-from .cli import (
+from ._main import (
     DAMPER_CHOICES,
     MAX_SEED,
     PRESET_VEHICLES,
@@ -43,7 +43,7 @@ from .cli import (
     _with_option,
     format_pm,
 )
-from .cli_studies import _check_out
+from ._studies import _check_out
 
 # Kept here so that building the parser imports nothing heavy; tests check them against
 # ehsa_jax.gradients / ehsa_jax.design.
@@ -263,7 +263,7 @@ def _run_kw(args, dtype: str) -> dict:
 
 
 def _cli_inputs(args, gd: float, letter) -> dict:
-    from .road import classify
+    from ..road._generator import classify
 
     return dict(vehicle=args.vehicle, damper=getattr(args, "damper", "ehsa"), speed_kmh=float(args.speed_kmh),
                 gd_m3=float(gd), iso_class=classify(gd), iso_class_option=letter)
@@ -276,11 +276,11 @@ def _cli_inputs(args, gd: float, letter) -> dict:
 def _stable_dt(cars: dict, figures, dt: float, duration: float, wk: str) -> float:
     """The largest dt / k (k = 1, 2, ...; a divisor of ``duration``) at which RK4 is stable for
     every swept car (Fig. 26's light front wheels need a shorter step than the default)."""
-    from . import gradients
-    from .comfort import wk_filter
-    from .simulate import check_dt
-    from .validate import InputError
-    from .vehicle import corner_model
+    from ..analysis import _sensitivity as gradients
+    from ..comfort._wk import wk_filter
+    from .._simulate import check_dt
+    from .._validate import InputError
+    from ..vehicle._vehicle import corner_model
 
     wkf = wk_filter(wk)
     models = [corner_model(gradients._with_factor(cars[gradients.REPORT_SWEEPS[n]["damper"]], gradients.REPORT_SWEEPS[n]["parameter"], f))
@@ -324,7 +324,7 @@ def report_sweeps(cars: dict, speed: float, gd: float, *, figures=None, seeds: i
     """
     import numpy as np
 
-    from . import gradients
+    from ..analysis import _sensitivity as gradients
 
     figures = list(figures or gradients.REPORT_SWEEPS)
     step = _stable_dt(cars, figures, dt, duration, kw.get("wk", "iso2631"))
@@ -364,7 +364,7 @@ def _why(fig, factor, metric, point, report, ours, sem, res) -> str:
     """One line on why our ratio differs from the report's quoted one ("" when they agree)."""
     if abs(ours - report) <= max(2.0 * sem, 0.02 * abs(report)):
         return ""
-    from .gradients import REPORT_SWEEPS
+    from ..analysis._sensitivity import REPORT_SWEEPS
 
     param = REPORT_SWEEPS[fig]["parameter"]
     if metric == "awz_m_s2" and ("awz_m_s2", "CoG") in res.outputs:
@@ -386,7 +386,7 @@ def _why(fig, factor, metric, point, report, ours, sem, res) -> str:
 def quote_rows(results: dict) -> list[dict]:
     """Every ``gradients.REPORT_QUOTES`` ratio of the swept figures: the report's, ours (ratio ±
     sem over common seeds), the AD tangent prediction 1 + E (f - 1) and a one-line why."""
-    from .gradients import REPORT_QUOTES, REPORT_SWEEPS
+    from ..analysis._sensitivity import REPORT_QUOTES, REPORT_SWEEPS
 
     rows = []
     for fig, factor, metric, point, report in REPORT_QUOTES:
@@ -408,7 +408,7 @@ def sweeps_markdown(rows: list[dict], results: dict, *, speed: float, gd: float,
     """sweeps.md: the report's quoted ratios against ours and the AD tangents."""
     import numpy as np
 
-    from .road import classify
+    from ..road._generator import classify
 
     any_res = next(iter(results.values()))
     n_seeds = any_res.values.shape[-1]
@@ -432,8 +432,8 @@ def sweeps_markdown(rows: list[dict], results: dict, *, speed: float, gd: float,
 
 def write_sweeps(results: dict, rows: list[dict], out: Path, *, speed: float, gd: float, dt: float, rel=None) -> list[Path]:
     """fig23.png ... fig27.png, fig23.json ..., sweeps.md and sweeps.json in ``out``."""
-    from . import plots
-    from .gradients import REPORT_SWEEPS
+    from ..plots import _plots as plots
+    from ..analysis._sensitivity import REPORT_SWEEPS
 
     written, figs = [], []
     for name, res in results.items():
@@ -462,7 +462,8 @@ def cmd_sensitivity(args) -> int:
     _check_run(args)
     gd, letter = _roughness(args)
     _enable_compilation_cache()
-    from . import gradients, plots
+    from ..analysis import _sensitivity as gradients
+    from ..plots import _plots as plots
 
     car = _load_vehicle(args.vehicle, damper=args.damper)
     names = gradients.parameter_names(car)
@@ -523,7 +524,7 @@ def cmd_calibrate(args) -> int:
     if args.corner not in valid:
         raise CliError(f"--corner {args.corner}: {args.target} is reported at {', '.join(valid)}")
     _enable_compilation_cache()
-    from . import gradients
+    from ..analysis import _sensitivity as gradients
 
     car = _load_vehicle(args.vehicle, damper=args.damper)
     speed = args.speed_kmh / 3.6
@@ -567,8 +568,8 @@ def cmd_design(args) -> int:
     if len(set(args.awz_points)) != len(args.awz_points):
         raise CliError(f"--awz-points: list each point once; got {' '.join(args.awz_points)}")
     _enable_compilation_cache()
-    from . import plots
-    from .design import optimise_ehsa
+    from ..plots import _plots as plots
+    from ..analysis._design import optimise_ehsa
 
     car = _load_vehicle(args.vehicle, damper="ehsa")
     t0 = time.perf_counter()

@@ -82,9 +82,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .comfort import COMFORT_LIMIT_M_S2, WK_KINDS
-from .road import DEFAULT_CUTOFF, N0, REPORT_PSD_FACTOR, classify
-from .validate import InputError, check_choice, check_int, check_nonnegative, check_positive
+from ..comfort._wk import COMFORT_LIMIT_M_S2, WK_KINDS
+from ..road._generator import DEFAULT_CUTOFF, N0, REPORT_PSD_FACTOR, classify
+from .._validate import InputError, check_choice, check_int, check_nonnegative, check_positive
 
 __all__ = [
     "REPORT_SPEEDS_KMH",
@@ -673,7 +673,7 @@ def cutoff_study(
     Returns a ``CutoffResult`` (for a partial process, only its chunks plus the finished
     chunks found in ``out``; ``complete`` tells whether every chunk is there).
     """
-    from .vehicle import check_vehicle
+    from ..vehicle._vehicle import check_vehicle
 
     check_vehicle(vehicle)
     speeds = _speeds(np.asarray(REPORT_SPEEDS_KMH) / 3.6 if speeds is None else speeds)
@@ -1033,7 +1033,7 @@ def sweep_study(
     P = len(speeds) * len(gds) parameter sets; finished chunks are written to ``out`` and a
     re-run resumes.
     """
-    from .vehicle import check_vehicle
+    from ..vehicle._vehicle import check_vehicle
 
     check_vehicle(vehicle)
     speeds = _speeds(speeds)
@@ -1316,7 +1316,7 @@ def write_cutoff_outputs(result: CutoffResult, out, figures: bool = True) -> lis
         ("speed_kmh", "gd_m3", "p_broken", "p_broken_lo95", "p_broken_hi95", "n_seeds"), prob_rows))
     written.append(out / "break_probability.csv")
     if figures:
-        from . import plots
+        from ..plots import _plots as plots
 
         written.append(Path(plots.plot_cutoff(result.speeds_m_s, rows, out / "cutoff.png")))
         written.append(Path(plots.plot_break_probability(result.speeds_m_s, grid, p, lo, hi, out / "break_probability.png")))
@@ -1340,7 +1340,7 @@ def write_sweep_outputs(result: SweepResult, out, figures: bool = True, cutoff_g
     _atomic_text(out / "sweep.csv", _csv_text(header, [[r[k] for k in header] for r in rows]))
     written.append(out / "sweep.csv")
     if figures:
-        from . import plots
+        from ..plots import _plots as plots
 
         (pf, pf_se), (pr, pr_se) = result.axle_stats()
         p, lo, hi, _ = result.break_probability()

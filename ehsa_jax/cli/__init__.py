@@ -1,0 +1,4 @@
+"""The ``ehsa-jax`` command line: a thin layer on the library."""
+
+from ._main import main as main
+
