@@ -42,6 +42,7 @@ from .road import iso_class_gd as iso_class_gd
 from .road import iso_psd as iso_psd
 from .road import profile as profile
 from .solve import RK4 as RK4
+from .solve import RunSpec as RunSpec
 from .vehicle import FullCar as FullCar
 from .vehicle import QuarterCar as QuarterCar
 from .vehicle import load_vehicle as load_vehicle

@@ -38,9 +38,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from .comfort._wk import COMFORT_LIMIT_M_S2, WK_KINDS, DiscreteWk, WkFilter, wk_discrete
-from .road._generator import DEFAULT_CUTOFF, Road, envelope_steps, history_length, seed_keys
-from .solve._rk4 import MonitoredRK4
+from .comfort import COMFORT_LIMIT_M_S2, WK_KINDS, DiscreteWk, WkFilter, wk_discrete
+from .road import DEFAULT_CUTOFF, Road, envelope_steps, history_length, seed_keys
+from .solve import MonitoredRK4
 from ._validate import (
     InputError,
     check_choice,

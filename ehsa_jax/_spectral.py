@@ -60,10 +60,10 @@ import jax.scipy.special
 import numpy as np
 from jaxtyping import Array, ArrayLike, Complex, Float
 
-from .comfort._wk import WK_KINDS, wk_response
-from .road._generator import DEFAULT_CUTOFF, shape_filter
+from .comfort import WK_KINDS, wk_response
+from .road import DEFAULT_CUTOFF, shape_filter
 from ._validate import InputError, check_choice, check_int, check_nonnegative, check_positive, check_roughness
-from .vehicle._vehicle import FullCar, PointMetrics, QuarterCar, check_vehicle, corner_model, linear_matrices
+from .vehicle import FullCar, PointMetrics, QuarterCar, check_vehicle, corner_model, linear_matrices
 
 __all__ = [
     "N_FREQ",

@@ -13,7 +13,7 @@ class InputError(ValueError):
     """A user input is outside its allowed range (the CLI turns it into exit code 2)."""
 
 
-def _traced(value) -> bool:
+def is_traced(value) -> bool:
     """True for JAX tracers and pytrees of them: values only known at run time are not checked."""
     import jax
 
@@ -34,7 +34,7 @@ def _fmt(value) -> str:
 
 
 def check_finite(name: str, value):
-    if _traced(value):
+    if is_traced(value):
         return value
     arr = _values(value)
     if arr is None:
@@ -45,7 +45,7 @@ def check_finite(name: str, value):
 
 
 def check_positive(name: str, value, unit: str = ""):
-    if _traced(value):
+    if is_traced(value):
         return value
     check_finite(name, value)
     if not np.all(np.asarray(value, dtype=float) > 0):
@@ -54,7 +54,7 @@ def check_positive(name: str, value, unit: str = ""):
 
 
 def check_nonnegative(name: str, value, unit: str = ""):
-    if _traced(value):
+    if is_traced(value):
         return value
     check_finite(name, value)
     if not np.all(np.asarray(value, dtype=float) >= 0):
@@ -63,7 +63,7 @@ def check_nonnegative(name: str, value, unit: str = ""):
 
 
 def check_range(name: str, value, lo: float, hi: float, unit: str = ""):
-    if _traced(value):
+    if is_traced(value):
         return value
     check_finite(name, value)
     arr = np.asarray(value, dtype=float)

@@ -1,5 +1,21 @@
-"""Tests run in float64 unless a test asks for float32 explicitly (simulate(dtype=...))."""
+"""Test session set-up.
 
-import jax
+- Tests run in float64 unless a test asks for float32 explicitly (``dtype="float32"``).
+- One persistent JAX compilation cache for the whole session (``.jax_test_cache`` in the
+  repository, git-ignored), shared by the xdist workers and by the command-line subprocesses
+  the tests start (``EHSA_JAX_CACHE_DIR``): a program compiled by one worker is loaded, not
+  compiled again, by the other.
+"""
+
+import os
+from pathlib import Path
+
+CACHE = Path(__file__).resolve().parents[1] / ".jax_test_cache"
+CACHE.mkdir(exist_ok=True)
+os.environ.setdefault("EHSA_JAX_CACHE_DIR", str(CACHE))
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
+jax.config.update("jax_compilation_cache_dir", os.environ["EHSA_JAX_CACHE_DIR"])
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)

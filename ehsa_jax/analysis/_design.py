@@ -33,12 +33,12 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
-from ..comfort._wk import COMFORT_LIMIT_M_S2
-from ..dampers._dampers import GeneratorDamper
-from ..road._generator import DEFAULT_CUTOFF, classify, seed_keys
+from ..comfort import COMFORT_LIMIT_M_S2
+from ..dampers import GeneratorDamper
+from ..road import DEFAULT_CUTOFF, classify, seed_keys
 from ._sensitivity import _column_metrics, _leaf_names, _mean_sem, _Problem, _reduce, _setup
 from .._validate import InputError, check_choice, check_int, check_positive, check_roughness
-from ..vehicle._vehicle import FullCar
+from ..vehicle import FullCar
 
 VARIABLES = ("external_resistance", "transmission_ratio")
 XI_RMS_MAX = 1.0 / 3.0
@@ -103,9 +103,9 @@ def _scan(vehicle, speed, gd, resistances, seeds, sim_kw):
 
 def _check_box_dt(vehicle, variables, resistance_range, ratio_range, dt, wk):
     """The stiffest design in the box (least resistance, largest ratio) must be RK4-stable."""
-    from ..comfort._wk import wk_filter
+    from ..comfort import wk_filter
     from .._simulate import check_dt
-    from ..vehicle._vehicle import corner_model
+    from ..vehicle import corner_model
 
     r = jnp.asarray(resistance_range[0], float)
     stiff = eqx.tree_at(lambda c: (c.damper_front.external_resistance, c.damper_rear.external_resistance), vehicle, (r, r))

@@ -32,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..comfort._wk import WK_KINDS, awz_from_signal
+from ..comfort import WK_KINDS, awz_from_signal
 from .._validate import InputError, check_choice, check_positive
-from ..vehicle._vehicle import FULL_CORNERS, FullCar
+from ..vehicle import FULL_CORNERS, FullCar
 
 G = 9.80665
 """Standard gravity, m/s^2 (for accelerations logged in g)."""

@@ -30,11 +30,11 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from ..comfort._wk import WK_KINDS, wk_discrete
-from ..road._generator import DEFAULT_CUTOFF, Road, classify, envelope_steps, history_length, seed_keys
+from ..comfort import WK_KINDS, wk_discrete
+from ..road import DEFAULT_CUTOFF, Road, classify, envelope_steps, history_length, seed_keys
 from .._simulate import PER_CORNER, Settings, check_dt, run_batches, run_columns
 from .._validate import InputError, check_choice, check_int, check_nonnegative, check_positive, check_roughness
-from ..vehicle._vehicle import FullCar, QuarterCar, check_vehicle, corner_model
+from ..vehicle import FullCar, QuarterCar, check_vehicle, corner_model
 
 ROAD_PARAMETERS = ("speed", "gd")
 """Road inputs that can be differentiated like vehicle parameters (m/s, m^3)."""

@@ -263,7 +263,7 @@ def _run_kw(args, dtype: str) -> dict:
 
 
 def _cli_inputs(args, gd: float, letter) -> dict:
-    from ..road._generator import classify
+    from ..road import classify
 
     return dict(vehicle=args.vehicle, damper=getattr(args, "damper", "ehsa"), speed_kmh=float(args.speed_kmh),
                 gd_m3=float(gd), iso_class=classify(gd), iso_class_option=letter)
@@ -277,10 +277,10 @@ def _stable_dt(cars: dict, figures, dt: float, duration: float, wk: str) -> floa
     """The largest dt / k (k = 1, 2, ...; a divisor of ``duration``) at which RK4 is stable for
     every swept car (Fig. 26's light front wheels need a shorter step than the default)."""
     from ..analysis import _sensitivity as gradients
-    from ..comfort._wk import wk_filter
+    from ..comfort import wk_filter
     from .._simulate import check_dt
     from .._validate import InputError
-    from ..vehicle._vehicle import corner_model
+    from ..vehicle import corner_model
 
     wkf = wk_filter(wk)
     models = [corner_model(gradients._with_factor(cars[gradients.REPORT_SWEEPS[n]["damper"]], gradients.REPORT_SWEEPS[n]["parameter"], f))
@@ -364,7 +364,7 @@ def _why(fig, factor, metric, point, report, ours, sem, res) -> str:
     """One line on why our ratio differs from the report's quoted one ("" when they agree)."""
     if abs(ours - report) <= max(2.0 * sem, 0.02 * abs(report)):
         return ""
-    from ..analysis._sensitivity import REPORT_SWEEPS
+    from ..analysis import REPORT_SWEEPS
 
     param = REPORT_SWEEPS[fig]["parameter"]
     if metric == "awz_m_s2" and ("awz_m_s2", "CoG") in res.outputs:
@@ -386,7 +386,7 @@ def _why(fig, factor, metric, point, report, ours, sem, res) -> str:
 def quote_rows(results: dict) -> list[dict]:
     """Every ``gradients.REPORT_QUOTES`` ratio of the swept figures: the report's, ours (ratio ±
     sem over common seeds), the AD tangent prediction 1 + E (f - 1) and a one-line why."""
-    from ..analysis._sensitivity import REPORT_QUOTES, REPORT_SWEEPS
+    from ..analysis import REPORT_QUOTES, REPORT_SWEEPS
 
     rows = []
     for fig, factor, metric, point, report in REPORT_QUOTES:
@@ -408,7 +408,7 @@ def sweeps_markdown(rows: list[dict], results: dict, *, speed: float, gd: float,
     """sweeps.md: the report's quoted ratios against ours and the AD tangents."""
     import numpy as np
 
-    from ..road._generator import classify
+    from ..road import classify
 
     any_res = next(iter(results.values()))
     n_seeds = any_res.values.shape[-1]
@@ -433,7 +433,7 @@ def sweeps_markdown(rows: list[dict], results: dict, *, speed: float, gd: float,
 def write_sweeps(results: dict, rows: list[dict], out: Path, *, speed: float, gd: float, dt: float, rel=None) -> list[Path]:
     """fig23.png ... fig27.png, fig23.json ..., sweeps.md and sweeps.json in ``out``."""
     from ..plots import _plots as plots
-    from ..analysis._sensitivity import REPORT_SWEEPS
+    from ..analysis import REPORT_SWEEPS
 
     written, figs = [], []
     for name, res in results.items():
@@ -569,7 +569,7 @@ def cmd_design(args) -> int:
         raise CliError(f"--awz-points: list each point once; got {' '.join(args.awz_points)}")
     _enable_compilation_cache()
     from ..plots import _plots as plots
-    from ..analysis._design import optimise_ehsa
+    from ..analysis import optimise_ehsa
 
     car = _load_vehicle(args.vehicle, damper="ehsa")
     t0 = time.perf_counter()

@@ -38,6 +38,10 @@ from pathlib import Path
 
 PROG = "ehsa-jax"
 
+from .._cache import enable_compilation_cache as _enable_compilation_cache  # noqa: E402
+from .._format import format_pm  # noqa: E402
+from .._cache import CACHE_ENV, CACHE_OFF as _CACHE_OFF  # noqa: E402
+
 # Choices, kept here so that building the parser imports nothing heavy; tests check them
 # against the library's (ehsa_jax.WK_KINDS, ehsa_jax.road.ISO_CLASSES, ...).
 WK_CHOICES = ("iso2631", "eq17", "eq16")
@@ -56,9 +60,6 @@ ONE_THIRD_OCTAVE_HZ = (
 )
 """Nominal one-third-octave band centre frequencies (Hz) of ISO 2631-1, 0.1 to 400 Hz."""
 
-CACHE_ENV = "EHSA_JAX_CACHE_DIR"
-CACHE_MIN_COMPILE_S = 0.0
-_CACHE_OFF = ("", "0", "off", "none", "false", "no")
 MAX_SEED = 2**32
 
 
@@ -272,7 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
     from ._design import add_parsers as _add_design_parsers  # sensitivity, calibrate, design
 
     _add_design_parsers(sub)
-    from ..report._reproduce import add_parser as _add_reproduce_parser  # reproduce (the whole study)
+    from ..report import add_parser as _add_reproduce_parser  # reproduce (the whole study)
 
     _add_reproduce_parser(sub)
     return parser
@@ -280,33 +281,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 # --------------------------------------------------------------------------------------
 # helpers
-
-
-def _enable_compilation_cache() -> str | None:
-    """Point JAX's persistent compilation cache at the user cache dir; returns it (or None)."""
-    import jax
-
-    env = os.environ.get(CACHE_ENV)
-    if env is not None:
-        if env.strip().lower() in _CACHE_OFF:
-            return None
-        path = Path(env).expanduser()
-    elif jax.config.jax_compilation_cache_dir:  # the user configured JAX already
-        return jax.config.jax_compilation_cache_dir
-    else:
-        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-        path = Path(base) / "ehsa-jax" / "jax"
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        if not os.access(path, os.W_OK):
-            raise PermissionError(f"{path} is not writable")
-    except OSError as e:
-        if env is not None:
-            print(f"{PROG}: warning: {CACHE_ENV}={env!r}: cannot use it as a cache ({e}); compilation cache disabled", file=sys.stderr)
-        return None
-    jax.config.update("jax_compilation_cache_dir", str(path))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", CACHE_MIN_COMPILE_S)
-    return str(path)
 
 
 def _check_output(option: str, path: str | None, suffixes=None) -> Path | None:
@@ -348,7 +322,7 @@ def _atomic_write(path: Path, write) -> None:
 def _roughness(args) -> tuple[float, str | None]:
     """(Gd(n0) in m^3, the --iso-class letter or None)."""
     if args.iso_class is not None:
-        from ..road._generator import iso_class_gd
+        from ..road import iso_class_gd
 
         return float(iso_class_gd(args.iso_class)), args.iso_class
     return float(args.roughness), None
@@ -384,7 +358,7 @@ _LIBRARY_NAMES = {
 
 def _model_vehicle(args):
     """The --vehicle / --damper car, or its --corner quarter car with --model quarter."""
-    from ..vehicle._vehicle import QuarterCar
+    from ..vehicle import QuarterCar
 
     car = _load_vehicle(args.vehicle, damper=args.damper)
     return QuarterCar.from_full(car, args.corner) if args.model == "quarter" else car
@@ -392,7 +366,7 @@ def _model_vehicle(args):
 
 def _record_inputs(doc: dict, args, gd: float, letter) -> None:
     """Add the command-line inputs (km/h, class letter, ...) to a result's JSON ``inputs``."""
-    from ..road._generator import classify
+    from ..road import classify
 
     doc["inputs"].update(
         vehicle=args.vehicle,
@@ -425,25 +399,9 @@ def _json_safe(obj):
     return obj
 
 
-def format_pm(mean, sem) -> str:
-    """``mean ± sem`` with the sem to two significant digits and the mean to the same place."""
-    if mean is None or not math.isfinite(mean):
-        return "n/a"
-    if sem is None or not math.isfinite(sem) or sem <= 0:
-        return f"{mean:.4g}"
-    scale = max(abs(mean), sem)
-    if scale >= 1e5 or scale < 1e-3:  # shared exponent keeps the columns short
-        e = int(math.floor(math.log10(scale)))
-        m, s = mean / 10.0**e, sem / 10.0**e
-        d = max(0, 1 - int(math.floor(math.log10(s))))
-        return f"({m:.{d}f} ± {s:.{d}f})e{e:+03d}"
-    d = max(0, 1 - int(math.floor(math.log10(sem))))
-    return f"{mean:.{d}f} ± {sem:.{d}f}"
-
-
 def format_simulation(doc: dict) -> str:
     """The human-readable report of ``ehsa-jax simulate`` from its JSON document."""
-    from ..comfort._wk import comfort_rating
+    from ..comfort import comfort_rating
 
     inp, metrics = doc["inputs"], doc["metrics"]
     points = list(metrics["awz_m_s2"])
@@ -548,7 +506,7 @@ def cmd_simulate(args) -> int:
 
 def format_spectral(doc: dict) -> str:
     """The human-readable report of ``ehsa-jax spectral`` from its JSON document."""
-    from ..comfort._wk import comfort_rating
+    from ..comfort import comfort_rating
 
     inp, metrics = doc["inputs"], doc["metrics"]
     points = list(metrics["awz_m_s2"])
@@ -622,7 +580,7 @@ def cmd_road(args) -> int:
     import jax
     import numpy as np
 
-    from ..road._generator import classify, profile
+    from ..road import classify, profile
 
     wheelbase = args.wheelbase
     if wheelbase is None:
@@ -648,7 +606,7 @@ def cmd_road(args) -> int:
         np.savetxt(fh, table, delimiter=",", fmt="%.10g")
 
     _atomic_write(csv_path, write)
-    from ..plots._plots import road_psd
+    from ..plots import road_psd
 
     n, g = road_psd(front, speed, args.dt, axis=1)
     band = (n >= 0.05) & (n <= min(2.83, 0.25 / (speed * args.dt)))  # ISO band, clear of cut-off and aliasing
@@ -662,7 +620,7 @@ def cmd_road(args) -> int:
         print(f"PSD       Welch estimate of Gd(n0) over {n[band][0]:.3g}-{n[band][-1]:.3g} cycles/m: {fit:.4g} m^3 (target {gd:.4g})")
     print(f"wrote     {csv_path} ({table.shape[0]} rows: {','.join(names)}; first seed)")
     if plot_path is not None:
-        from ..plots._plots import plot_road
+        from ..plots import plot_road
 
         plot_road(t, front, rear, speed, gd, plot_path, wheelbase=wheelbase if wheelbase > 0 else None)
         print(f"wrote     {plot_path}")
@@ -672,7 +630,7 @@ def cmd_road(args) -> int:
 def _describe_damper(d) -> str:
     import numpy as np
 
-    from ..dampers._dampers import GeneratorDamper, LinearDamper, TableDamper
+    from ..dampers import GeneratorDamper, LinearDamper, TableDamper
 
     if isinstance(d, TableDamper):
         v = np.asarray(d.velocity)
@@ -720,7 +678,7 @@ def cmd_wk(args) -> int:
     plot_path = _check_output("--plot", args.plot, PLOT_SUFFIXES)
     import numpy as np
 
-    from ..comfort._wk import WK_KINDS, wk_response
+    from ..comfort import WK_KINDS, wk_response
 
     f = np.asarray(ONE_THIRD_OCTAVE_HZ)
     mags = {k: np.abs(np.asarray(wk_response(k, f))) for k in WK_KINDS}
@@ -729,7 +687,7 @@ def cmd_wk(args) -> int:
     for i, fi in enumerate(f):
         print(f"{fi:>8g}" + "".join(f"{mags[k][i]:>10.4g}" for k in WK_KINDS))
     if plot_path is not None:
-        from ..plots._plots import plot_wk
+        from ..plots import plot_wk
 
         plot_wk(plot_path)
         print(f"wrote {plot_path}")
@@ -772,7 +730,7 @@ def cmd_analyse(args) -> int:
         if not front or "speed_mean_m_s" not in s:
             raise CliError("--calibrate needs front stroke (stroke_FL/stroke_FR) and speed columns")
         target = sum(s["corners"][c]["damper_velocity_rms_m_s"] for c in front) / len(front)
-        from ..analysis._sensitivity import calibrate
+        from ..analysis import calibrate
 
         cal = calibrate(car, s["speed_mean_m_s"], target, metric="damper_velocity_rms_m_s", point="front", seeds=args.seeds)
         s["calibration"] = cal.to_json()
@@ -782,7 +740,7 @@ def cmd_analyse(args) -> int:
         _atomic_write(json_path, lambda fh: json.dump(_json_safe(s), fh, indent=2))
         print(f"wrote {json_path}")
     if plot_path is not None:
-        from ..plots._plots import plot_log
+        from ..plots import plot_log
 
         plot_log(a, plot_path)
         print(f"wrote {plot_path}")

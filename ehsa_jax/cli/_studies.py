@@ -265,7 +265,7 @@ def cmd_sweep(args) -> int:
     import numpy as np
 
     from ..studies import _studies as studies
-    from ..road._generator import iso_class_gd
+    from ..road import iso_class_gd
 
     if args.iso_classes is not None:
         gds = [iso_class_gd(c) for c in args.iso_classes]

@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from .._validate import InputError, _traced, check_finite, check_nonnegative, check_positive, check_range
+from .._validate import InputError, is_traced, check_finite, check_nonnegative, check_positive, check_range
 
 # The report's Table 6 (Bilstein dynamometer, multilinear fit), velocity cm/s -> force N.
 SUNSWIFT_FRONT_TABLE = (
@@ -93,7 +93,7 @@ class TableDamper(AbstractDamper):
     force_values: Float[Array, " m"]
 
     def __init__(self, velocity: ArrayLike, force: ArrayLike):
-        if _traced((velocity, force)):  # inside jit/grad: checked by the caller's entry point
+        if is_traced((velocity, force)):  # inside jit/grad: checked by the caller's entry point
             self.velocity, self.force_values = jnp.asarray(velocity), jnp.asarray(force)
             return
         v = np.asarray(velocity, dtype=float)

@@ -108,7 +108,7 @@ def plot_road(t, front, rear, speed: float, gd: float, path, *, wheelbase: float
     (Welch, averaged over both tracks and all seeds), the target Gd(n) = gd (n / 0.1)^-2 and
     the ISO 8608 class boundaries A-H. Saves to ``path`` and returns it.
     """
-    from ..road._generator import ISO_CLASSES, N0, classify
+    from ..road import ISO_CLASSES, N0, classify
 
     t = np.asarray(t, dtype=float)
     front = np.asarray(front, dtype=float)
@@ -169,7 +169,7 @@ def plot_wk(path, f_range=WK_PLOT_RANGE_HZ, n_points: int = 600):
 
     Saves to ``path`` and returns it.
     """
-    from ..comfort._wk import WK_KINDS, wk_response
+    from ..comfort import WK_KINDS, wk_response
 
     labels = {
         "iso2631": "ISO 2631-1 Annex A (exact)",
@@ -200,7 +200,7 @@ _BAND_COLOURS = ("#d9f0d3", "#fff7bc", "#fee0b6", "#fcbba1", "#e7d4e8", "#d1e5f0
 
 def _shade_iso_bands(ax, lo: float, hi: float, axis: str = "x"):
     """Shade the ISO 8608 classes A-H that overlap [lo, hi] (Gd(n0), m^3) and label them."""
-    from ..road._generator import ISO_CLASSES
+    from ..road import ISO_CLASSES
 
     for k, (letter, (lower, mid, upper)) in enumerate(ISO_CLASSES.items()):
         a, b = max(lower, lo), min(upper, hi)
@@ -323,7 +323,7 @@ def plot_power_vs_speed(speeds_m_s, gd, front, rear, fits, path):
     m^3; ``front``, ``rear``: (mean, sem), each
     (n_speeds, len(gd)) W; ``fits``: (k_front, k_rear), each (len(gd),) W/(m/s). Saves to
     ``path`` and returns it."""
-    from ..road._generator import classify
+    from ..road import classify
 
     u = np.asarray(speeds_m_s, dtype=float)
     gd = np.asarray(gd, dtype=float)

@@ -59,7 +59,9 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-from ..cli._main import PRESET_VEHICLES, _count, _enable_compilation_cache, _load_vehicle, format_pm
+from .._cache import enable_compilation_cache as _enable_compilation_cache
+from .._format import format_pm
+from ..cli._main import PRESET_VEHICLES, _count, _load_vehicle
 
 __all__ = ["Entry", "Stage", "Context", "STAGES", "run_stages", "write_report", "ISO2631_WK_TABLE", "add_parser"]
 
@@ -140,7 +142,7 @@ class Context:
 
     def vehicle_signature(self) -> dict:
         """The vehicle's type and parameters (changing any reruns the stages that use it)."""
-        from ..studies._studies import vehicle_signature
+        from ..studies import vehicle_signature
 
         return dict(spec=self.vehicle_spec, **vehicle_signature(self.vehicle))
 
@@ -341,7 +343,7 @@ def _static_run(ctx: Context) -> list[Entry]:
     import jax
     import numpy as np
 
-    from ..vehicle._vehicle import GRAVITY, corner_model, static_equilibrium
+    from ..vehicle import GRAVITY, corner_model, static_equilibrium
 
     car = ctx.vehicle
     lift = 0.5
@@ -429,8 +431,8 @@ def _road_run(ctx: Context) -> list[Entry]:
     import jax
     import numpy as np
 
-    from ..plots._plots import plot_road, welch_psd
-    from ..road._generator import DEFAULT_CUTOFF, N0, classify, filter_psd, profile
+    from ..plots import plot_road, welch_psd
+    from ..road import DEFAULT_CUTOFF, N0, classify, filter_psd, profile
 
     p = _road_params(ctx)
     u, gd, dt = p["speed_kmh"] / 3.6, p["gd_m3"], p["dt_s"]
@@ -516,8 +518,8 @@ def _wk_args(ctx: Context) -> dict:
 def _wk_run(ctx: Context) -> list[Entry]:
     import numpy as np
 
-    from ..comfort._wk import WK_KINDS, wk_response
-    from ..plots._plots import plot_wk
+    from ..comfort import WK_KINDS, wk_response
+    from ..plots import plot_wk
 
     f = np.array([r[0] for r in ISO2631_WK_TABLE])
     ref = np.array([r[1] for r in ISO2631_WK_TABLE])
@@ -581,7 +583,7 @@ def _cutoff_params(ctx: Context) -> dict:
 
 def _study(run, folder: Path):
     """Run a chunked study in ``folder``; a folder left by other arguments is cleared first."""
-    from ..studies._studies import StudyError
+    from ..studies import StudyError
 
     try:
         return run(folder)
@@ -607,7 +609,7 @@ def _cutoff_run(ctx: Context) -> list[Entry]:
     import numpy as np
 
     from ..studies import _studies as studies
-    from ..road._generator import REPORT_PSD_FACTOR
+    from ..road import REPORT_PSD_FACTOR
 
     p = _cutoff_params(ctx)
     car, out = ctx.vehicle, ctx.folder
@@ -728,8 +730,8 @@ def _cal_params(ctx: Context) -> dict:
 def _cal_run(ctx: Context) -> list[Entry]:
     import numpy as np
 
-    from ..analysis._sensitivity import calibrate
-    from ..road._generator import REPORT_PSD_FACTOR, classify
+    from ..analysis import calibrate
+    from ..road import REPORT_PSD_FACTOR, classify
     from .._simulate import simulate
 
     p = _cal_params(ctx)
@@ -808,15 +810,15 @@ SENS_MODE = "forward"  # 19 tangents: faster than 7 reverse passes here (benchma
 
 def _sens_cars(ctx: Context) -> dict:
     """The vehicle with each damper kind the sweeps use (REPORT_SWEEPS: table; Fig. 27 linear)."""
-    from ..analysis._sensitivity import REPORT_SWEEPS
+    from ..analysis import REPORT_SWEEPS
 
     return {d: _load_vehicle(ctx.vehicle_spec, damper=d) for d in dict.fromkeys(s["damper"] for s in REPORT_SWEEPS.values())}
 
 
 def _sens_params(ctx: Context) -> dict:
     from ..cli._design import _stable_dt
-    from ..analysis._sensitivity import REPORT_QUOTES, REPORT_SWEEPS
-    from ..studies._studies import vehicle_signature
+    from ..analysis import REPORT_QUOTES, REPORT_SWEEPS
+    from ..studies import vehicle_signature
 
     cars = _sens_cars(ctx)
     duration = 5.0 if ctx.quick else 50.0
@@ -836,7 +838,7 @@ def _sens_run(ctx: Context) -> list[Entry]:
     from ..analysis import _sensitivity as gradients
     from ..plots import _plots as plots
     from ..cli._design import SWEEP_TITLES, quote_rows, report_sweeps, write_sweeps
-    from ..road._generator import classify
+    from ..road import classify
 
     p = _sens_params(ctx)
     cars = _sens_cars(ctx)
@@ -917,8 +919,8 @@ def _design_car(ctx: Context):
 
 
 def _design_params(ctx: Context) -> dict:
-    from ..analysis._design import XI_RMS_MAX
-    from ..studies._studies import vehicle_signature
+    from ..analysis import XI_RMS_MAX
+    from ..studies import vehicle_signature
 
     q = ctx.quick
     return dict(vehicle=dict(spec=ctx.vehicle_spec, **vehicle_signature(_design_car(ctx))), speed_kmh=SENS_SPEED_KMH,
@@ -930,8 +932,8 @@ def _design_params(ctx: Context) -> dict:
 
 def _design_run(ctx: Context) -> list[Entry]:
     from ..plots import _plots as plots
-    from ..analysis._design import optimise_ehsa
-    from ..road._generator import classify
+    from ..analysis import optimise_ehsa
+    from ..road import classify
 
     p = _design_params(ctx)
     car = _design_car(ctx)

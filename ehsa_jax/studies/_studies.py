@@ -82,8 +82,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..comfort._wk import COMFORT_LIMIT_M_S2, WK_KINDS
-from ..road._generator import DEFAULT_CUTOFF, N0, REPORT_PSD_FACTOR, classify
+from ..comfort import COMFORT_LIMIT_M_S2, WK_KINDS
+from ..road import DEFAULT_CUTOFF, N0, REPORT_PSD_FACTOR, classify
 from .._validate import InputError, check_choice, check_int, check_nonnegative, check_positive
 
 __all__ = [
@@ -673,7 +673,7 @@ def cutoff_study(
     Returns a ``CutoffResult`` (for a partial process, only its chunks plus the finished
     chunks found in ``out``; ``complete`` tells whether every chunk is there).
     """
-    from ..vehicle._vehicle import check_vehicle
+    from ..vehicle import check_vehicle
 
     check_vehicle(vehicle)
     speeds = _speeds(np.asarray(REPORT_SPEEDS_KMH) / 3.6 if speeds is None else speeds)
@@ -1033,7 +1033,7 @@ def sweep_study(
     P = len(speeds) * len(gds) parameter sets; finished chunks are written to ``out`` and a
     re-run resumes.
     """
-    from ..vehicle._vehicle import check_vehicle
+    from ..vehicle import check_vehicle
 
     check_vehicle(vehicle)
     speeds = _speeds(speeds)

@@ -21,8 +21,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ..dampers._dampers import DAMPER_KINDS, AbstractDamper, GeneratorDamper, HingeDamper, LinearDamper, TableDamper
-from .._validate import InputError, _traced, check_choice, check_nonnegative, check_positive
+from ..dampers import DAMPER_KINDS, AbstractDamper, GeneratorDamper, HingeDamper, LinearDamper, TableDamper
+from .._validate import InputError, is_traced, check_choice, check_nonnegative, check_positive
 
 GRAVITY = 9.81
 """Gravitational acceleration, m/s^2."""
@@ -151,7 +151,7 @@ def check_vehicle(vehicle: Vehicle) -> Vehicle:
         d = getattr(vehicle, name, None)
         if isinstance(d, LinearDamper):
             check_nonnegative(f"vehicle.{name}.coefficient", d.coefficient, "N s/m")
-        elif isinstance(d, TableDamper) and not _traced(d.velocity):
+        elif isinstance(d, TableDamper) and not is_traced(d.velocity):
             v = np.asarray(d.velocity)
             if np.any(np.diff(v, axis=-1) <= 0):
                 raise InputError(f"vehicle.{name} table velocity must be strictly increasing")

@@ -1,0 +1,70 @@
+"""Constants and choices shared by the library and the command line.
+
+No jax here (nor anything heavy): the command-line parser reads its choices from this module
+and stays light, with no copies to keep in step.
+"""
+
+from __future__ import annotations
+
+import math
+
+GRAVITY = 9.80665
+"""Standard acceleration of gravity g_n, m/s^2 (ISO 80000-3): static loads and the g unit of
+logged accelerations."""
+
+WK_KINDS = ("iso2631", "eq17", "eq16")
+"""Wk weightings: the ISO 2631-1 band-limited Wk, and the report's eqs. (17) and (16)."""
+
+DAMPER_KINDS = ("table", "linear", "ehsa")
+"""Damper presets of the Sunswift VII: dynamometer tables, linear fits, the generator damper."""
+
+PRESETS = ("sunswift-vii",)
+"""Vehicle presets shipped in ``ehsa_jax/data``."""
+
+MODELS = ("full", "quarter")
+AXLES = ("front", "rear")
+FULL_CORNERS = ("FL", "FR", "RL", "RR")
+
+ISO_CLASSES: dict[str, tuple[float, float, float]] = {
+    # class: (lower bound, geometric mean, upper bound) of Gd(n0), m^3 (ISO 8608 Table)
+    "A": (0.0, 16e-6, 32e-6),
+    "B": (32e-6, 64e-6, 128e-6),
+    "C": (128e-6, 256e-6, 512e-6),
+    "D": (512e-6, 1024e-6, 2048e-6),
+    "E": (2048e-6, 4096e-6, 8192e-6),
+    "F": (8192e-6, 16384e-6, 32768e-6),
+    "G": (32768e-6, 65536e-6, 131072e-6),
+    "H": (131072e-6, 262144e-6, math.inf),
+}
+"""ISO 8608 road classes: (lower bound, geometric mean, upper bound) of Gd(n0), m^3."""
+ISO_LETTERS = tuple(ISO_CLASSES)
+
+N0 = 0.1
+"""ISO 8608 reference spatial frequency n0, cycles/m."""
+
+DEFAULT_CUTOFF = 0.01
+"""Default lower cut-off spatial frequency of the road shape filter, cycles/m (wavelength 100 m)."""
+
+COMFORT_LIMIT_M_S2 = 1.6
+"""The report's comfort limit on a_wz, m/s^2."""
+
+XI_RMS_MAX = 1.0 / 3.0
+"""Road-holding limit on RMS xi used by the design optimiser (3-sigma lift-off margin)."""
+
+CONSTRAINTS = ("none", "xi", "stroke", "awz")
+"""First constraint broken in a run: none, wheel lift-off (xi >= 1), stroke limits, a_wz(CoG)."""
+
+REPORT_SPEEDS_KMH = (10.0, 20.0, 40.0, 60.0, 80.0, 100.0, 120.0, 140.0)
+"""The speeds of the report's Table 10, km/h."""
+
+GRADIENT_MODES = ("auto", "reverse", "forward")
+"""How sensitivities are differentiated: chosen from the measured costs, reverse or forward mode."""
+
+DESIGN_VARIABLES = ("external_resistance", "transmission_ratio")
+"""Generator-damper leaves the EHSA design optimiser may move."""
+
+REPORT_SWEEP_FIGURES = ("fig23", "fig24", "fig25", "fig26", "fig27")
+"""The report's one-at-a-time sensitivity figures (section 7.2)."""
+
+MAX_SEED = 2**32
+"""Road seed ids are below 2^32 (two 32-bit Threefry key words)."""

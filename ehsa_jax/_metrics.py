@@ -1,0 +1,48 @@
+"""The metric table: every ride metric once, with its unit, where it is reported and how it is
+accumulated. Used by the simulator, the spectral engine, the JSON outputs and the printouts.
+
+``where``: "corner" (one value per wheel) or "point" (CoG first, then above each corner).
+``kind``: how the simulator accumulates it over the measured window: "mean" (time mean),
+"rms" (square root of a time mean of squares), "max" / "min" (extrema).
+``spectral``: the exact frequency-domain engine gives it for a linear car (extrema it cannot).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+
+@dataclasses.dataclass(frozen=True)
+class Metric:
+    """One ride metric: ``name`` (with its unit as a suffix), ``unit``, ``where``, ``kind``,
+    ``spectral`` and a short ``label`` for figures and printouts."""
+
+    name: str
+    unit: str
+    where: str
+    kind: str
+    spectral: bool
+    label: str
+
+
+METRICS: tuple[Metric, ...] = (
+    Metric("power_mean_W", "W", "corner", "mean", True, "mean damper power"),
+    Metric("power_rms_W", "W", "corner", "rms", True, "RMS damper power"),
+    Metric("power_electrical_W", "W", "corner", "mean", True, "electrical power"),
+    Metric("tyre_power_W", "W", "corner", "mean", True, "tyre power"),
+    Metric("damper_velocity_rms_m_s", "m/s", "corner", "rms", True, "RMS damper velocity"),
+    Metric("stroke_rms_m", "m", "corner", "rms", True, "RMS stroke"),
+    Metric("stroke_min_m", "m", "corner", "min", False, "min stroke"),
+    Metric("stroke_max_m", "m", "corner", "max", False, "max stroke"),
+    Metric("xi_rms", "-", "corner", "rms", True, "RMS road holding xi"),
+    Metric("xi_max", "-", "corner", "max", False, "max xi"),
+    Metric("awz_m_s2", "m/s^2", "point", "rms", True, "a_wz (ISO 2631)"),
+)
+"""Every metric, in the order of the outputs."""
+
+BY_NAME: dict[str, Metric] = {m.name: m for m in METRICS}
+METRIC_NAMES = tuple(m.name for m in METRICS)
+PER_CORNER = tuple(m.name for m in METRICS if m.where == "corner")
+SPECTRAL_METRICS = tuple(m.name for m in METRICS if m.spectral)
+UNITS = {m.name: m.unit for m in METRICS}
+LABELS = {m.name: m.label for m in METRICS}

@@ -1,0 +1,114 @@
+"""One run specification for every Monte-Carlo entry point (simulate, sensitivities,
+calibration, design, studies and the command line), validated once where it is built."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from .._constants import COMFORT_LIMIT_M_S2, DEFAULT_CUTOFF, WK_KINDS
+from .._validate import InputError, check_choice, check_int, check_nonnegative, check_positive
+
+DTYPES = ("float32", "float64")
+
+ALIASES = {"cutoff": "road_cutoff", "chunk": "chunk_steps"}
+"""Older keyword names still accepted by the entry points: ``cutoff`` (the road shape
+filter's cut-off, not the cut-off roughness of the studies) and ``chunk`` (time steps per
+compiled chunk, not the seeds per chunk of a study folder)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """How a Monte-Carlo run is integrated and measured (SI units), validated when built.
+
+    - ``duration``: measured time per run, s (a whole number of steps ``dt``);
+    - ``dt``: time step, s (the road grid; RK4 stability is checked against the car);
+    - ``warmup``: simulated but not measured before the window, s;
+    - ``wk``: ISO 2631 weighting for a_wz, one of ``WK_KINDS``;
+    - ``road_cutoff``: lower cut-off of the road shape filter, cycles/m;
+    - ``contact_loss``: the tyre cannot pull (lift-off); ``envelope``: average the profile over
+      the tyre contact length;
+    - ``awz_limit``: comfort limit on a_wz(CoG), m/s^2, for the constraint flags;
+    - ``dtype``: "float32" or "float64";
+    - ``batch_size``: columns (seeds x parameter sets) per compiled batch;
+    - ``chunk_steps``: time steps per compiled chunk (statistics reset each chunk);
+    - ``workers``: threads running batches in parallel (None: the CPU count).
+    """
+
+    duration: float = 100.0
+    dt: float = 1e-3
+    warmup: float = 2.0
+    wk: str = "iso2631"
+    road_cutoff: float = DEFAULT_CUTOFF
+    contact_loss: bool = False
+    envelope: bool = False
+    awz_limit: float = COMFORT_LIMIT_M_S2
+    dtype: str = "float32"
+    batch_size: int = 128
+    chunk_steps: int = 1000
+    workers: int | None = None
+
+    def __post_init__(self):
+        check_choice("wk", self.wk, WK_KINDS)
+        check_choice("dtype", self.dtype, DTYPES)
+        for name, unit in (("duration", "s"), ("dt", "s"), ("road_cutoff", "cycles/m"), ("awz_limit", "m/s^2")):
+            check_positive(name, getattr(self, name), unit)
+            object.__setattr__(self, name, float(getattr(self, name)))
+        check_nonnegative("warmup", self.warmup, "s")
+        object.__setattr__(self, "warmup", float(self.warmup))
+        object.__setattr__(self, "batch_size", check_int("batch_size", self.batch_size))
+        object.__setattr__(self, "chunk_steps", check_int("chunk_steps", self.chunk_steps))
+        if self.workers is not None:
+            object.__setattr__(self, "workers", check_int("workers", self.workers))
+        for name in ("contact_loss", "envelope"):
+            object.__setattr__(self, name, bool(getattr(self, name)))
+        n = round(self.duration / self.dt)
+        if n < 1 or not math.isclose(n * self.dt, self.duration, rel_tol=1e-9, abs_tol=1e-12):
+            raise InputError(f"duration must be a positive multiple of dt = {self.dt:g} s; got {self.duration!r}")
+
+    @property
+    def n_steps(self) -> int:
+        """Measured steps."""
+        return int(round(self.duration / self.dt))
+
+    @property
+    def warm_steps(self) -> int:
+        """Warm-up steps (warmup rounded to the step)."""
+        return int(round(self.warmup / self.dt))
+
+    def replace(self, **changes) -> "RunSpec":
+        """A copy with some fields changed (older keyword names accepted), validated again."""
+        return dataclasses.replace(self, **_renamed(changes))
+
+    def to_json(self) -> dict:
+        """The run's settings as they appear in result files' ``inputs`` (SI units)."""
+        return dict(
+            duration_s=self.duration, dt_s=self.dt, warmup_s=self.warm_steps * self.dt, wk=self.wk,
+            cutoff_cycles_m=self.road_cutoff, contact_loss=self.contact_loss, envelope=self.envelope,
+            awz_limit_m_s2=self.awz_limit, dtype=self.dtype,
+        )
+
+
+def _renamed(kw: dict) -> dict:
+    out = {}
+    for k, v in kw.items():
+        k = ALIASES.get(k, k)
+        if k in out:
+            raise InputError(f"{k} given twice (also under its older name)")
+        out[k] = v
+    return out
+
+
+def run_spec(spec: RunSpec | None = None, /, **keywords) -> RunSpec:
+    """The run specification of an entry point: ``spec`` (default ``RunSpec()``) with the
+    given keyword fields changed. Unknown keywords raise ``InputError`` naming them."""
+    kw = _renamed(keywords)
+    fields = {f.name for f in dataclasses.fields(RunSpec)}
+    unknown = sorted(set(kw) - fields)
+    if unknown:
+        raise InputError(f"unknown run setting(s) {', '.join(unknown)}; allowed: {', '.join(sorted(fields))}")
+    if spec is None:
+        return RunSpec(**kw)
+    if not isinstance(spec, RunSpec):
+        raise InputError(f"spec must be a RunSpec; got {type(spec).__name__}")
+    return dataclasses.replace(spec, **kw) if kw else spec
