@@ -104,7 +104,7 @@ def test_sensitivity_writes_json_csv_png(sens):
 
 
 def test_sensitivity_sweeps_and_quotes(sens):
-    from ehsa_jax.analysis._sensitivity import REPORT_QUOTES, REPORT_SWEEPS
+    from ehsa_jax.report import REPORT_QUOTES, REPORT_SWEEPS
 
     out, stdout = sens
     for fig in ("fig25", "fig27"):
@@ -262,7 +262,7 @@ def test_choices_match_the_library():
     assert cli_design.METRICS == gradients.METRICS
     assert cli_design.MODES == gradients.MODES
     assert cli_design.DEFAULT_METRICS == gradients.DEFAULT_METRICS
-    assert cli_design.SWEEP_FIGURES == tuple(gradients.REPORT_SWEEPS) == tuple(cli_design.SWEEP_TITLES)
+    assert cli_design.SWEEP_FIGURES == tuple(ej.report.REPORT_SWEEPS) == tuple(cli_design.SWEEP_TITLES)
     assert cli_design.DESIGN_VARIABLES == design.VARIABLES
     assert cli_design.XI_RMS_MAX == design.XI_RMS_MAX
 

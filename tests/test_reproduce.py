@@ -148,7 +148,7 @@ def test_report_json_has_report_and_our_values(quick):
     assert _find(cal, "ISO 8608 class")["ours"] == "A"
     assert _find(cal, "RMS power")["report"] == 8.3
     sens = _entries(doc, "sensitivity")
-    from ehsa_jax.analysis._sensitivity import REPORT_QUOTES
+    from ehsa_jax.report import REPORT_QUOTES
 
     quotes = [e for e in sens if e["title"].startswith("Fig. 2")]
     assert len(quotes) == len(REPORT_QUOTES) and all(e["ours_sem"] > 0 for e in quotes)

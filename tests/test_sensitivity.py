@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 import ehsa_jax as ej
-from ehsa_jax.analysis._sensitivity import REPORT_QUOTES, REPORT_SWEEPS
+from ehsa_jax.report import REPORT_QUOTES, REPORT_SWEEPS
 from ehsa_jax._spectral import spectral_metrics
 
 DT = 1e-3

@@ -23,8 +23,6 @@ from ._sensitivity import parameter_names as parameter_names
 from ._sensitivity import metric_points as metric_points
 from ._sensitivity import SensitivityResult as SensitivityResult
 from ._sensitivity import sensitivity as sensitivity
-from ._sensitivity import REPORT_SWEEPS as REPORT_SWEEPS
-from ._sensitivity import REPORT_QUOTES as REPORT_QUOTES
 from ._sensitivity import OneAtATimeResult as OneAtATimeResult
 from ._sensitivity import one_at_a_time as one_at_a_time
 from ._sensitivity import CalibrationResult as CalibrationResult

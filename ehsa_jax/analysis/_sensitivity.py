@@ -441,37 +441,6 @@ def _auto_mode(n_parameters: int, n_outputs: int) -> str:
 # one-at-a-time sweeps (report section 7.2)
 
 
-REPORT_SWEEPS = {
-    "fig23": dict(parameter="tyre_rate_front", damper="table", factors=(0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6)),
-    "fig24": dict(parameter="tyre_rate_rear", damper="table", factors=(0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6)),
-    "fig25": dict(parameter="body_mass", damper="table", factors=(0.4, 0.55, 0.67, 0.8, 1.0, 1.2, 1.4, 1.6)),
-    "fig26": dict(parameter="unsprung_mass_front", damper="table", factors=(0.4, 0.7, 1.0, 1.3, 1.6, 2.0), dt=5e-4),
-    "fig27": dict(parameter="damper_front.coefficient", damper="linear", factors=(0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6)),
-}
-"""The report's Figs. 23-27: swept parameter, damper model (Fig. 27 uses the linear dampers),
-the factors of the nominal value (0.67 body mass is the empty car) and, where the default
-1 ms is too coarse for the stiffest swept car (0.4x front wheel mass: wheel hop at 600 Hz
-with the table damper's steepest slope), the time step ``dt`` (s)."""
-
-REPORT_QUOTES = (
-    ("fig23", 1.4, "power_mean_W", "front", 1.32),
-    ("fig23", 1.4, "xi_rms", "front", 1.16),
-    ("fig23", 1.4, "awz_m_s2", "CoG", 1.05),
-    ("fig24", 0.4, "power_mean_W", "front", 0.96),
-    ("fig24", 0.4, "xi_rms", "front", 0.97),
-    ("fig26", 2.0, "power_mean_W", "front", 1.042),
-    ("fig26", 2.0, "awz_m_s2", "CoG", 1.053),
-    ("fig26", 2.0, "xi_rms", "front", 1.001),
-    ("fig25", 0.67, "awz_m_s2", "CoG", 1.49),
-    ("fig25", 0.67, "xi_rms", "front", 1.45),
-    ("fig27", 1.4, "power_mean_W", "front", 0.98),
-)
-"""The ratios the report quotes in section 7.2 (figure, factor, metric, point, ratio). Its
-"weighted RMS chassis acceleration" is read as a_wz at the CoG (the chassis of its model; the
-cut-off study's comfort limit applies there too): the 0.67x body-mass quote, +49 %, matches
-our CoG value (+50 %), not the value above the front axle (+5 %)."""
-
-
 @dataclasses.dataclass
 class OneAtATimeResult:
     """One parameter scaled by ``factors`` with everything else nominal, on common road seeds.

@@ -44,6 +44,7 @@ from ._main import (
     format_pm,
 )
 from ._studies import _check_out
+from .._quotes import REPORT_QUOTES, REPORT_SWEEPS
 
 # Kept here so that building the parser imports nothing heavy; tests check them against
 # ehsa_jax.gradients / ehsa_jax.design.
@@ -54,7 +55,7 @@ METRICS = (  # = gradients.METRICS
 )
 DEFAULT_METRICS = ("power_mean_W", "xi_rms", "awz_m_s2")  # = gradients.DEFAULT_METRICS
 POINTS = ("front", "rear", "CoG")
-SWEEP_FIGURES = ("fig23", "fig24", "fig25", "fig26", "fig27")  # = tuple(gradients.REPORT_SWEEPS)
+SWEEP_FIGURES = ("fig23", "fig24", "fig25", "fig26", "fig27")  # = tuple(REPORT_SWEEPS)
 DESIGN_VARIABLES = ("external_resistance", "transmission_ratio")  # = design.VARIABLES
 XI_RMS_MAX = 1.0 / 3.0  # = design.XI_RMS_MAX
 
@@ -283,8 +284,8 @@ def _stable_dt(cars: dict, figures, dt: float, duration: float, wk: str) -> floa
     from ..vehicle import corner_model
 
     wkf = wk_filter(wk)
-    models = [corner_model(gradients._with_factor(cars[gradients.REPORT_SWEEPS[n]["damper"]], gradients.REPORT_SWEEPS[n]["parameter"], f))
-              for n in figures for f in gradients.REPORT_SWEEPS[n]["factors"]]
+    models = [corner_model(gradients._with_factor(cars[REPORT_SWEEPS[n]["damper"]], REPORT_SWEEPS[n]["parameter"], f))
+              for n in figures for f in REPORT_SWEEPS[n]["factors"]]
     for k in range(1, 33):
         step = dt / k
         n_steps = round(duration / step)
@@ -313,7 +314,7 @@ def _tangent_source_ok(src, params, outputs, seed_ids, duration, step, kw) -> bo
 
 def report_sweeps(cars: dict, speed: float, gd: float, *, figures=None, seeds: int = 16, seed: int = 0,
                   duration: float = 50.0, dt: float = 1e-3, reuse: dict | None = None, log=None, **kw):
-    """The report's Figs. 23-27 (``gradients.REPORT_SWEEPS``) at ``speed`` (m/s) and ``gd`` (m^3).
+    """The report's Figs. 23-27 (``REPORT_SWEEPS``) at ``speed`` (m/s) and ``gd`` (m^3).
 
     ``cars`` maps a damper kind ("table", "linear") to the vehicle with those dampers (each
     figure's own, as REPORT_SWEEPS gives it). All sweeps run on the same ``seeds`` common road
@@ -326,13 +327,13 @@ def report_sweeps(cars: dict, speed: float, gd: float, *, figures=None, seeds: i
 
     from ..analysis import _sensitivity as gradients
 
-    figures = list(figures or gradients.REPORT_SWEEPS)
+    figures = list(figures or REPORT_SWEEPS)
     step = _stable_dt(cars, figures, dt, duration, kw.get("wk", "iso2631"))
     kw = dict(kw, dt=step)
-    batch = min(int(kw.pop("batch_size", 128)), seeds * min(len(gradients.REPORT_SWEEPS[n]["factors"]) for n in figures))
+    batch = min(int(kw.pop("batch_size", 128)), seeds * min(len(REPORT_SWEEPS[n]["factors"]) for n in figures))
     results = {}
     for name in figures:
-        sw = gradients.REPORT_SWEEPS[name]
+        sw = REPORT_SWEEPS[name]
         t0 = time.perf_counter()
         results[name] = gradients.one_at_a_time(cars[sw["damper"]], sw["parameter"], speed, gd, factors=sw["factors"],
                                                 seeds=seeds, seed=seed, duration=duration, gradient=False,
@@ -340,9 +341,9 @@ def report_sweeps(cars: dict, speed: float, gd: float, *, figures=None, seeds: i
         if log:
             log(f"sweep {name} ({sw['parameter']}, {sw['damper']} dampers): {time.perf_counter() - t0:.1f} s")
     seed_ids = np.arange(seed, seed + seeds)
-    for damper in dict.fromkeys(gradients.REPORT_SWEEPS[n]["damper"] for n in figures):
-        names = [n for n in figures if gradients.REPORT_SWEEPS[n]["damper"] == damper]
-        params = tuple(dict.fromkeys(gradients.REPORT_SWEEPS[n]["parameter"] for n in names))
+    for damper in dict.fromkeys(REPORT_SWEEPS[n]["damper"] for n in figures):
+        names = [n for n in figures if REPORT_SWEEPS[n]["damper"] == damper]
+        params = tuple(dict.fromkeys(REPORT_SWEEPS[n]["parameter"] for n in names))
         outputs = results[names[0]].outputs
         src = (reuse or {}).get(damper)
         if not _tangent_source_ok(src, params, outputs, seed_ids, duration, step, kw):
@@ -354,7 +355,7 @@ def report_sweeps(cars: dict, speed: float, gd: float, *, figures=None, seeds: i
         e, es = src.elasticity, src.elasticity_sem
         for n in names:
             o = results[n]
-            j = src.parameters.index(gradients.REPORT_SWEEPS[n]["parameter"])
+            j = src.parameters.index(REPORT_SWEEPS[n]["parameter"])
             idx = [src.outputs.index(out) for out in o.outputs]
             results[n] = dataclasses.replace(o, elasticity=np.asarray(e)[idx, j], elasticity_sem=np.asarray(es)[idx, j])
     return results, step
@@ -364,7 +365,7 @@ def _why(fig, factor, metric, point, report, ours, sem, res) -> str:
     """One line on why our ratio differs from the report's quoted one ("" when they agree)."""
     if abs(ours - report) <= max(2.0 * sem, 0.02 * abs(report)):
         return ""
-    from ..analysis import REPORT_SWEEPS
+    from .._quotes import REPORT_SWEEPS
 
     param = REPORT_SWEEPS[fig]["parameter"]
     if metric == "awz_m_s2" and ("awz_m_s2", "CoG") in res.outputs:
@@ -386,7 +387,7 @@ def _why(fig, factor, metric, point, report, ours, sem, res) -> str:
 def quote_rows(results: dict) -> list[dict]:
     """Every ``gradients.REPORT_QUOTES`` ratio of the swept figures: the report's, ours (ratio ±
     sem over common seeds), the AD tangent prediction 1 + E (f - 1) and a one-line why."""
-    from ..analysis import REPORT_QUOTES, REPORT_SWEEPS
+    from .._quotes import REPORT_QUOTES, REPORT_SWEEPS
 
     rows = []
     for fig, factor, metric, point, report in REPORT_QUOTES:
@@ -433,7 +434,7 @@ def sweeps_markdown(rows: list[dict], results: dict, *, speed: float, gd: float,
 def write_sweeps(results: dict, rows: list[dict], out: Path, *, speed: float, gd: float, dt: float, rel=None) -> list[Path]:
     """fig23.png ... fig27.png, fig23.json ..., sweeps.md and sweeps.json in ``out``."""
     from ..plots import _plots as plots
-    from ..analysis import REPORT_SWEEPS
+    from .._quotes import REPORT_SWEEPS
 
     written, figs = [], []
     for name, res in results.items():
@@ -478,7 +479,7 @@ def cmd_sensitivity(args) -> int:
     cars = {}
     if args.sweeps is not None:  # load the sweeps' vehicles first: a missing damper fails now
         for name in args.sweeps or SWEEP_FIGURES:
-            d = gradients.REPORT_SWEEPS[name]["damper"]
+            d = REPORT_SWEEPS[name]["damper"]
             cars.setdefault(d, car if d == args.damper else _load_vehicle(args.vehicle, damper=d))
     speed = args.speed_kmh / 3.6
     kw = _run_kw(args, "float64" if args.float64 else "float32")

@@ -21,3 +21,6 @@ from ._reproduce import REPORT_HARVEST_W as REPORT_HARVEST_W
 from ._reproduce import STAGES as STAGES
 from ._reproduce import add_parser as add_parser
 from ._reproduce import cmd_reproduce as cmd_reproduce
+from .._quotes import REPORT_QUOTES as REPORT_QUOTES
+from .._quotes import REPORT_SWEEPS as REPORT_SWEEPS
+from .._quotes import report_table10 as report_table10

@@ -810,14 +810,14 @@ SENS_MODE = "forward"  # 19 tangents: faster than 7 reverse passes here (benchma
 
 def _sens_cars(ctx: Context) -> dict:
     """The vehicle with each damper kind the sweeps use (REPORT_SWEEPS: table; Fig. 27 linear)."""
-    from ..analysis import REPORT_SWEEPS
+    from .._quotes import REPORT_SWEEPS
 
     return {d: _load_vehicle(ctx.vehicle_spec, damper=d) for d in dict.fromkeys(s["damper"] for s in REPORT_SWEEPS.values())}
 
 
 def _sens_params(ctx: Context) -> dict:
     from ..cli._design import _stable_dt
-    from ..analysis import REPORT_QUOTES, REPORT_SWEEPS
+    from .._quotes import REPORT_QUOTES, REPORT_SWEEPS
     from ..studies import vehicle_signature
 
     cars = _sens_cars(ctx)

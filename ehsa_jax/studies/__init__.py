@@ -19,7 +19,6 @@ from ._studies import vehicle_signature as vehicle_signature
 from ._studies import Progress as Progress
 from ._studies import cutoff_study as cutoff_study
 from ._studies import wilson_interval as wilson_interval
-from ._studies import report_table10 as report_table10
 from ._studies import CutoffResult as CutoffResult
 from ._studies import sweep_study as sweep_study
 from ._studies import SweepResult as SweepResult
@@ -28,3 +27,4 @@ from ._studies import default_probability_grid as default_probability_grid
 from ._studies import write_cutoff_outputs as write_cutoff_outputs
 from ._studies import write_sweep_outputs as write_sweep_outputs
 from ._studies import quarter_car_power as quarter_car_power
+from .._quotes import report_table10 as report_table10

@@ -84,6 +84,7 @@ import numpy as np
 
 from ..comfort import COMFORT_LIMIT_M_S2, WK_KINDS
 from ..road import DEFAULT_CUTOFF, N0, REPORT_PSD_FACTOR, classify
+from .._quotes import report_table10
 from .._validate import InputError, check_choice, check_int, check_nonnegative, check_positive
 
 __all__ = [
@@ -809,21 +810,6 @@ def wilson_interval(k, n, z: float = 1.96):
         centre = (p + z**2 / (2 * n)) / den
         half = z * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2)) / den
     return np.where(n > 0, np.clip(centre - half, 0, 1), np.nan), np.where(n > 0, np.clip(centre + half, 0, 1), np.nan)
-
-
-def report_table10() -> list[dict]:
-    """The report's Table 10 (one road seed, Simulink, the report's eq. (13) PSD convention).
-
-    One dict per speed: ``speed_kmh`` (km/h), ``gd_max_m3`` (the cut-off Gd as printed, m^3;
-    x ``REPORT_PSD_FACTOR`` for ISO 8608), ``iso_class``, ``power_front_W``, ``power_rear_W`` (W).
-    """
-    text = resources.files("ehsa_jax").joinpath("data/report_table10.csv").read_text()
-    rows = [ln for ln in text.splitlines() if ln and not ln.startswith("#")]
-    out = []
-    for r in csv.DictReader(rows):
-        out.append(dict(speed_kmh=float(r["speed_kmh"]), gd_max_m3=float(r["gd_max_m3"]), iso_class=r["iso_class"],
-                        power_front_W=float(r["power_front_W"]), power_rear_W=float(r["power_rear_W"])))
-    return out
 
 
 def _mean_sem(x):

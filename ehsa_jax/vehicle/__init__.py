@@ -9,8 +9,6 @@ from ._vehicle import check_vehicle as check_vehicle
 from ._vehicle import CornerModel as CornerModel
 from ._vehicle import corner_model as corner_model
 from ._vehicle import PointMetrics as PointMetrics
-from ._vehicle import RideState as RideState
-from ._vehicle import body_wheel as body_wheel
 from ._vehicle import ride_forces as ride_forces
 from ._vehicle import ride_accelerations as ride_accelerations
 from ._vehicle import stored_energy as stored_energy
@@ -22,3 +20,5 @@ from ._vehicle import PRESETS as PRESETS
 from ._vehicle import preset_text as preset_text
 from ._vehicle import load_vehicle as load_vehicle
 from ._vehicle import sunswift_vii as sunswift_vii
+from ._state import RideState as RideState
+from ._state import body_wheel as body_wheel

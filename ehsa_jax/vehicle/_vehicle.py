@@ -22,6 +22,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ..dampers import DAMPER_KINDS, AbstractDamper, GeneratorDamper, HingeDamper, LinearDamper, TableDamper
+from ._state import RideState, body_wheel
 from .._validate import InputError, is_traced, check_choice, check_nonnegative, check_positive
 
 GRAVITY = 9.81
@@ -334,29 +335,6 @@ class PointMetrics:
             mu, se = self.mean(name), self.sem(name)
             out[name] = {p: {"mean": float(mu[i]), "sem": float(se[i])} for i, p in enumerate(self.points(name))}
         return out
-
-
-class RideState(eqx.Module):
-    """Mechanical state: body DOFs then wheel heights (m, rad) and their rates, (nb+nc, n);
-    or, split (as the simulator's derivative passes step it), each a pair (body (nb, n),
-    wheels (nc, n)): no slicing in the vector field."""
-
-    q: Float[Array, "nq n"] | tuple[Float[Array, "nb n"], Float[Array, "nc n"]]
-    v: Float[Array, "nq n"] | tuple[Float[Array, "nb n"], Float[Array, "nc n"]]
-
-    def split(self, nb: int) -> "RideState":
-        """The state as (body, wheels) pairs."""
-        return RideState(body_wheel(self.q, nb), body_wheel(self.v, nb))
-
-    def joined(self) -> "RideState":
-        """The state as (nb+nc, n) arrays."""
-        join = lambda x: jnp.concatenate(x, axis=0) if isinstance(x, tuple) else x  # noqa: E731
-        return RideState(join(self.q), join(self.v))
-
-
-def body_wheel(x, nb: int):
-    """(body DOFs, wheels) of a stacked (nb+nc, n) state array, or of a pair as is."""
-    return x if isinstance(x, tuple) else (x[:nb], x[nb:])
 
 
 def ride_forces(model: CornerModel, state: RideState, zg, contact_loss: bool = False):
