@@ -50,9 +50,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import ehsa_jax
-from ehsa_jax.comfort._wk import wk_discrete, wk_filter
-from ehsa_jax.road._generator import Road, history_length, seed_keys
-from ehsa_jax.vehicle._vehicle import RideState, corner_model, equilibrium
+from ehsa_jax.comfort import wk_discrete, wk_filter
+from ehsa_jax.road import Road, history_length, seed_keys
+from ehsa_jax.vehicle import RideState, corner_model, equilibrium
 from _machine import machine_info, write_section  # noqa: E402  (benchmarks/_machine.py)
 
 sim = sys.modules["ehsa_jax._simulate"]  # the module (ehsa_jax.simulate is the function)

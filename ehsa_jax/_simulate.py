@@ -50,7 +50,7 @@ from ._validate import (
     check_roughness,
     rk4_stable_dt,
 )
-from .vehicle._vehicle import (
+from .vehicle import (
     CornerModel,
     PointMetrics,
     FullCar,

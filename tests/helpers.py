@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import ehsa_jax as ej
-from ehsa_jax.dampers._dampers import LinearDamper
+from ehsa_jax.dampers import LinearDamper
 
 SIM = sys.modules["ehsa_jax._simulate"]  # the module (ehsa_jax.simulate is the function)
 

@@ -17,8 +17,8 @@ import pytest
 import ehsa_jax
 from ehsa_jax.cli import _main as cli
 from ehsa_jax.plots._plots import default_nperseg, road_psd, welch_psd
-from ehsa_jax.road._generator import ISO_CLASSES, classify, iso_class_gd
-from ehsa_jax.vehicle._vehicle import FullCar, vehicle_from_dict
+from ehsa_jax.road import ISO_CLASSES, classify, iso_class_gd
+from ehsa_jax.vehicle import FullCar, vehicle_from_dict
 
 CORNERS = ["FL", "FR", "RL", "RR"]
 AWZ_POINTS = ["CoG", "FL", "FR", "RL", "RR"]
@@ -222,8 +222,8 @@ def test_wk_table_and_plot(tmp_path, capsys):
 
 
 def test_cli_choices_match_library():
-    from ehsa_jax.dampers._dampers import DAMPER_KINDS
-    from ehsa_jax.vehicle._vehicle import PRESETS
+    from ehsa_jax.dampers import DAMPER_KINDS
+    from ehsa_jax.vehicle import PRESETS
 
     assert cli.WK_CHOICES == tuple(ehsa_jax.WK_KINDS)
     assert cli.ISO_LETTERS == tuple(ISO_CLASSES)

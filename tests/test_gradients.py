@@ -6,8 +6,8 @@ import jax.numpy as jnp
 import numpy as np
 
 import ehsa_jax as ej
-from ehsa_jax.comfort._wk import wk_discrete
-from ehsa_jax.road._generator import Road, history_length, seed_keys
+from ehsa_jax.comfort import wk_discrete
+from ehsa_jax.road import Road, history_length, seed_keys
 from helpers import SIM
 
 N, DT = 4, 1e-3

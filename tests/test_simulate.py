@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import ehsa_jax as ej
-from ehsa_jax.dampers._dampers import TableDamper, sunswift_table
-from ehsa_jax.vehicle._vehicle import RideState, corner_model, stored_energy
+from ehsa_jax.dampers import TableDamper, sunswift_table
+from ehsa_jax.vehicle import RideState, corner_model, stored_energy
 from helpers import SIM, quarter, quarter_car_power, within
 
 U = 60 / 3.6

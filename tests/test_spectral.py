@@ -21,11 +21,11 @@ from scipy import integrate
 
 import ehsa_jax as ej
 from ehsa_jax.cli import _main as cli
-from ehsa_jax.comfort._wk import wk_transfer
-from ehsa_jax.dampers._dampers import LinearDamper
-from ehsa_jax.road._generator import shape_filter
+from ehsa_jax.comfort import wk_transfer
+from ehsa_jax.dampers import LinearDamper
+from ehsa_jax.road import shape_filter
 from ehsa_jax._spectral import N_FREQ, SPECTRAL_METRICS, spectral_metrics
-from ehsa_jax.vehicle._vehicle import corner_model, linear_matrices
+from ehsa_jax.vehicle import corner_model, linear_matrices
 from helpers import SIM, quarter, quarter_car_power
 
 PASSENGER = Path(__file__).parent / "data" / "passenger_car.toml"

@@ -19,7 +19,7 @@ import ehsa_jax as ej
 from ehsa_jax.cli import _main as cli
 from ehsa_jax.cli import _studies as cli_studies
 from ehsa_jax.studies import _studies as studies
-from ehsa_jax.road._generator import classify
+from ehsa_jax.road import classify
 
 SPEEDS = np.array([20.0, 60.0, 140.0]) / 3.6
 SMALL = dict(duration=5.0, dtype="float64", progress=False, batch_size=12)
