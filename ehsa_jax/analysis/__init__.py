@@ -4,7 +4,6 @@ from ._design import VARIABLES as VARIABLES
 from ._design import XI_RMS_MAX as XI_RMS_MAX
 from ._design import DesignResult as DesignResult
 from ._design import optimise_ehsa as optimise_ehsa
-from ._logged import G as G
 from ._logged import ROLES as ROLES
 from ._logged import Log as Log
 from ._logged import read_log as read_log

@@ -32,17 +32,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..comfort import WK_KINDS, awz_from_signal
-from .._validate import InputError, check_choice, check_positive
-from ..vehicle import FULL_CORNERS, FullCar
+from scipy.signal import savgol_filter
 
-G = 9.80665
-"""Standard gravity, m/s^2 (for accelerations logged in g)."""
+from .._constants import FULL_CORNERS, GRAVITY, WK_KINDS
+from .._io import write_csv
+from .._validate import InputError, check_choice, check_positive
+from ..comfort import awz_from_signal
+from ..vehicle import FullCar
 
 _UNITS = {
     "t": {"s": 1.0, "ms": 1e-3},
     "stroke": {"m": 1.0, "mm": 1e-3},
-    "acc": {"m/s^2": 1.0, "m/s2": 1.0, "ms^-2": 1.0, "g": G},
+    "acc": {"m/s^2": 1.0, "m/s2": 1.0, "ms^-2": 1.0, "g": GRAVITY},  # standard gravity, m/s^2
     "speed": {"m/s": 1.0, "km/h": 1 / 3.6, "kmh": 1 / 3.6},
 }
 ROLES = ("t", "speed", "chassis_acc") + tuple(f"stroke_{c}" for c in FULL_CORNERS) + tuple(
@@ -160,19 +161,17 @@ def resample(log: Log, rate_hz: float | None = None, segment: tuple[float, float
 
 def savgol_derivative(x: np.ndarray, dt: float, window_s: float = 0.012, order: int = 3) -> np.ndarray:
     """Smoothing differentiator: the derivative of a local least-squares polynomial
-    (Savitzky-Golay) of ``order`` over a centred window of ``window_s`` seconds.
+    (Savitzky-Golay, ``scipy.signal.savgol_filter``) of ``order`` over a centred window of
+    ``window_s`` seconds; ``x`` sampled every ``dt`` s, result in units of x per s.
 
     Noise is suppressed above roughly 1/window_s Hz while the slope of content well below
-    passes unchanged (a cubic over 12 ms keeps 30 Hz wheel hop within 0.5 %); the ends use the
-    nearest full window.
+    passes unchanged (a cubic over 12 ms keeps 30 Hz wheel hop within 0.5 %); within half a
+    window of either end the value of the nearest full window's centre is held.
     """
     half = max(order // 2 + 1, int(round(window_s / dt / 2)))
-    k = np.arange(-half, half + 1, dtype=float)
-    vander = np.vander(k, order + 1, increasing=True)  # columns 1, k, k^2, ...
-    coeff = np.linalg.pinv(vander)[1] / dt  # d/dt of the fit at the centre
-    if x.size < k.size:
-        raise InputError(f"record too short for the differentiator: {x.size} samples < {k.size}")
-    y = np.convolve(x, coeff[::-1], mode="same")
+    if x.size < 2 * half + 1:
+        raise InputError(f"record too short for the differentiator: {x.size} samples < {2 * half + 1}")
+    y = savgol_filter(x, 2 * half + 1, order, deriv=1, delta=dt, mode="interp")
     y[:half] = y[half]
     y[-half:] = y[-half - 1]
     return y
@@ -264,8 +263,4 @@ def write_log(path: str | Path, t, columns: dict[str, np.ndarray], units: dict[s
     units = units or {}
     names = ["t [s]"] + [f"{k} [{units[k]}]" if k in units else k for k in columns]
     cols = [np.asarray(t)] + [np.asarray(v) for v in columns.values()]
-    with open(path, "w") as fh:
-        fh.write(",".join(names) + "\n")
-        for row in zip(*cols):
-            fh.write(",".join(f"{x:.{digits}g}" for x in row) + "\n")
-    return Path(path)
+    return write_csv(path, names, ([f"{x:.{digits}g}" for x in row] for row in zip(*cols)))

@@ -1,10 +1,12 @@
-"""Logged-data analysis (report section 8): round trip through the simulator, bad files."""
+"""Logged-data analysis (analysis/_logged.py, report section 8): round trip through the simulator,
+bad files, the smoothing differentiator."""
 
 import numpy as np
 import pytest
 
 import ehsa_jax as ej
-from ehsa_jax.analysis import _logged as M
+import ehsa_jax.analysis as M
+from ehsa_jax._constants import GRAVITY
 
 CAR = ej.sunswift_vii("table")
 
@@ -29,13 +31,13 @@ def _write(tmp_path, run, rate_hz=1000.0, noise=True, name="log.csv"):
     cols = {
         "stroke_FL": 1e3 * stroke[:, 0] + (0.02 * rng.standard_normal(n) if noise else 0),  # mm, 0.02 mm noise
         "stroke_FR": 1e3 * stroke[:, 1] + (0.02 * rng.standard_normal(n) if noise else 0),
-        "chassis_acc": (acc + G_OFFSET + (0.02 * rng.standard_normal(n) if noise else 0)) / M.G,  # in g, gravity in
+        "chassis_acc": (acc + G_OFFSET + (0.02 * rng.standard_normal(n) if noise else 0)) / GRAVITY,  # in g, gravity in
         "speed": np.full(n, 55.44) + (0.1 * rng.standard_normal(n) if noise else 0),
     }
     return M.write_log(tmp_path / name, t, cols, units={"stroke_FL": "mm", "stroke_FR": "mm", "chassis_acc": "g", "speed": "km/h"})
 
 
-G_OFFSET = M.G
+G_OFFSET = GRAVITY
 
 
 def test_round_trip_1khz_recovers_power_and_awz(tmp_path, run):
@@ -87,7 +89,7 @@ def test_malformed_logs_give_clear_errors(tmp_path, text, match):
 def test_cli_analyse_example_log(tmp_path, capsys):
     from importlib import resources
 
-    from ehsa_jax.cli._main import main
+    from ehsa_jax.cli import main
 
     log = resources.files("ehsa_jax").joinpath("data/example_log.csv")
     out = tmp_path / "a.json"
@@ -128,8 +130,25 @@ def test_savgol_derivative_is_exact_for_cubics_and_passes_wheel_hop():
     assert abs(np.std(v[100:-100]) / (w / np.sqrt(2)) - 1) < 0.01
 
 
+@pytest.mark.parametrize("dt, window_s, order", [(1e-3, 0.012, 3), (1 / 35, 0.1, 3), (2e-3, 0.02, 2), (1e-3, 0.05, 5)])
+def test_savgol_derivative_is_the_slope_of_the_local_least_squares_fit(dt, window_s, order):
+    """At every point a full window away from the ends: the derivative at the centre of the
+    least-squares polynomial over the window (the definition); within half a window of an end,
+    the nearest full window's value."""
+    x = np.cumsum(np.random.default_rng(1).standard_normal(400))
+    y = M.savgol_derivative(x, dt, window_s, order)
+    half = max(order // 2 + 1, int(round(window_s / dt / 2)))
+    k = np.arange(-half, half + 1)  # samples
+    for i in range(half, x.size - half, 7):
+        slope = np.polynomial.polynomial.polyfit(k, x[i - half : i + half + 1], order)[1] / dt
+        assert abs(y[i] - slope) <= 1e-8 * np.max(np.abs(y)), i  # rounding of the fit
+    assert np.all(y[:half] == y[half]) and np.all(y[-half:] == y[-half - 1])
+    with pytest.raises(ValueError, match="too short"):
+        M.savgol_derivative(x[: 2 * half], dt, window_s, order)
+
+
 def test_cli_malformed_logs_exit_2(tmp_path, capsys):
-    from ehsa_jax.cli._main import main
+    from ehsa_jax.cli import main
 
     cases = {
         "empty.csv": "",
