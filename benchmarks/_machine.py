@@ -1,4 +1,4 @@
-"""Machine information printed by every benchmark (shared by the bench_*.py scripts)."""
+"""Machine information printed by every benchmark (written into RESULTS.md by _results.write_results)."""
 
 from __future__ import annotations
 
@@ -51,11 +51,3 @@ def machine_info() -> dict:
     info["JAX persistent compilation cache"] = jax.config.jax_compilation_cache_dir or "off"
     return info
 
-
-def write_section(path, mark: str, section: str) -> None:
-    """Replace the section between two ``mark`` lines of RESULTS.md (or append it)."""
-    path = Path(path)
-    text = path.read_text() if path.exists() else "# Benchmark results\n\n"
-    pat = re.compile(re.escape(mark) + r".*?" + re.escape(mark), re.S)
-    text = pat.sub(lambda _: section, text) if pat.search(text) else text.rstrip("\n") + "\n\n" + section + "\n"
-    path.write_text(text)

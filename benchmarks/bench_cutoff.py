@@ -38,11 +38,11 @@ sys.path.insert(0, str(ROOT))
 import jax  # noqa: E402
 
 import ehsa_jax as ej  # noqa: E402
-from ehsa_jax.studies import _studies as studies
-from _machine import machine_info, write_section  # noqa: E402  (benchmarks/_machine.py)
-
-MARK = "<!-- bench_cutoff -->"
-RESULTS = Path(__file__).with_name("RESULTS.md")
+from ehsa_jax import studies  # noqa: E402
+from ehsa_jax.road import REPORT_PSD_FACTOR  # noqa: E402
+from ehsa_jax.solve import run_spec  # noqa: E402
+from _machine import machine_info  # noqa: E402  (benchmarks/_machine.py)
+from _results import RESULTS, write_results  # noqa: E402  (benchmarks/_results.py)
 
 
 def log(*a):
@@ -83,13 +83,13 @@ def grid_search(car, speeds, seed_ids, duration, *, g_start=1e-6, coarse=1.1, fi
     phase = np.zeros(n, int)  # 0 coarse, 1 fine, 2 done
     last_safe = np.full(n, np.nan)
     sims = np.zeros(n, int)
-    kw = dict(duration=duration, dtype="float32", batch_size=batch_size)
+    kw = run_spec(duration=duration, dtype="float32", batch_size=batch_size)
     width = batch_size
     t0 = time.perf_counter()
     calls = 0
     while np.any(phase < 2) and calls < max_steps:
         act = np.flatnonzero(phase < 2)
-        metrics, _, failed = studies._simulate_columns(car, sp[act], g[act], ss[act], kw, width)
+        metrics, _, failed = studies.simulate_columns(car, sp[act], g[act], ss[act], kw, width)
         m = np.max(studies.margins(metrics, car), axis=-1)
         broken = failed | ~(m < 1.0)
         calls += 1
@@ -180,17 +180,13 @@ def fmt_rows(r) -> list[str]:
     return out
 
 
-def write_results(r, total: float) -> None:
+def write_section(r, total: float) -> None:
     res, args = r["res"], r["args"]
     l0, l1, l2, l3 = r["loads"]
     n_cols = len(studies.REPORT_SPEEDS_KMH) * args.seeds
     grid_sims = float(r["g_sims"].mean())
     grid_est = grid_sims * n_cols * r["ms_per_sim"] / 1e3 * (args.duration / 100.0)
-    stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     body = [
-        MARK,
-        f"## cut-off study (full run, {stamp})",
-        "",
         f"`python benchmarks/bench_cutoff.py`: `studies.cutoff_study` on the Sunswift VII, table dampers, the report's "
         f"8 speeds (10-140 km/h) x {args.seeds} road seeds x {args.duration:g} s (+ 2 s warm-up), float32, dt = 1 ms, "
         "Wk iso2631, cut-off to 1 % in Gd (final bracket hi/lo <= 1.01), chunks of 32 seeds written to a folder, "
@@ -239,14 +235,8 @@ def write_results(r, total: float) -> None:
         f"- 1-min load average: {l0[0]:.2f} before the study, {l1[0]:.2f} after it, {l2[0]:.2f} / {l3[0]:.2f} around the "
         "grid (2 cores shared with other engineers' test runs: timings vary with the load)",
         f"- benchmark wall time {total:.0f} s",
-        "",
-        "Machine:",
-        "",
-        *[f"- {k}: {v}" for k, v in r["info"].items()],
-        MARK,
     ]
-    section = "\n".join(body)
-    write_section(RESULTS, MARK, section)
+    write_results("bench_cutoff", "cut-off study", body, info=r["info"])
     log(f"wrote {RESULTS}")
 
 
@@ -285,11 +275,11 @@ def run_factors(args) -> None:
     # power per unit roughness: the quarter-car law pi^2 n0^2 Gd u k_t at each cut-off
     kt = float(car.tyre_rate_front)
     law_ours = studies.quarter_car_power(speeds, g0, kt)
-    law_rep = studies.quarter_car_power(speeds, studies.REPORT_PSD_FACTOR * rep_g, kt)
+    law_rep = studies.quarter_car_power(speeds, REPORT_PSD_FACTOR * rep_g, kt)
     log("  front power / quarter-car law at the cut-off: ours (mean) " + " ".join(f"{x:.3f}" for x in pf0 / law_ours)
         + ", ours (RMS) " + " ".join(f"{x:.3f}" for x in pfr0 / law_ours)
         + "; report at 2 x its Gd " + " ".join(f"{x:.3f}" for x in rep_pf / law_rep)
-        + ", report at its Gd " + " ".join(f"{x:.3f}" for x in rep_pf / (law_rep / studies.REPORT_PSD_FACTOR)))
+        + ", report at its Gd " + " ".join(f"{x:.3f}" for x in rep_pf / (law_rep / REPORT_PSD_FACTOR)))
     # single seed vs Monte Carlo
     for i, u in enumerate(speeds):
         gi = base.gd_cutoff[i]
@@ -298,7 +288,7 @@ def run_factors(args) -> None:
             f"std/mean {np.std(base.power_axles()[0][i], ddof=1) / np.mean(base.power_axles()[0][i]):.3f}; "
             f"RMS/mean power {pfr0[i] / pf0[i]:.3f}")
     # coarse grid: the report's grid (1e-6 + 10e-6 k, then 1e-6 steps) applied in ITS convention to our seeds
-    root_rep = base.gd_root / studies.REPORT_PSD_FACTOR  # our cut-offs in the report's convention
+    root_rep = base.gd_root / REPORT_PSD_FACTOR  # our cut-offs in the report's convention
     grid = np.floor((root_rep * 1e6 - 1.0)) / 1e6 + 1e-6  # last valid point of a 1e-6 grid from 1e-6
     grid = np.where(grid >= root_rep, grid - 1e-6, grid)
     log("  report grid (1e-6 m^3 steps, in its convention) vs root: mean ratio "
@@ -353,7 +343,7 @@ def main() -> None:
         log(line)
     total = time.perf_counter() - t0
     if not args.no_write:
-        write_results(r, total)
+        write_section(r, total)
     log(f"total {total:.0f} s")
 
 

@@ -29,9 +29,7 @@ Results are printed and written into ``benchmarks/RESULTS.md`` between ``<!-- be
 from __future__ import annotations
 
 import argparse
-import datetime
 import time
-from pathlib import Path
 
 import equinox as eqx
 import jax
@@ -39,11 +37,9 @@ import jax.numpy as jnp
 import numpy as np
 
 import ehsa_jax as ej
-from ehsa_jax.analysis import _sensitivity as S
-from _machine import machine_info, write_section  # noqa: E402  (benchmarks/_machine.py)
+import ehsa_jax.analysis._sensitivity as S  # its internals: the compiled programs timed one by one
+from _results import write_results  # noqa: E402  (benchmarks/_results.py)
 
-MARK = "<!-- bench_gradients -->"
-RESULTS = Path(__file__).with_name("RESULTS.md")
 N_SEEDS = 64
 
 
@@ -127,21 +123,17 @@ def main():
             mem.append((label, int(dur / 1e-3), (ma.temp_size_in_bytes + ma.output_size_in_bytes) / 2**20))
 
     steps = N_SEEDS * (duration + 2.0) / 1e-3
-    lines = [MARK, "## Gradients through the simulator (`bench_gradients.py`)", "",
-             f"{datetime.datetime.now():%Y-%m-%d %H:%M}, {N_SEEDS} seeds x {duration:g} s (+2 s warm-up) in one "
-             "compiled batch (one core), Sunswift VII table dampers, 60 km/h, Gd 64e-6 m^3, float32.", "",
+    lines = [f"`python benchmarks/bench_gradients.py{' --quick' if a.quick else ''}`: {N_SEEDS} seeds x {duration:g} s "
+             "(+2 s warm-up) in one compiled batch (one core), Sunswift VII table dampers, 60 km/h, Gd 64e-6 m^3, float32.", "",
              "| computation | wall (s) | / forward run | us per seed-step |", "|---|---:|---:|---:|"]
     for label, t in rows:
         lines.append(f"| {label} | {t:.3f} | {t / t_fwd:.2f} | {1e6 * t / steps:.2f} |")
     lines += ["", "XLA memory of the compiled programs (temporary + output buffers):", "",
               "| program | steps | MiB |", "|---|---:|---:|"]
     lines += [f"| {label} | {n:,} | {mb:.1f} |" for label, n, mb in mem]
-    lines += ["", "Machine: " + "; ".join(f"{k}: {v}" for k, v in machine_info().items()), MARK]
-    text = "\n".join(lines)
-    print(text)
+    print("\n".join(lines))
     if not a.no_write:
-        write_section(RESULTS, MARK, text)
-
+        write_results("bench_gradients", "Gradients through the simulator", lines, quick=a.quick)
 
 if __name__ == "__main__":
     main()

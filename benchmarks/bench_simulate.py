@@ -28,7 +28,6 @@ written into ``benchmarks/RESULTS.md`` between ``<!-- bench_simulate -->`` marke
 from __future__ import annotations
 
 import argparse
-import datetime
 import inspect
 import json
 import math
@@ -53,9 +52,9 @@ import ehsa_jax
 from ehsa_jax.comfort import wk_discrete, wk_filter
 from ehsa_jax.road import Road, history_length, seed_keys
 from ehsa_jax.vehicle import RideState, corner_model, equilibrium
-from _machine import machine_info, write_section  # noqa: E402  (benchmarks/_machine.py)
-
-sim = sys.modules["ehsa_jax._simulate"]  # the module (ehsa_jax.simulate is the function)
+import ehsa_jax._simulate as sim  # its internals: the step function and monitor timed against bare loops
+from _machine import machine_info  # noqa: E402  (benchmarks/_machine.py)
+from _results import RESULTS, write_results  # noqa: E402  (benchmarks/_results.py)
 
 SPEED = 60.0 / 3.6  # 16.667 m/s
 GD = 64e-6
@@ -67,8 +66,6 @@ BATCH = SIG["batch_size"].default
 CHUNK = SIG["chunk"].default
 WARMUP = SIG["warmup"].default
 STEPS_PER_REAL = int(round((100.0 + WARMUP) / DT))  # RK4 steps of one simulate(duration=100) column
-MARK = "<!-- bench_simulate -->"
-RESULTS = Path(__file__).with_name("RESULTS.md")
 
 
 def log(*a):
@@ -727,16 +724,12 @@ def main(argv=None):
     log(f"\nbatch_size scan ({ns} seeds x {dsn:g} s, scaled): fastest {best_w}\n" + "\n".join(wtable))
     log("\n" + "\n".join(dtable))
     if not args.no_write:
-        write_results(info, table, wtable, dtable, notes, q, ns, dsn, total)
+        write_section(info, table, wtable, dtable, notes, q, ns, dsn, total)
         log(f"\nwrote {RESULTS}")
 
 
-def write_results(info, table, wtable, dtable, notes, quick, ns, dsn, total):
-    now = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+def write_section(info, table, wtable, dtable, notes, quick, ns, dsn, total):
     body = [
-        MARK,
-        f"## simulate ({'--quick' if quick else 'full run'}, {now})",
-        "",
         "`python benchmarks/bench_simulate.py" + (" --quick" if quick else "") + "`: Sunswift VII full car, table "
         "dampers, float32, 60 km/h, Gd = 64e-6 m^3, Wk iso2631, dt = 1 ms, "
         f"batch_size {BATCH}, chunk {CHUNK}. One realisation = 100 s measured + {WARMUP:g} s warm-up "
@@ -755,15 +748,8 @@ def write_results(info, table, wtable, dtable, notes, quick, ns, dsn, total):
         "",
         *[f"- {n}" for n in notes],
         f"- benchmark wall time {total:.0f} s",
-        "",
-        "Machine:",
-        "",
-        *[f"- {k}: {v}" for k, v in info.items()],
-        MARK,
     ]
-    section = "\n".join(body)
-    write_section(RESULTS, MARK, section)
-
+    write_results("bench_simulate", "simulate", body, info=info, quick=quick)
 
 if __name__ == "__main__":
     main()

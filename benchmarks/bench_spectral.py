@@ -21,10 +21,8 @@ sections are left alone).
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 import time
-from pathlib import Path
 
 import jax
 
@@ -34,13 +32,13 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import ehsa_jax  # noqa: E402
-from ehsa_jax._spectral import N_FREQ, spectral_metrics  # noqa: E402
-from _machine import machine_info, write_section  # noqa: E402  (benchmarks/_machine.py)
+from ehsa_jax import spectral_metrics  # noqa: E402
+from ehsa_jax._spectral import N_FREQ  # noqa: E402
+from _machine import machine_info  # noqa: E402  (benchmarks/_machine.py)
+from _results import RESULTS, write_results  # noqa: E402  (benchmarks/_results.py)
 
 SPEED = 60.0 / 3.6
 GD = 64e-6
-MARK = "<!-- bench_spectral -->"
-RESULTS = Path(__file__).with_name("RESULTS.md")
 
 
 def log(*a):
@@ -154,16 +152,12 @@ def main(argv=None):
     for n in notes:
         log(f"- {n}")
     if not args.no_write:
-        write_results(info, table, notes, args.quick, total, mc_dur)
+        write_section(info, table, notes, args.quick, total, mc_dur)
         log(f"\nwrote {RESULTS}")
 
 
-def write_results(info, table, notes, quick, total, mc_dur):
-    now = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+def write_section(info, table, notes, quick, total, mc_dur):
     body = [
-        MARK,
-        f"## spectral ({'--quick' if quick else 'full run'}, {now})",
-        "",
         "`python benchmarks/bench_spectral.py" + (" --quick" if quick else "") + "`: Sunswift VII with its linear "
         f"dampers, 60 km/h, Gd = 64e-6 m^3, Wk iso2631. Spectral: jitted `spectral_metrics` (float64, "
         f"{N_FREQ} frequencies), time per call after compilation (best of the repeated calls); the gradient "
@@ -175,14 +169,8 @@ def write_results(info, table, notes, quick, total, mc_dur):
         "",
         *[f"- {n}" for n in notes],
         f"- benchmark wall time {total:.0f} s",
-        "",
-        "Machine:",
-        "",
-        *[f"- {k}: {v}" for k, v in info.items()],
-        MARK,
     ]
-    section = "\n".join(body)
-    write_section(RESULTS, MARK, section)
+    write_results("bench_spectral", "spectral", body, info=info, quick=quick)
 
 
 if __name__ == "__main__":
