@@ -30,148 +30,11 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float, Int
 
-N0 = 0.1
-"""ISO 8608 reference spatial frequency, cycles/m."""
-
-DEFAULT_CUTOFF = 0.01
-"""Default lower cut-off spatial frequency of the shape filter, cycles/m (wavelength 100 m)."""
-
-REPORT_PSD_FACTOR = 2.0
-"""PSD of the report's eq. (13) filter (unit-intensity noise) divided by the ISO 8608 PSD."""
-
-ISO_CLASSES: dict[str, tuple[float, float, float]] = {
-    # class: (lower bound, geometric mean, upper bound) of Gd(n0), m^3 (ISO 8608 Table)
-    "A": (0.0, 16e-6, 32e-6),
-    "B": (32e-6, 64e-6, 128e-6),
-    "C": (128e-6, 256e-6, 512e-6),
-    "D": (512e-6, 1024e-6, 2048e-6),
-    "E": (2048e-6, 4096e-6, 8192e-6),
-    "F": (8192e-6, 16384e-6, 32768e-6),
-    "G": (32768e-6, 65536e-6, 131072e-6),
-    "H": (131072e-6, 262144e-6, math.inf),
-}
-
-
-
-def iso_class_gd(letter: str) -> float:
-    """Geometric-mean Gd(n0) of an ISO 8608 class letter A-H, m^3."""
-    key = str(letter).strip().upper()
-    if key not in ISO_CLASSES:
-        raise ValueError(f"iso_class must be one of {', '.join(ISO_CLASSES)}; got {letter!r}")
-    return ISO_CLASSES[key][1]
-
-
-def classify(gd_m3: float) -> str:
-    """ISO 8608 class letter of a roughness Gd(n0) in m^3 ('A'..'H'; class bounds in ``ISO_CLASSES``)."""
-    gd_m3 = float(gd_m3)
-    if not gd_m3 >= 0.0:
-        raise ValueError(f"roughness gd must be >= 0 m^3; got {gd_m3!r}")
-    for letter, (lo, _, hi) in ISO_CLASSES.items():
-        if lo <= gd_m3 < hi:
-            return letter
-    return "H"
-
-
-def gd_from_iri(iri_m_per_km: float) -> float:
-    """Gd(n0) in m^3 from the International Roughness Index (m/km), report section 4.3.
-
-    IRI = 2.21 sqrt(Gd(Omega0)) with Gd(Omega0) in cm^3 (1e-6 m^3) at Omega0 = 1 rad/m, and
-    Gd(n0) = Gd(Omega0) / (2 pi n0^2) (= 15.9 Gd(Omega0); the report rounds it to 16).
-    """
-    gd_omega0 = (float(iri_m_per_km) / 2.21) ** 2 * 1e-6
-    return gd_omega0 / (2.0 * math.pi * N0**2)
-
-
-def iri_from_gd(gd_m3: float) -> float:
-    """International Roughness Index (m/km) of a roughness Gd(n0) in m^3 (inverse of gd_from_iri)."""
-    gd_omega0 = float(gd_m3) * 2.0 * math.pi * N0**2
-    return 2.21 * math.sqrt(gd_omega0 * 1e6)
-
-
-def iso_psd(n: ArrayLike, gd: ArrayLike) -> Array:
-    """ISO 8608 one-sided spatial displacement PSD Gd(n) = gd (n/N0)^-2, m^3 (n in cycles/m)."""
-    n = jnp.asarray(n)
-    return jnp.asarray(gd) * (n / N0) ** -2
-
-
-def filter_psd(n: ArrayLike, gd: ArrayLike, cutoff: ArrayLike = DEFAULT_CUTOFF) -> Array:
-    """One-sided spatial PSD of the shape-filter profile, m^3: gd N0^2 / (n^2 + n_c^2)."""
-    n = jnp.asarray(n)
-    return jnp.asarray(gd) * N0**2 / (n**2 + jnp.asarray(cutoff) ** 2)
-
-
-def shape_filter(speed: ArrayLike, gd: ArrayLike, cutoff: ArrayLike = DEFAULT_CUTOFF):
-    """Shape-filter constants (w0 in rad/s, b in m s^-1/2, stationary std sigma in m).
-
-    ``speed`` in m/s, ``gd`` in m^3, ``cutoff`` in cycles/m.
-    """
-    speed = jnp.asarray(speed)
-    w0 = 2.0 * jnp.pi * cutoff * speed
-    b = 2.0 * jnp.pi * N0 * jnp.sqrt(gd * speed / 2.0)
-    sigma = b / jnp.sqrt(2.0 * w0)
-    return w0, b, sigma
-
-
-def road_velocity_intensity(speed: ArrayLike, gd: ArrayLike) -> Array:
-    """Two-sided intensity q of the road velocity (white above the cut-off), m^2/s.
-
-    q = 2 pi^2 N0^2 gd u; the quarter-car mean damper power is q k_t / 2.
-    """
-    return 2.0 * jnp.pi**2 * N0**2 * jnp.asarray(gd) * jnp.asarray(speed)
-
-
-# --------------------------------------------------------------------------------------
-# Step-indexed noise: a counter-based generator (Threefry-2x32, the same function as
-# jax.random's default) evaluated directly on (step, stream, track) counters. Written in
-# plain uint32 arithmetic it fuses and vectorises on the CPU (5x faster than jax.random.bits
-# there) and needs no key splitting: every normal is a pure function of its coordinates.
-
-_ROTATIONS = ((13, 15, 26, 6), (17, 29, 16, 24))
-
-
-def _threefry(k0, k1, c0, c1):
-    """Threefry-2x32 with 20 rounds (Salmon et al. 2011) on uint32 arrays (broadcasting)."""
-    rotl = lambda x, r: (x << jnp.uint32(r)) | (x >> jnp.uint32(32 - r))  # noqa: E731
-    ks = (k0, k1, k0 ^ k1 ^ jnp.uint32(0x1BD11BDA))
-    x0, x1 = c0 + k0, c1 + k1
-    for i in range(5):
-        for r in _ROTATIONS[i % 2]:
-            x0 = x0 + x1
-            x1 = rotl(x1, r) ^ x0
-        x0 = x0 + ks[(i + 1) % 3]
-        x1 = x1 + ks[(i + 2) % 3] + jnp.uint32(i + 1)
-    return x0, x1
-
-
-def _to_normal(bits):
-    """uint32 -> standard normal (float32) by the inverse CDF; |z| <= 5.4."""
-    m = (bits >> jnp.uint32(9)).astype(jnp.int32)
-    v = (2 * m + 1 - (1 << 23)).astype(jnp.float32) * jnp.float32(2.0**-23)  # odd/2^23 in (-1, 1)
-    return jnp.float32(np.sqrt(2.0)) * jax.lax.erf_inv(v)
-
-
-def seed_keys(seeds: Int[ArrayLike, " n"]) -> Int[Array, "2 n"]:
-    """Per-seed generator keys (two uint32 words each, batch-last) of integer road seeds."""
-    seeds = np.asarray(seeds, dtype=np.int64)
-    if np.any(seeds < 0) or np.any(seeds >= 2**32):
-        raise ValueError(f"seeds must be integers in [0, 2^32); got {seeds}")
-    s = jnp.asarray(seeds.astype(np.uint32))
-    return jnp.stack(_threefry(s, jnp.uint32(0x5EED5EED), jnp.uint32(0x0E45A), jnp.uint32(0)))
-
-
-def _noise(keys, stream: int, start, length: int):
-    """Two standard normals (grid, bridge) per track for steps start .. start+length-1.
-
-    Returns (grid, bridge), each (length, 2, n) float32, whatever the working precision, so
-    float32 and float64 runs see the same road. ``start`` may be traced.
-    """
-    step = (jnp.asarray(start, jnp.uint32) + jnp.arange(length, dtype=jnp.uint32))[:, None, None]
-    lane = (jnp.uint32(stream) << jnp.uint32(8)) + jnp.arange(2, dtype=jnp.uint32)[None, :, None]
-    x0, x1 = _threefry(keys[0][None, None], keys[1][None, None], step, lane)
-    return _to_normal(x0), _to_normal(x1)
-
-
-_STREAM_FORWARD, _STREAM_BACKWARD, _STREAM_INIT = range(3)
+from .._constants import DEFAULT_CUTOFF
+from .._validate import check_nonnegative, check_positive
+from ._envelope import contact_patch_mean
+from ._iso8608 import shape_filter
+from ._noise import STREAM_BACKWARD, STREAM_FORWARD, STREAM_INIT, normals, seed_keys
 
 
 def _ou_run(z0, a, s, e):
@@ -183,6 +46,17 @@ def _ou_run(z0, a, s, e):
 
     _, zs = jax.lax.scan(step, z0, e)
     return zs
+
+
+def _bridges(z_prev, z_next, e, a1, a2, sigma):
+    """Exact OU bridge sample between consecutive grid samples (rows)."""
+    den = -jnp.expm1(jnp.log(a1 * a2) * 2.0)  # 1 - a1^2 a2^2
+    c1 = -jnp.expm1(2.0 * jnp.log(a1))  # 1 - a1^2
+    c2 = -jnp.expm1(2.0 * jnp.log(a2))  # 1 - a2^2
+    safe = jnp.where(den > 0, den, 1.0)
+    mean = jnp.where(den > 0, (a1 * c2 * z_prev + a2 * c1 * z_next) / safe, z_next)
+    std = jnp.where(den > 0, sigma * jnp.sqrt(jnp.clip(c1 * c2 / safe, 0.0)), 0.0)
+    return mean + std * e
 
 
 class RoadState(eqx.Module):
@@ -199,20 +73,23 @@ class RoadState(eqx.Module):
 
 
 class Road(eqx.Module):
-    """ISO 8608 road for a batch of columns (seeds x parameter sets), batch-last.
-
-    All leaves have shape () or (n,): ``speed`` (m/s), ``gd`` (m^3), ``cutoff``
-    (cycles/m), ``delay`` tau = wheelbase / speed (s), ``contact_length`` (m, 0 = point
-    contact). ``keys`` are the per-column PRNG keys.
-    """
+    """ISO 8608 road for a batch of columns (seeds x parameter sets), batch-last: every
+    float leaf has shape () or (n,)."""
 
     speed: Float[Array, "*n"]
+    """Vehicle speed u, m/s."""
     gd: Float[Array, "*n"]
+    """Roughness Gd(n0), m^3."""
     cutoff: Float[Array, "*n"]
+    """Shape-filter cut-off spatial frequency n_c, cycles/m."""
     delay: Float[Array, "*n"]
+    """Rear-wheel delay tau = wheelbase / speed, s."""
     contact_length: Float[Array, "*n"]
-    keys: Array
+    """Tyre contact-patch length, m (0: point contact)."""
+    keys: Int[Array, "2 n"]
+    """Per-column generator keys (``seed_keys``)."""
     envelope_steps_max: int = eqx.field(static=True, default=0)
+    """Longest contact window in steps (``envelope_steps``; 0: no patch filter)."""
 
     def constants(self, dt: float):
         """(a, s, sigma, D, a1, a2) for the exact OU recursion and the rear bridge, step ``dt`` s.
@@ -230,16 +107,6 @@ class Road(eqx.Module):
         a2 = jnp.exp(-w0 * frac * dt)
         return a, s, sigma, d_int.astype(jnp.int32), a1, a2
 
-    def _bridges(self, z_prev, z_next, e, a1, a2, sigma):
-        """Exact OU bridge sample between consecutive grid samples (rows)."""
-        den = -jnp.expm1(jnp.log(a1 * a2) * 2.0)  # 1 - a1^2 a2^2
-        c1 = -jnp.expm1(2.0 * jnp.log(a1))  # 1 - a1^2
-        c2 = -jnp.expm1(2.0 * jnp.log(a2))  # 1 - a2^2
-        safe = jnp.where(den > 0, den, 1.0)
-        mean = jnp.where(den > 0, (a1 * c2 * z_prev + a2 * c1 * z_next) / safe, z_next)
-        std = jnp.where(den > 0, sigma * jnp.sqrt(jnp.clip(c1 * c2 / safe, 0.0)), 0.0)
-        return mean + std * e
-
     def init(self, history: int, dt: float, dtype) -> RoadState:
         """Stationary start: the profile (m) for steps 1-history .. 0 of ``dt`` s, generated
         backwards in time.
@@ -248,11 +115,11 @@ class Road(eqx.Module):
         value at step 0 with its own noise stream; it does not depend on ``history``.
         """
         a, s, sigma, _, a1, a2 = self.constants(dt)
-        z0 = sigma * _noise(self.keys, _STREAM_INIT, 0, 1)[0][0].astype(dtype)  # (2, n)
-        e, eb = _noise(self.keys, _STREAM_BACKWARD, 0, history)
+        z0 = sigma * normals(self.keys, STREAM_INIT, 0, 1)[0][0].astype(dtype)  # (2, n)
+        e, eb = normals(self.keys, STREAM_BACKWARD, 0, history)
         past = _ou_run(z0, a, s, e.astype(dtype))  # steps -1, -2, ..., -history
         z = jnp.concatenate([past[::-1], z0[None]], axis=0)  # steps -history .. 0
-        bridge = self._bridges(z[:-1], z[1:], eb[::-1].astype(dtype), a1, a2, sigma)
+        bridge = _bridges(z[:-1], z[1:], eb[::-1].astype(dtype), a1, a2, sigma)
         return RoadState(jnp.moveaxis(z[1:], 0, 1), jnp.moveaxis(bridge, 0, 1))
 
     def advance(self, state: RoadState, k0, length: int, dt: float):
@@ -266,10 +133,10 @@ class Road(eqx.Module):
         a, s, sigma, d_int, a1, a2 = self.constants(dt)
         dtype = state.front.dtype
         h = state.front.shape[1]
-        e, eb = _noise(self.keys, _STREAM_FORWARD, k0, length)
+        e, eb = normals(self.keys, STREAM_FORWARD, k0, length)
         z = _ou_run(state.front[:, -1], a, s, e.astype(dtype))  # (L, 2, n)
         prev = jnp.concatenate([state.front[:, -1][None], z[:-1]], axis=0)
-        br = self._bridges(prev, z, eb.astype(dtype), a1, a2, sigma)
+        br = _bridges(prev, z, eb.astype(dtype), a1, a2, sigma)
         front_all = jnp.concatenate([state.front, jnp.moveaxis(z, 0, 1)], axis=1)  # (2, h+L, n)
         bridge_all = jnp.concatenate([state.bridge, jnp.moveaxis(br, 0, 1)], axis=1)
         # positions (in front_all) of steps k0 .. k0+length are h-1 .. h-1+length
@@ -279,33 +146,11 @@ class Road(eqx.Module):
         d_int = jnp.broadcast_to(d_int, state.front.shape[2:])
         ridx = idx[:, None] - d_int[None, :]  # rear sample at step k is bridge at step k - D
         rear_seq = jnp.take_along_axis(bridge_all, ridx[None], axis=1)
-        front_seq = self._envelope(front_seq, pad, dt)
-        rear_seq = self._envelope(rear_seq, pad, dt)
+        window = self.contact_length / self.speed / dt  # contact window l_c / u, in steps
+        front_seq = contact_patch_mean(front_seq, window, pad)
+        rear_seq = contact_patch_mean(rear_seq, window, pad)
         new_state = RoadState(front_all[:, length:], bridge_all[:, length:])
         return new_state, front_seq, rear_seq
-
-    # -- contact-patch (enveloping) filter --------------------------------------------
-    def _envelope(self, seq, pad: int, dt: float):
-        """Average the piecewise-linear profile over the window l_c / u before each step."""
-        if pad == 0:
-            return seq
-        window = self.contact_length / self.speed  # s
-        m_f = jnp.broadcast_to(window / dt, seq.shape[2:])
-        m = jnp.floor(m_f).astype(jnp.int32)
-        g = m_f - m
-        # cumulative trapezoid integral (units m*steps) from the first sample
-        cum = jnp.concatenate(
-            [jnp.zeros_like(seq[:, :1]), jnp.cumsum(0.5 * (seq[:, 1:] + seq[:, :-1]), axis=1)],
-            axis=1,
-        )
-        n = seq.shape[1] - pad
-        k = jnp.arange(pad, pad + n)
-        j = k[:, None] - m[None, :]  # grid point at or after the window start
-        take = lambda arr, ii: jnp.take_along_axis(arr, ii[None], axis=1)  # noqa: E731
-        s_j, s_jm1, cum_j = take(seq, j), take(seq, j - 1), take(cum, j)
-        cum_start = cum_j - (g * s_j - 0.5 * g**2 * (s_j - s_jm1))
-        avg = (cum[:, pad:] - cum_start) / jnp.where(m_f > 0, m_f, 1.0)
-        return jnp.where(m_f > 0, avg, seq[:, pad:])
 
 
 def history_length(delay_max_s: float, dt: float, envelope_steps: int) -> int:
@@ -351,8 +196,6 @@ def profile(
     ``cutoff`` the shape-filter cut-off in cycles/m, ``contact_length`` in m (0: point contact;
     > 0: the profile is averaged over the contact patch).
     """
-    from .._validate import check_positive, check_nonnegative  # local import: no cycle
-
     check_positive("speed", speed)
     check_nonnegative("gd", gd)
     check_positive("duration", duration)

@@ -1,0 +1,82 @@
+"""The damper interface: a force law evaluated at the damper (not at the wheel).
+
+Sign convention: the damper velocity ``v`` (m/s) is positive in compression (jounce: the wheel
+moves up relative to the body), and the force ``F(v)`` (N) is positive when it resists
+compression. The wheel sees ``F / MR`` and the damper velocity is ``v_wheel / MR`` (MR = wheel
+travel / damper travel), so the mechanical power ``F v`` is the same seen from either side.
+
+Every concrete damper is final (``typing.final``) and implements each abstract method below;
+to add one, subclass :class:`AbstractDamper` (see ``docs/architecture.md``).
+"""
+
+from __future__ import annotations
+
+import abc
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from .._validate import InputError
+
+
+class AbstractDamper(eqx.Module):
+    """A damper: ``force(v)`` in N for damper velocity v in m/s (compression positive)."""
+
+    @abc.abstractmethod
+    def force(self, v: Float[Array, "..."]) -> Float[Array, "..."]:
+        """Damper force F (N, at the damper, resisting compression when > 0) at damper
+        velocity ``v`` (m/s, compression positive), elementwise over any batch."""
+
+    @abc.abstractmethod
+    def load_fraction(self) -> Float[Array, "*b"]:
+        """Fraction of the mechanical power F v that reaches an electrical load (0: passive)."""
+
+    @property
+    @abc.abstractmethod
+    def is_linear(self) -> bool:
+        """True for a viscous damper F = c v (the spectral engine needs one)."""
+
+    @abc.abstractmethod
+    def linear_rate(self, bound: bool = False) -> Float[Array, "*b"]:
+        """Damping coefficient (N s/m) of a linear damper; with ``bound`` the largest slope of
+        a nonlinear one (used to bound the stiffest mode). Nonlinear without bound:
+        InputError (``nonlinear_error``)."""
+
+    @abc.abstractmethod
+    def for_integration(self) -> "AbstractDamper":
+        """The same force law in the form the simulator evaluates at every RK4 stage (constants
+        computed once per run, so reverse-mode gradients accumulate on them, not on the raw
+        parameters, at every stage)."""
+
+    @abc.abstractmethod
+    def batch_last(self, dtype) -> "AbstractDamper":
+        """The damper with every leaf given a trailing batch axis (scalars () -> (1,), (n,)
+        stays; tables (m,) -> (m, 1)), cast to ``dtype``."""
+
+    @abc.abstractmethod
+    def check(self, name: str) -> None:
+        """Raise InputError naming ``name`` when a parameter is outside its range."""
+
+
+def nonlinear_error(damper: AbstractDamper) -> InputError:
+    """The error of asking a nonlinear damper for its (unbounded) linear rate."""
+    return InputError(
+        f"{type(damper).__name__} is nonlinear: the spectral (linear) engine needs damper 'linear'"
+    )
+
+
+def column(x, dtype) -> Float[Array, " n"]:
+    """Leaf -> batch-last column array: () -> (1,), (n,) stays (n,)."""
+    return jnp.reshape(jnp.asarray(x, dtype), (-1,))
+
+
+def columns(damper: AbstractDamper, dtype) -> AbstractDamper:
+    """Every leaf of a damper of scalar parameters as a batch-last column (``column``)."""
+    return jax.tree.map(lambda x: column(x, dtype), damper)
+
+
+def passive() -> Float[Array, ""]:
+    """Load fraction of a passive damper: 0."""
+    return jnp.zeros(())

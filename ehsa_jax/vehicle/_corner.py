@@ -1,0 +1,154 @@
+"""The generic corner model: a rigid body on n_c corners (the full car's four, the quarter
+car's one), batch-last, as the simulator and the spectral engine use it."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from .._constants import FULL_CORNERS, GRAVITY
+from ..dampers import AbstractDamper, HingeDamper
+from .._validate import InputError
+from ._parameters import FullCar, QuarterCar, Vehicle
+
+
+class CornerModel(eqx.Module):
+    """A rigid body on n_c corners: everything the equations of motion need, batch-last.
+
+    Every array has a trailing batch axis of length 1 or n (columns = seeds x parameter
+    sets). Body DOFs: (heave, pitch, roll) for the full car, (heave,) for the quarter car.
+    ``kinematics[c, j]`` maps body DOF j to vertical motion above corner c.
+    """
+
+    body_inertia: Float[Array, "nb n"]
+    kinematics: Float[Array, "nc nb n"]
+    unsprung_mass: Float[Array, "nc n"]
+    wheel_rate: Float[Array, "nc n"]
+    motion_ratio: Float[Array, "nc n"]
+    tyre_rate: Float[Array, "nc n"]
+    static_load: Float[Array, "nc n"]
+    stroke_compression_limit: Float[Array, "nc n"]
+    stroke_extension_limit: Float[Array, "nc n"]
+    dampers: tuple[AbstractDamper, ...]
+    damper_corners: tuple[tuple[int, int], ...] = eqx.field(static=True)
+    tracks: tuple[int, ...] = eqx.field(static=True)
+    rear: tuple[bool, ...] = eqx.field(static=True)
+    corners: tuple[str, ...] = eqx.field(static=True)
+
+    @property
+    def n_corners(self) -> int:
+        """Number of corners n_c (4 for the full car, 1 for the quarter car)."""
+        return len(self.corners)
+
+    @property
+    def n_body(self) -> int:
+        """Number of body DOFs n_b (3: heave m, pitch rad, roll rad; quarter car 1: heave m)."""
+        return self.body_inertia.shape[0]
+
+    def corner_motion(self, body):
+        """Vertical motion (m, m/s, ...) of the body above each corner from body DOFs (nb, n)."""
+        return jnp.sum(self.kinematics * body[None], axis=1)
+
+    def damper_forces(self, vd):
+        """Damper force (N, at the damper) of each corner for damper velocities vd (nc, n)."""
+        parts = [d.force(vd[a:b]) for d, (a, b) in zip(self.dampers, self.damper_corners)]
+        return jnp.concatenate(parts, axis=0)
+
+    def per_corner(self, fn):
+        """(nc, n) array of a per-damper quantity ``fn(damper)`` ((), (1,) or (n,))."""
+        parts = [jnp.atleast_1d(fn(d)) for d in self.dampers]
+        width = max(x.shape[-1] for x in parts)
+        return jnp.concatenate(
+            [jnp.broadcast_to(x.reshape(1, -1), (hi - lo, width)) for x, (lo, hi) in zip(parts, self.damper_corners)],
+            axis=0,
+        )
+
+    def is_linear(self) -> bool:
+        """True when every damper is linear (the spectral engine applies)."""
+        return all(d.is_linear for d in self.dampers)
+
+    def for_integration(self) -> "CornerModel":
+        """The model with every damper in the form evaluated at each RK4 stage
+        (``AbstractDamper.for_integration``); same forces. Hinge dampers on different corners
+        become one hinge over all corners (the shorter tables padded with zero kinks): one
+        evaluation per stage instead of one per damper and a concatenation."""
+        model = eqx.tree_at(lambda m: m.dampers, self, tuple(d.for_integration() for d in self.dampers))
+        if len(model.dampers) < 2 or not all(isinstance(d, HingeDamper) for d in model.dampers):
+            return model
+        k = max(d.knots.shape[0] for d in model.dampers)
+        row = lambda x, j: x[j] if j < x.shape[0] else jnp.zeros(x.shape[1:], x.dtype)  # noqa: E731
+        offset, slope = model.per_corner(lambda d: d.offset), model.per_corner(lambda d: d.slope)
+        knots, kinks = (
+            jnp.stack([model.per_corner(lambda d, j=j: row(getattr(d, name), j)) for j in range(k)])
+            if k else jnp.zeros((0,) + offset.shape, offset.dtype)
+            for name in ("knots", "kinks")
+        )
+        hinge = HingeDamper(knots=knots, offset=offset, slope=slope, kinks=kinks)
+        return dataclasses.replace(model, dampers=(hinge,), damper_corners=((0, self.n_corners),))
+
+
+def _col(x, dtype):
+    """Leaf -> batch-last column array: () -> (1,), (n,) stays (n,)."""
+    return jnp.reshape(jnp.asarray(x, dtype), (-1,))
+
+
+def corner_model(vehicle: Vehicle, dtype=jnp.float32) -> CornerModel:
+    """Build the CornerModel of a FullCar or QuarterCar (leaves () or batched (n,))."""
+    c = lambda x: _col(x, dtype)  # noqa: E731
+    g = GRAVITY
+    if isinstance(vehicle, FullCar):
+        v = vehicle
+        lf, lr, ll, lrt = c(v.l_front), c(v.l_rear), c(v.l_left), c(v.l_right)
+        one = jnp.ones_like(lf)
+        gx = jnp.stack([-lf, -lf, lr, lr])
+        gy = jnp.stack([ll, -lrt, ll, -lrt])
+        kin = jnp.stack([jnp.broadcast_to(one, gx.shape), gx, gy], axis=1)  # (4, 3, n)
+        inertia = jnp.stack(jnp.broadcast_arrays(c(v.body_mass), c(v.pitch_inertia), c(v.roll_inertia)))
+        axle = lambda f, r: jnp.stack(jnp.broadcast_arrays(c(f), c(f), c(r), c(r)))  # noqa: E731
+        m_u = axle(v.unsprung_mass_front, v.unsprung_mass_rear)
+        mr = axle(v.motion_ratio_front, v.motion_ratio_rear)
+        wb = lf + lr
+        axle_share = jnp.stack([lr / wb, lr / wb, lf / wb, lf / wb])
+        side = ll + lrt
+        side_share = jnp.stack([lrt / side, ll / side, lrt / side, ll / side])
+        load = c(v.body_mass) * g * axle_share * side_share + m_u * g
+        return CornerModel(
+            body_inertia=inertia,
+            kinematics=kin,
+            unsprung_mass=m_u,
+            wheel_rate=axle(v.spring_rate_front, v.spring_rate_rear) / mr**2,
+            motion_ratio=mr,
+            tyre_rate=axle(v.tyre_rate_front, v.tyre_rate_rear),
+            static_load=load,
+            stroke_compression_limit=axle(v.stroke_compression_limit, v.stroke_compression_limit),
+            stroke_extension_limit=axle(v.stroke_extension_limit, v.stroke_extension_limit),
+            dampers=(v.damper_front.batch_last(dtype), v.damper_rear.batch_last(dtype)),
+            damper_corners=((0, 2), (2, 4)),
+            tracks=(0, 1, 0, 1),
+            rear=(False, False, True, True),
+            corners=FULL_CORNERS,
+        )
+    if isinstance(vehicle, QuarterCar):
+        v = vehicle
+        one = lambda x: c(x)[None]  # noqa: E731
+        m_u = one(v.unsprung_mass)
+        return CornerModel(
+            body_inertia=one(v.sprung_mass),
+            kinematics=jnp.ones((1, 1, 1), dtype),
+            unsprung_mass=m_u,
+            wheel_rate=one(v.spring_rate) / one(v.motion_ratio) ** 2,
+            motion_ratio=one(v.motion_ratio),
+            tyre_rate=one(v.tyre_rate),
+            static_load=(one(v.sprung_mass) + m_u) * g,
+            stroke_compression_limit=one(v.stroke_compression_limit),
+            stroke_extension_limit=one(v.stroke_extension_limit),
+            dampers=(v.damper.batch_last(dtype),),
+            damper_corners=((0, 1),),
+            tracks=(0,),
+            rear=(False,),
+            corners=("Q",),
+        )
+    raise InputError(f"vehicle must be a FullCar or QuarterCar; got {type(vehicle).__name__}")
