@@ -305,7 +305,7 @@ def test_reuse_rerun_and_interrupted_stage(tmp_path):
 
 
 def test_study_folder_of_other_arguments_is_replaced(tmp_path):
-    from ehsa_jax.studies._studies import StudyError
+    from ehsa_jax.studies import StudyError
 
     folder = tmp_path / "table10"
     folder.mkdir()
