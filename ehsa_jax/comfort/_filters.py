@@ -1,18 +1,10 @@
-"""ISO 2631-1 whole-body vibration comfort: vertical Wk frequency weighting.
+"""State-space realisations of the Wk weighting: the continuous filter (:class:`WkFilter`)
+and its one-step discrete map (:class:`DiscreteWk`).
 
 Three weighting filters act on the vertical acceleration a(t) (m/s^2) and output the weighted
-acceleration a_w(t) (m/s^2); a_wz is the RMS of a_w.
-
-- ``"iso2631"``: the exact analogue filter of ISO 2631-1 Annex A, H = Hh Hl Ht Hs (band-limiting
-  Butterworth high pass 0.4 Hz and low pass 100 Hz, acceleration-velocity transition, upward
-  step). It reproduces the standard's Table 3 within 0.28 % (at 80 Hz) at the nominal frequencies.
-- ``"eq17"``: the report's 5th-order fit, eq. (17).
-- ``"eq16"``: the report's 2nd-order filter, eq. (16).
-
-The state-space realisation (:class:`WkFilter`) is a cascade of first/second-order sections,
-each with normalised states (a low-pass and a band-pass copy of the section input, so the states
-are of the order of the section input), which keeps it well conditioned in float32. The module
-depends only on jax, equinox, numpy and jaxtyping.
+acceleration a_w(t) (m/s^2). The realisation is a cascade of first/second-order sections,
+each with normalised states (a low-pass and a band-pass copy of the section input, so the
+states are of the order of the section input), which keeps it well conditioned in float32.
 """
 
 from __future__ import annotations
@@ -20,150 +12,13 @@ from __future__ import annotations
 import math
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Complex, Float
 
-__all__ = [
-    "WK_KINDS",
-    "COMFORT_LIMIT_M_S2",
-    "COMFORT_RATINGS",
-    "wk_transfer",
-    "wk_response",
-    "WkFilter",
-    "wk_filter",
-    "DiscreteWk",
-    "wk_discrete",
-    "SCHEMES",
-    "comfort_rating",
-    "awz_from_psd",
-    "weight_signal",
-    "awz_from_signal",
-    "DEFAULT_SKIP_S",
-]
-
-WK_KINDS = ("iso2631", "eq17", "eq16")
-
-COMFORT_LIMIT_M_S2 = 1.6
-"""The report's comfort limit on a_wz (m/s^2)."""
-
-COMFORT_RATINGS: tuple[tuple[float, float, str], ...] = (
-    (0.0, 0.315, "not uncomfortable"),
-    (0.315, 0.63, "a little uncomfortable"),
-    (0.5, 1.0, "fairly uncomfortable"),
-    (0.8, 1.6, "uncomfortable"),
-    (1.25, 2.5, "very uncomfortable"),
-    (2.0, math.inf, "extremely uncomfortable"),
-)
-"""ISO 2631-1 comfort reactions (report Table 7): (lower, upper, label), a_wz in m/s^2.
-The bands overlap in the standard; a band matches lower <= a_wz < upper."""
-
-# The 0.4 Hz Butterworth high pass decays as exp(-t w1/sqrt(2)), tau = 0.563 s; 3 s is 5.3 tau.
-DEFAULT_SKIP_S = 3.0
-"""Default initial transient (s) discarded by :func:`awz_from_signal`."""
+from ._weighting import check_kind, sections
 
 _TWO_PI = 2.0 * math.pi
-
-# ISO 2631-1 Annex A parameters (Wk): angular frequencies in rad/s.
-_W1, _Q1 = _TWO_PI * 0.4, 1.0 / math.sqrt(2.0)
-_W2, _Q2 = _TWO_PI * 100.0, 1.0 / math.sqrt(2.0)
-_W3 = _W4 = _TWO_PI * 12.5
-_Q4 = 0.63
-_W5, _Q5 = _TWO_PI * 2.37, 0.91
-_W6, _Q6 = _TWO_PI * 3.35, 0.91
-
-_EQ17 = (
-    np.array([87.72, 1138.0, 11336.0, 5453.0, 5509.0]),
-    np.array([1.0, 92.6854, 2549.83, 25969.0, 81057.0, 79783.0]),
-)
-_EQ16 = (np.array([50.0, 500.0]), np.array([1.0, 50.0, 1200.0]))
-
-
-def _check_kind(kind: str) -> str:
-    if kind not in WK_KINDS:
-        raise ValueError(f"wk must be one of {WK_KINDS}, got {kind!r}")
-    return kind
-
-
-def _iso_sections() -> list[tuple[np.ndarray, np.ndarray]]:
-    """ISO 2631 Wk as (num, den) sections in cascade order; the product is H = Hh Hl Ht Hs.
-
-    The step Hs (the only biproper factor) comes first; the s^2 of the high pass is split over
-    the high- and low-pass poles (one s each), so every later section is strictly proper.
-    """
-    return [
-        (np.array([1.0, _W5 / _Q5, _W5**2]), np.array([1.0, _W6 / _Q6, _W6**2])),  # Hs
-        (np.array([_W4**2 / _W3, _W4**2]), np.array([1.0, _W4 / _Q4, _W4**2])),  # Ht
-        (np.array([1.0, 0.0]), np.array([1.0, _W1 / _Q1, _W1**2])),  # Hh: s / D1
-        (np.array([_W2**2, 0.0]), np.array([1.0, _W2 / _Q2, _W2**2])),  # Hl: s w2^2 / D2
-    ]
-
-
-def _real_factors(p: np.ndarray) -> list[np.ndarray]:
-    """Monic real factors (quadratic per complex pair, linear per real root), slowest first."""
-    roots = np.roots(p)
-    cplx = sorted((r for r in roots if r.imag > 1e-9 * abs(r)), key=abs)
-    real = sorted((r.real for r in roots if abs(r.imag) <= 1e-9 * abs(r)), key=abs)
-    facs = [(abs(r), np.array([1.0, -2.0 * r.real, abs(r) ** 2])) for r in cplx]
-    facs += [(abs(r), np.array([1.0, -r])) for r in real]
-    return [f for _, f in sorted(facs, key=lambda t: t[0])]
-
-
-def _rational_sections(num: np.ndarray, den: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Pair zero factors with pole factors in order of natural frequency; leftover poles last."""
-    zf, pf = _real_factors(num), _real_factors(den)
-    secs = [(zf[k] if k < len(zf) else np.array([1.0]), d) for k, d in enumerate(pf)]
-    secs[0] = (secs[0][0] * num[0], secs[0][1])
-    return secs
-
-
-def _sections(kind: str) -> list[tuple[np.ndarray, np.ndarray]]:
-    _check_kind(kind)
-    if kind == "iso2631":
-        return _iso_sections()
-    return _rational_sections(*(_EQ17 if kind == "eq17" else _EQ16))
-
-
-def wk_transfer(kind: str) -> tuple[np.ndarray, np.ndarray]:
-    """Numerator and denominator coefficients of W(s) (s in rad/s), highest power first."""
-    if _check_kind(kind) == "eq17":
-        return _EQ17[0].copy(), _EQ17[1].copy()
-    if kind == "eq16":
-        return _EQ16[0].copy(), _EQ16[1].copy()
-    num, den = np.array([1.0]), np.array([1.0])
-    for n, d in _iso_sections():
-        num, den = np.polymul(num, n), np.polymul(den, d)
-    return num, den
-
-
-def _horner(c, s):
-    out = jnp.zeros_like(s)
-    for ck in c:
-        out = out * s + float(ck)
-    return out
-
-
-def wk_response(kind: str, f_hz: Float[ArrayLike, "*f"]) -> Complex[Array, "*f"]:
-    """Complex frequency response W(j 2 pi f) at f_hz (Hz, any shape); dimensionless.
-
-    complex64 / complex128 follows the float dtype of f_hz (or the jax x64 default for ints).
-    iso2631 is evaluated as the product of its Annex A factors; eq16/eq17 by Horner's rule.
-    """
-    _check_kind(kind)
-    f = jnp.asarray(f_hz)
-    if not jnp.issubdtype(f.dtype, jnp.floating):
-        f = f.astype(float)
-    s = 1j * (_TWO_PI * f)
-    if kind == "iso2631":
-        hh = s**2 / (s**2 + s * (_W1 / _Q1) + _W1**2)
-        hl = _W2**2 / (s**2 + s * (_W2 / _Q2) + _W2**2)
-        ht = (1.0 + s / _W3) / (1.0 + s / (_Q4 * _W4) + s**2 / _W4**2)
-        hs = (s**2 + s * (_W5 / _Q5) + _W5**2) / (s**2 + s * (_W6 / _Q6) + _W6**2)
-        return hh * hl * ht * hs
-    num, den = wk_transfer(kind)
-    return _horner(num, s) / _horner(den, s)
-
 
 def _section_ss(num: np.ndarray, den: np.ndarray):
     """Normalised realisation of num/den (den monic, order 1 or 2), float64 numpy.
@@ -276,7 +131,7 @@ class WkFilter(eqx.Module):
 
 def _realisation(kind: str):
     """(A, B, C, section sizes) of the normalised cascade of ``kind``, float64 numpy."""
-    secs = _sections(_check_kind(kind))
+    secs = sections(check_kind(kind))
     gain = 1.0
     for j, (nm, dn) in enumerate(secs[:-1]):  # unit peak gain for all but the last section
         g = _peak_gain(nm, dn)
@@ -417,74 +272,3 @@ def wk_discrete(kind: str, dt: float, dtype=jnp.float32, scheme: str = "linear")
         scheme=scheme,
         pattern=_nonzero_columns(np.concatenate([phi, g.T], axis=1)),
     )
-
-
-def comfort_rating(awz_m_s2: float) -> str:
-    """ISO 2631-1 comfort reaction(s) for a_wz (m/s^2); overlapping bands joined by " / "."""
-    x = float(awz_m_s2)
-    if math.isnan(x) or x < 0.0:
-        raise ValueError(f"a_wz must be a non-negative number (m/s^2), got {awz_m_s2!r}")
-    return " / ".join(lab for lo, hi, lab in COMFORT_RATINGS if lo <= x < hi)
-
-
-def awz_from_psd(
-    f_hz: Float[ArrayLike, " n_f"], psd_one_sided: Float[ArrayLike, "*batch n_f"], kind: str = "iso2631"
-) -> Float[Array, "*batch"]:
-    """a_wz (m/s^2) = sqrt(int |W(f)|^2 G_a(f) df), trapezoid on the grid f_hz (Hz).
-
-    psd_one_sided: one-sided acceleration PSD G_a (m^2/s^4/Hz) on f_hz (last axis).
-    """
-    f = jnp.asarray(f_hz)
-    if not jnp.issubdtype(f.dtype, jnp.floating):
-        f = f.astype(float)
-    y = jnp.abs(wk_response(kind, f)) ** 2 * jnp.asarray(psd_one_sided)
-    return jnp.sqrt(jnp.sum(0.5 * (y[..., 1:] + y[..., :-1]) * jnp.diff(f), axis=-1))
-
-
-@eqx.filter_jit
-def _foh_filter(disc: DiscreteWk, a: Array) -> Array:
-    filt = disc.filter
-    a_t = jnp.moveaxis(a, -1, 0)  # time first, batch after
-    bshape = (-1,) + (1,) * (a_t.ndim - 1)
-    # Start in the steady state of a constant input a[0] (removes the step transient of an offset).
-    x0 = jnp.linalg.solve(filt.A, -filt.B).reshape(bshape) * a_t[0][None]
-
-    def step(x, ak):
-        x = disc.step(x, *ak)
-        return x, disc.output(x)
-
-    _, ys = jax.lax.scan(step, x0, (a_t[:-1], a_t[1:]))
-    return jnp.moveaxis(jnp.concatenate([disc.output(x0)[None], ys], axis=0), 0, -1)
-
-
-def weight_signal(a: Float[ArrayLike, "*batch n_t"], dt: float, kind: str = "iso2631") -> Float[Array, "*batch n_t"]:
-    """Wk-weighted acceleration (m/s^2) of a uniformly sampled record a (m/s^2, time last),
-    sample interval ``dt`` in s.
-
-    Exact first-order-hold (linear interpolation between samples) discretisation of the
-    state-space filter (:class:`DiscreteWk`), run with lax.scan. The filter
-    starts in the steady state for a constant input a[0]. Float dtype follows a.
-    """
-    _check_kind(kind)
-    a = jnp.asarray(a)
-    if not jnp.issubdtype(a.dtype, jnp.floating):
-        a = a.astype(float)
-    if a.ndim < 1 or a.shape[-1] < 1:
-        raise ValueError("a must have a non-empty time axis (last)")
-    if not dt > 0:
-        raise ValueError(f"dt must be positive, got {dt!r}")
-    return _foh_filter(wk_discrete(kind, float(dt), a.dtype), a)
-
-
-def awz_from_signal(
-    a: Float[ArrayLike, "*batch n_t"], dt: float, kind: str = "iso2631", skip_s: float = DEFAULT_SKIP_S
-) -> Float[Array, "*batch"]:
-    """a_wz (m/s^2): RMS of weight_signal(a, dt, kind) after discarding the first skip_s seconds.
-
-    ``a``: acceleration record in m/s^2 (time last), ``dt``: sample interval in s. Default skip_s = 3 s, 5.3 time constants (0.563 s) of the 0.4 Hz Butterworth high pass.
-    """
-    aw = weight_signal(a, dt, kind)
-    k = int(round(skip_s / dt))
-    if skip_s < 0 or k >= aw.shape[-1]:
-        raise ValueError(f"skip_s={skip_s!r} must be >= 0 and shorter than the record ({aw.shape[-1] * dt} s)")
-    return jnp.sqrt(jnp.mean(aw[..., k:] ** 2, axis=-1))
