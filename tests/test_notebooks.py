@@ -1,24 +1,41 @@
-"""Every notebook executes without error (quick mode: EHSA_QUICK=1 shrinks sizes)."""
+"""The notebooks: every committed .ipynb is built from its jupytext source (notebooks/NN_*.py,
+same cells), and every notebook executes without error in quick mode (EHSA_QUICK=1 shrinks
+sizes)."""
 
-import os
 from pathlib import Path
 
+import jupytext
 import nbformat
 import pytest
 from nbclient import NotebookClient
 
-NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
+HERE = Path(__file__).resolve().parents[1] / "notebooks"
+SOURCES = sorted(HERE.glob("[0-9][0-9]_*.py"))
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_notebook_executes(path, tmp_path, monkeypatch):
+def _cells(nb):
+    return [(c.cell_type, c.source) for c in nb.cells]
+
+
+@pytest.mark.parametrize("source", SOURCES, ids=[p.stem for p in SOURCES])
+def test_notebook_is_built_from_its_source(source):
+    built = source.with_suffix(".ipynb")
+    assert built.exists(), f"{built.name} missing: build it (notebooks/README.md)"
+    assert _cells(nbformat.read(built, as_version=4)) == _cells(jupytext.read(source)), (
+        f"{built.name} is out of date with {source.name}: rebuild it (notebooks/README.md)"
+    )
+
+
+@pytest.mark.parametrize("source", SOURCES, ids=[p.stem for p in SOURCES])
+def test_notebook_executes(source, tmp_path, monkeypatch):
     monkeypatch.setenv("EHSA_QUICK", "1")
-    nb = nbformat.read(path, as_version=4)
+    nb = jupytext.read(source)
     assert nb.cells[0].cell_type == "markdown" and "Purpose" in nb.cells[0].source
     NotebookClient(nb, timeout=900, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.get("output_type") == "error"]
     assert not errors
 
 
-def test_there_are_notebooks():
-    assert len(NOTEBOOKS) >= 2
+def test_every_notebook_has_a_source():
+    assert len(SOURCES) >= 2
+    assert sorted(p.stem for p in HERE.glob("*.ipynb")) == [p.stem for p in SOURCES]
