@@ -1,10 +1,16 @@
-"""``ehsa-jax reproduce``: one quick run through ``cli.main`` (module fixture, about a minute),
-every figure and table, report.md / report.json, reuse on a re-run, re-runs when an argument
-changes, bad input. The reuse machinery is also tested on cheap fake stages."""
+"""``ehsa_jax.report`` and ``ehsa-jax reproduce``: one quick run through ``cli.main``, every
+figure and table, report.md / report.json, reuse on a re-run, re-runs when an argument changes,
+bad input. The reuse machinery is also tested on cheap fake stages.
+
+The quick run is computed once per test session, also under pytest-xdist: the first worker
+that needs it computes it under a file lock in the session's shared temporary folder, every
+other worker copies the finished folder (the reuse tests then work on their own copy)."""
 
 import contextlib
+import fcntl
 import io
 import json
+import os
 import re
 import shutil
 import time
@@ -13,9 +19,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ehsa_jax.cli import _main as cli
-from ehsa_jax.report import _reproduce as reproduce
-from ehsa_jax.report._reproduce import Context, Entry, Stage
+from ehsa_jax import report
+from ehsa_jax.cli import main
+from ehsa_jax.report import Context, Entry, Stage
+from ehsa_jax.report._cutoff import run_study
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 STAGE_NAMES = ["static", "road", "wk", "cutoff", "calibration", "sensitivity", "design"]
@@ -35,17 +42,17 @@ EXPECTED = {
     "design": ["design.png", "design.json", "design_scan.csv"],
 }
 STAGE_LINE = re.compile(r"^reproduce \[(\d+)/(\d+)\] (\w+): (reused|[\d.]+ s)")
-REFERENCE_WK = Path(__file__).resolve().parents[1] / "shared" / "reference" / "iso2631_wk_table.csv"
+REFERENCE_WK = Path(__file__).resolve().parents[2] / "shared" / "reference" / "iso2631_wk_table.csv"
 if not REFERENCE_WK.exists():
     REFERENCE_WK = Path("/work/shared/reference/iso2631_wk_table.csv")
 
 
 def _main(argv):
-    """cli.main with stdout and stderr captured: (status, stdout, stderr, wall seconds)."""
+    """ehsa-jax main with stdout and stderr captured: (status, stdout, stderr, wall seconds)."""
     out, err = io.StringIO(), io.StringIO()
     t0 = time.perf_counter()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = cli.main(argv)
+        rc = main(argv)
     return rc, out.getvalue(), err.getvalue(), time.perf_counter() - t0
 
 
@@ -53,12 +60,26 @@ def _stage_lines(stderr: str) -> dict:
     return {m.group(3): m.group(4) for m in (STAGE_LINE.match(ln) for ln in stderr.splitlines()) if m}
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def quick(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reproduce") / "report"
-    rc, stdout, stderr, wall = _main(["reproduce", "--quick", "--out", str(out)])
-    assert rc == 0, stderr
-    return out, stdout, stderr, wall
+    """(folder, stdout, stderr, wall s) of one ``reproduce --quick`` run, shared by the xdist workers."""
+    root = tmp_path_factory.getbasetemp()
+    shared = root.parent if root.name.startswith("popen-gw") else root  # the folder every worker sees
+    done = shared / "reproduce_quick.json"
+    with open(shared / "reproduce_quick.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # one worker computes, the others wait and copy
+        if not done.is_file():
+            out = shared / "reproduce_quick" / "report"
+            rc, stdout, stderr, wall = _main(["reproduce", "--quick", "--out", str(out)])
+            assert rc == 0, stderr
+            done.write_text(json.dumps(dict(out=str(out), stdout=stdout, stderr=stderr, wall=wall, pid=os.getpid())))
+    run = json.loads(done.read_text())
+    if run["pid"] == os.getpid():  # this process computed it
+        return Path(run["out"]), run["stdout"], run["stderr"], run["wall"]
+    out = root / "reproduce_quick_copy" / "report"
+    shutil.copytree(run["out"], out)  # copy2: keeps the modification times
+    stdout = run["stdout"].replace(run["out"], str(out))
+    return out, stdout, run["stderr"], run["wall"]
 
 
 # --------------------------------------------------------------------------------------
@@ -166,7 +187,7 @@ def test_report_json_has_report_and_our_values(quick):
         c = _find(des, k + " at the optimum")
         assert c["ours"] <= c["report"]  # within its limit
     side = json.loads((out / "cutoff" / "table10_vs_report.json").read_text())
-    assert [r["speed_kmh"] for r in side["rows"]] == list(reproduce.REPORT_SPEEDS_KMH)
+    assert [r["speed_kmh"] for r in side["rows"]] == list(report.REPORT_SPEEDS_KMH)
     assert side["rows"][3]["report_gd_iso_m3"] == pytest.approx(2 * 92e-6)
 
 
@@ -178,8 +199,9 @@ def test_progress_one_line_per_stage(quick):
     assert "cutoff [" in stderr and "sweep [" in stderr  # the studies' progress bars
 
 
-def test_rerun_reuses_every_stage(quick):
-    out = quick[0]
+def test_rerun_reuses_every_stage(quick, tmp_path):
+    out = tmp_path / "copy"
+    shutil.copytree(quick[0], out)  # copy2: keeps the modification times
     stamps = {s: (out / s / "done.json").stat().st_mtime_ns for s in STAGE_NAMES}
     rc, stdout, stderr, wall = _main(["reproduce", "--quick", "--no-progress", "--out", str(out)])
     assert rc == 0, stderr
@@ -191,10 +213,18 @@ def test_rerun_reuses_every_stage(quick):
     assert json.loads((out / "report.json").read_text())["stages"][0]["reused"] is True
 
 
-def test_changed_seeds_rerun_the_affected_stages(quick, tmp_path, monkeypatch):
+def test_changed_seeds_rerun_the_affected_stages(quick, tmp_path):
     out = tmp_path / "copy"
     shutil.copytree(quick[0], out)
-    monkeypatch.setattr(reproduce, "STAGES", reproduce.STAGES[:3])  # static, road, wk: cheap
+    saved = list(report.STAGES)
+    report.STAGES[3:] = []  # static, road, wk: cheap
+    try:
+        _changed_seeds_rerun(out)
+    finally:
+        report.STAGES[:] = saved
+
+
+def _changed_seeds_rerun(out):
     rc, _, stderr, _ = _main(["reproduce", "--quick", "--no-progress", "--seeds", "2", "--out", str(out)])
     assert rc == 0, stderr
     lines = _stage_lines(stderr)
@@ -214,7 +244,7 @@ def test_stage_args_follow_the_options(quick):
     a, b = (Context(out=quick[0], quick=True, vehicle=car, seeds=s) for s in (None, 7))
     full = Context(out=quick[0], quick=False, vehicle=car)
     heavier = Context(out=quick[0], quick=True, vehicle=ej.sunswift_vii("linear"))
-    by_name = {s.name: s for s in reproduce.STAGES}
+    by_name = {s.name: s for s in report.STAGES}
     for name in ("road", "cutoff", "calibration", "sensitivity", "design"):
         assert by_name[name].args(a) != by_name[name].args(b), name
         assert by_name[name].args(a) != by_name[name].args(full), name
@@ -227,7 +257,7 @@ def test_stage_args_follow_the_options(quick):
     des = by_name["design"].args(full)
     assert des["seeds"] == 16 and des["duration_s"] == 30.0 and des["dtype"] == "float64"
     cut = by_name["cutoff"].args(full)
-    assert cut["seeds"] == 256 and cut["duration_s"] == 100.0 and cut["speeds_kmh"] == list(reproduce.REPORT_SPEEDS_KMH)
+    assert cut["seeds"] == 256 and cut["duration_s"] == 100.0 and cut["speeds_kmh"] == list(report.REPORT_SPEEDS_KMH)
 
 
 # --------------------------------------------------------------------------------------
@@ -245,14 +275,14 @@ def test_bad_input_exit_2_one_line(argv, expected, tmp_path, capsys):
     f.write_text("x")
     argv = [str(f) if a == "FILE" else str(tmp_path / "nope" / a[9:]) if a.startswith("NOPARENT") else
             str(tmp_path / "dir") if a == "DIR" else a for a in argv]
-    assert cli.main(["reproduce", *argv]) == 2
+    assert main(["reproduce", *argv]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and expected in err and "Traceback" not in err
     assert not (tmp_path / "dir").exists()  # nothing is created on bad input
 
 
 def test_help_lists_the_stages(capsys):
-    assert cli.main(["reproduce", "--help"]) == 0
+    assert main(["reproduce", "--help"]) == 0
     text = capsys.readouterr().out
     for name in STAGE_NAMES:
         assert f"{name} = " in text
@@ -261,7 +291,7 @@ def test_help_lists_the_stages(capsys):
 
 def test_wk_table_is_the_reference_table():
     ref = np.loadtxt(REFERENCE_WK, delimiter=",", comments="#", skiprows=2)
-    np.testing.assert_array_equal(np.asarray(reproduce.ISO2631_WK_TABLE), ref)
+    np.testing.assert_array_equal(np.asarray(report.ISO2631_WK_TABLE), ref)
 
 
 # --------------------------------------------------------------------------------------
@@ -284,19 +314,19 @@ def test_reuse_rerun_and_interrupted_stage(tmp_path):
     calls, log = [], []
     ctx = Context(out=tmp_path, quick=True, log=log.append)
     stages = [_fake_stage("one", calls), _fake_stage("two", calls)]
-    recs = reproduce.run_stages(ctx, stages)
+    recs = report.run_stages(ctx, stages)
     assert calls == ["one", "two"] and [r["reused"] for r in recs] == [False, False]
-    reproduce.run_stages(ctx, stages)
+    report.run_stages(ctx, stages)
     assert calls == ["one", "two"] and all("reused" in ln for ln in log[2:])
-    reproduce.run_stages(Context(out=tmp_path, quick=False, log=log.append), stages)  # other args
+    report.run_stages(Context(out=tmp_path, quick=False, log=log.append), stages)  # other args
     assert calls == ["one", "two", "one", "two"]
     # a stage that fails leaves no done.json: the next run computes it again
     with pytest.raises(RuntimeError):
-        reproduce.run_stages(ctx, [_fake_stage("one", calls, fail=True)])
+        report.run_stages(ctx, [_fake_stage("one", calls, fail=True)])
     assert not (tmp_path / "one" / "done.json").exists()
-    recs = reproduce.run_stages(ctx, stages)
+    recs = report.run_stages(ctx, stages)
     assert [r["reused"] for r in recs] == [False, False]
-    md, js = reproduce.write_report(ctx, recs, "cmd")
+    md, js = report.write_report(ctx, recs, "cmd")
     text = md.read_text()
     assert "| one value (m) | 1 | 1.50 ± 0.10 | because |" in text and "[x.csv](one/x.csv)" in text
     doc = json.loads(js.read_text())
@@ -320,8 +350,8 @@ def test_study_folder_of_other_arguments_is_replaced(tmp_path):
         d.mkdir(parents=True, exist_ok=True)
         return "ran"
 
-    assert reproduce._study(run, folder) == "ran" and len(tries) == 2
+    assert run_study(run, folder) == "ran" and len(tries) == 2
     assert not (folder / "stale.csv").exists()
     tries.clear()
     with pytest.raises(StudyError):  # not a study folder: never deleted
-        reproduce._study(lambda d: (_ for _ in ()).throw(StudyError("x")), tmp_path / "other")
+        run_study(lambda d: (_ for _ in ()).throw(StudyError("x")), tmp_path / "other")
