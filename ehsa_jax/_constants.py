@@ -68,3 +68,17 @@ REPORT_SWEEP_FIGURES = ("fig23", "fig24", "fig25", "fig26", "fig27")
 
 MAX_SEED = 2**32
 """Road seed ids are below 2^32 (two 32-bit Threefry key words)."""
+
+SUMMARY_POINTS = ("front", "rear", "CoG")
+"""Where seed-averaged metrics are summarised: an axle (the mean of its two corners) or the CoG."""
+
+DEFAULT_GRADIENT_METRICS = ("power_mean_W", "xi_rms", "awz_m_s2")
+"""The metrics a sensitivity differentiates unless told otherwise."""
+
+ONE_THIRD_OCTAVE_HZ = (
+    0.1, 0.125, 0.16, 0.2, 0.25, 0.315, 0.4, 0.5, 0.63, 0.8,
+    1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0, 5.0, 6.3, 8.0,
+    10.0, 12.5, 16.0, 20.0, 25.0, 31.5, 40.0, 50.0, 63.0, 80.0,
+    100.0, 125.0, 160.0, 200.0, 250.0, 315.0, 400.0,
+)
+"""Nominal one-third-octave band centre frequencies (Hz) of ISO 2631-1, 0.1 to 400 Hz."""

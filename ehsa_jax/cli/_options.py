@@ -1,0 +1,400 @@
+"""What the ``ehsa-jax`` commands share: option types (numbers with ranges, ISO letters, seeds,
+lists), the option groups, the --json / --plot / --out checks and the library-error -> option
+mapping. Light on purpose: argparse and the jax-free ``_constants`` only, so building the
+parser (and ``--help``) imports no jax, numpy or matplotlib.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+
+from .._constants import (
+    AXLES,
+    DAMPER_KINDS,
+    ISO_CLASSES,
+    ISO_LETTERS,
+    MAX_SEED,
+    MODELS,
+    PRESETS,
+    WK_KINDS,
+)
+
+PROG = "ehsa-jax"
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+class CliError(Exception):
+    """A bad command line: the message is printed on one line and the exit status is 2."""
+
+
+class UsageError(CliError):
+    """An argparse error; the message carries its own "prog: error:" prefix."""
+
+
+class Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line (no usage dump) and do not exit."""
+
+    def error(self, message):
+        if message.endswith("expected one argument"):  # argparse takes "-1e-4" for an option
+            message += " (write a value that starts with '-' as --option=VALUE)"
+        raise UsageError(f"{self.prog}: error: {message} (see '{self.prog} --help')")
+
+
+# --------------------------------------------------------------------------------------
+# option types
+
+
+def number(desc: str, *, lo=None, lo_open=False, hi=None, integer=False):
+    """argparse ``type=`` for a finite number within [lo, hi] (open at lo if ``lo_open``).
+
+    ``desc`` is the allowed range as printed in the error, e.g. "a number > 0 (s)".
+    """
+
+    def parse(text: str):
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {desc}; got {text!r}") from None
+        ok = math.isfinite(value)
+        if ok and lo is not None:
+            ok = value > lo if lo_open else value >= lo
+        if ok and hi is not None:
+            ok = value <= hi
+        if not ok:
+            raise argparse.ArgumentTypeError(f"must be {desc}; got {text!r}")
+        return value
+
+    parse.__name__ = "integer" if integer else "number"
+    return parse
+
+
+def positive(unit: str):
+    """A finite number > 0 in ``unit``."""
+    return number(f"a number > 0 ({unit})", lo=0.0, lo_open=True)
+
+
+def nonneg(unit: str):
+    """A finite number >= 0 in ``unit``."""
+    return number(f"a number >= 0 ({unit})", lo=0.0)
+
+
+count = number("an integer >= 1", lo=1, integer=True)
+count2 = number("an integer >= 2", lo=2, integer=True)
+index = number("an integer >= 0", lo=0, integer=True)
+seed = number(f"an integer in [0, {MAX_SEED - 1}]", lo=0, hi=MAX_SEED - 1, integer=True)
+
+
+def iso_letter(text: str) -> str:
+    """An ISO 8608 class letter, any case."""
+    letter = text.strip().upper()
+    if letter not in ISO_LETTERS:
+        raise argparse.ArgumentTypeError(f"must be an ISO 8608 class letter, one of {', '.join(ISO_LETTERS)}; got {text!r}")
+    return letter
+
+
+def number_list(desc: str, *, lo=0.0, lo_open=True):
+    """argparse ``type=`` for a comma-separated list of distinct finite numbers > lo."""
+    one = number(desc, lo=lo, lo_open=lo_open)
+
+    def parse(text: str):
+        msg = f"must be a comma-separated list of {desc}; got {text!r}"
+        items = [t.strip() for t in str(text).split(",")]
+        if any(not t for t in items):
+            raise argparse.ArgumentTypeError(msg)
+        try:
+            values = [one(t) for t in items]
+        except argparse.ArgumentTypeError:
+            raise argparse.ArgumentTypeError(msg) from None
+        if len(set(values)) != len(values):
+            raise argparse.ArgumentTypeError(f"must list distinct values; got {text!r}")
+        return values
+
+    parse.__name__ = "list"
+    return parse
+
+
+def letters(text: str) -> list[str]:
+    """A comma-separated list of distinct ISO 8608 class letters."""
+    out = [iso_letter(t) for t in str(text).split(",") if t.strip()] if str(text).strip() else []
+    if not out or len(set(out)) != len(out):
+        raise argparse.ArgumentTypeError(f"must be a comma-separated list of distinct ISO 8608 class letters "
+                                         f"({', '.join(ISO_LETTERS)}); got {text!r}")
+    return out
+
+
+def gd_range(text: str) -> list[float]:
+    """LO:HI:N -> N geometrically spaced values from LO to HI (m^3)."""
+    parts = str(text).split(":")
+    msg = f"must be LO:HI:N (m^3, 0 < LO < HI, N an integer >= 2 geometrically spaced values); got {text!r}"
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(msg)
+    try:
+        lo, hi, n = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise argparse.ArgumentTypeError(msg) from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi and 2 <= n <= 1000):
+        raise argparse.ArgumentTypeError(msg)
+    return [lo * (hi / lo) ** (k / (n - 1)) for k in range(n)]
+
+
+def lo_hi(desc: str):
+    """argparse ``type=`` for LO:HI with 0 < LO < HI (finite), in ``desc`` units."""
+
+    def parse(text: str):
+        msg = f"must be LO:HI with 0 < LO < HI ({desc}); got {text!r}"
+        parts = str(text).split(":")
+        if len(parts) != 2:
+            raise argparse.ArgumentTypeError(msg)
+        try:
+            lo, hi = float(parts[0]), float(parts[1])
+        except ValueError:
+            raise argparse.ArgumentTypeError(msg) from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+            raise argparse.ArgumentTypeError(msg)
+        return (lo, hi)
+
+    parse.__name__ = "range"
+    return parse
+
+
+# --------------------------------------------------------------------------------------
+# option groups
+
+
+def add_roughness(p, *, gd_alias: bool = False) -> None:
+    """--roughness (also --gd with ``gd_alias``) or --iso-class, one of them required."""
+    g = p.add_mutually_exclusive_group(required=True)
+    if gd_alias:
+        g.add_argument("--gd", "--roughness", dest="roughness", metavar="GD", type=positive("m^3"),
+                       help="ISO 8608 roughness Gd(n0) at n0 = 0.1 cycles/m, m^3 (give --gd or --iso-class)")
+        g.add_argument("--iso-class", metavar="A..H", type=iso_letter,
+                       help="ISO 8608 class letter; its geometric-mean Gd(n0), m^3 (A = 16e-6, x4 per class; give --gd or --iso-class)")
+        return
+    g.add_argument("--roughness", metavar="GD", type=positive("m^3"),
+                   help="ISO 8608 roughness Gd(n0) at n0 = 0.1 cycles/m, m^3 (e.g. 256e-6 = class C mean; "
+                   "give --roughness or --iso-class)")
+    g.add_argument("--iso-class", metavar="A..H", type=iso_letter,
+                   help="ISO 8608 class letter; uses the class's geometric-mean Gd(n0), m^3 (A = 16e-6, x4 per "
+                   "class; give --roughness or --iso-class)")
+
+
+def add_seeds(p, *, default: int, kind=count, what: str = "number of road seeds") -> None:
+    p.add_argument("--seeds", metavar="N", type=kind, default=default, help=f"{what} (default {default})")
+    p.add_argument("--seed", metavar="K", type=seed, default=0, help="first road seed; seeds K .. K+N-1 are used (default 0)")
+
+
+def add_time(p, *, duration: float, what: str = "measured time per road seed", warmup: bool = True) -> None:
+    p.add_argument("--duration", metavar="S", type=positive("s"), default=duration, help=f"{what}, s (default {duration:g})")
+    p.add_argument("--dt", metavar="S", type=positive("s"), default=1e-3,
+                   help="time step of the road grid and the integrator, s (default 0.001)")
+    if warmup:
+        p.add_argument("--warmup", metavar="S", type=nonneg("s"), default=2.0,
+                       help="simulated but unmeasured start of each run, s (default 2)")
+
+
+def add_vehicle(p, *, damper: str | None = "table", damper_help: str = "damper definition of the vehicle") -> None:
+    p.add_argument("--vehicle", metavar="NAME|FILE.toml", default="sunswift-vii",
+                   help=f"vehicle preset ({', '.join(PRESETS)}) or TOML file (default sunswift-vii)")
+    if damper:
+        p.add_argument("--damper", choices=DAMPER_KINDS, default=damper, help=f"{damper_help} (default {damper})")
+
+
+def add_wk(p) -> None:
+    p.add_argument("--wk", choices=WK_KINDS, default="iso2631", help="Wk weighting filter for a_wz (default iso2631)")
+
+
+def add_tyre(p) -> None:
+    """--contact-loss and --envelope."""
+    p.add_argument("--contact-loss", action="store_true",
+                   help="the tyre cannot pull on the road, so the wheel can lift off (default off: a linear tyre)")
+    p.add_argument("--envelope", action="store_true",
+                   help="average the road over the tyre contact patch, the vehicle's contact_length in m (default off)")
+
+
+def add_speed(p) -> None:
+    p.add_argument("--speed-kmh", metavar="U", type=positive("km/h"), required=True, help="vehicle speed, km/h (required)")
+
+
+def add_simulate_options(p, *, damper: str = "table", float64_help: str = "integrate in double precision (default off: float32)") -> None:
+    """The options of ``simulate`` (shared with ``spectral``)."""
+    add_roughness(p)
+    add_speed(p)
+    add_seeds(p, default=16)
+    add_time(p, duration=100.0, warmup=False)
+    add_vehicle(p, damper=None)
+    p.add_argument("--model", choices=MODELS, default="full", help="full car (7 DOF) or quarter car (default full)")
+    p.add_argument("--damper", choices=DAMPER_KINDS, default=damper, help=f"damper definition from the vehicle file (default {damper})")
+    add_wk(p)
+    p.add_argument("--corner", choices=AXLES, default="front",
+                   help="which corner the quarter car is cut from, with --model quarter (default front)")
+    p.add_argument("--warmup", metavar="S", type=nonneg("s"), default=2.0, help="simulated but unmeasured start of each run, s (default 2)")
+    add_tyre(p)
+    p.add_argument("--float64", action="store_true", help=float64_help)
+    p.add_argument("--json", metavar="PATH", help="also write the inputs and metrics as JSON, written atomically (default: none)")
+
+
+# --------------------------------------------------------------------------------------
+# checks before any computation
+
+
+def check_output(option: str, path: str | None, suffixes=None) -> Path | None:
+    """Fail early (before any computation) when ``path`` cannot be written."""
+    if path is None:
+        return None
+    p = Path(path).expanduser()
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        raise CliError(f"{option} {path!r}: the file name must end in {', '.join(suffixes)}")
+    if p.is_dir():
+        raise CliError(f"{option} {path!r}: is a directory, not a file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.exists():
+        raise CliError(f"{option} {path!r}: directory {str(parent)!r} does not exist")
+    if not parent.is_dir():
+        raise CliError(f"{option} {path!r}: {str(parent)!r} is not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise CliError(f"{option} {path!r}: directory {str(parent)!r} is not writable")
+    return p
+
+
+def check_out(path: str) -> Path:
+    """The --out folder: a folder (or a name in an existing folder) that can be written."""
+    p = Path(path).expanduser()
+    if p.exists() and not p.is_dir():
+        raise CliError(f"--out {path!r}: exists and is not a folder")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not p.exists() and not parent.is_dir():
+        raise CliError(f"--out {path!r}: folder {str(parent)!r} does not exist")
+    target = p if p.exists() else parent
+    if not os.access(target, os.W_OK | os.X_OK):
+        raise CliError(f"--out {path!r}: folder {str(target)!r} is not writable")
+    return p
+
+
+def check_run(args) -> None:
+    """Seed ids below 2^32 (--seeds and --sweep-seeds) and --dt <= --duration."""
+    if args.seed + args.seeds > MAX_SEED:
+        raise CliError(f"--seed {args.seed} with --seeds {args.seeds}: seed ids must stay below 2^32 (seed + seeds <= {MAX_SEED})")
+    if getattr(args, "sweep_seeds", None) and args.seed + args.sweep_seeds > MAX_SEED:
+        raise CliError(f"--seed {args.seed} with --sweep-seeds {args.sweep_seeds}: seed ids must stay below 2^32")
+    if args.dt > args.duration:
+        raise CliError(f"--dt {args.dt:g}: must be <= --duration ({args.duration:g} s)")
+
+
+def roughness(args) -> tuple[float, str | None]:
+    """(Gd(n0) in m^3, the --iso-class letter or None)."""
+    if args.iso_class is not None:
+        return float(ISO_CLASSES[args.iso_class][1]), args.iso_class
+    return float(args.roughness), None
+
+
+def dtype(args) -> str:
+    """float64 with --float64, float32 by default (design: the reverse, with --float32)."""
+    if hasattr(args, "float32"):
+        return "float32" if args.float32 else "float64"
+    return "float64" if args.float64 else "float32"
+
+
+def load_vehicle(spec: str, damper: str | None = None, option: str | None = "--vehicle"):
+    """``ehsa_jax.load_vehicle``; its errors (which name the file or value) get ``option`` in front."""
+    from ..vehicle import load_vehicle as load
+
+    try:
+        return load(spec, damper=damper)
+    except ValueError as e:
+        raise CliError(f"{option}: {e}" if option else str(e)) from None
+
+
+OPTION_NAMES = {
+    "dt": "--dt", "duration": "--duration", "warmup": "--warmup", "seeds": "--seeds", "seed": "--seed",
+    "speed": "--speed-kmh", "wk": "--wk", "roughness": "--roughness", "gd": "--roughness",
+    "vehicle": "--vehicle", "corner": "--corner", "damper": "--damper", "dtype": "--float64",
+}
+"""The library's messages start with the parameter's name; the options that set it."""
+
+GRADIENT_OPTION_NAMES = dict(
+    OPTION_NAMES, parameter="--parameters", metric="--target", point="--corner", mode="--mode",
+    variables="--variables", awz_points="--awz-points", target="--value", gd0="--gd0",
+    resistance_range="--resistance-range", ratio_range="--ratio-range", xi_rms_max="--xi-rms-max",
+    awz_limit="--awz-limit", max_iter="--max-iter", n_scan="--n-scan", gd="--gd",
+)
+"""The same for ``sensitivity``, ``calibrate`` and ``design``."""
+
+
+def with_option(e: ValueError, names: dict = OPTION_NAMES) -> CliError:
+    """A library input error with the command-line option it concerns put in front."""
+    msg = str(e)
+    first = msg.replace("=", " ").split()[0] if msg.split() else ""
+    option = names.get(first)
+    return CliError(f"{option}: {msg}" if option else msg)
+
+
+# --------------------------------------------------------------------------------------
+# the study commands (cutoff, sweep) and the gradient commands (sensitivity, calibrate, design)
+
+
+def add_study_options(p, *, seeds_default: int) -> None:
+    """The options ``cutoff`` and ``sweep`` share."""
+    p.add_argument("--out", metavar="DIR", required=True,
+                   help="output folder, required (created; holds the chunk files, so a re-run resumes)")
+    add_seeds(p, default=seeds_default)
+    add_time(p, duration=100.0, what="measured time per run")
+    add_vehicle(p, damper_help="damper definition (the report's Table 6 with table)")
+    add_wk(p)
+    p.add_argument("--awz-limit", metavar="A", type=positive("m/s^2"), default=1.6, help="comfort limit on a_wz(CoG), m/s^2 (default 1.6)")
+    add_tyre(p)
+    p.add_argument("--float64", action="store_true", help="integrate in double precision (default off: float32)")
+    p.add_argument("--chunk-seeds", metavar="N", type=count, default=32, help="seeds per chunk file; the unit of resume (default 32)")
+    p.add_argument("--batch-size", metavar="N", type=count, default=128, help="columns per compiled batch (default 128; results do not depend on it)")
+    p.add_argument("--process-index", metavar="I", type=index, default=0,
+                   help="this process's index, 0 .. --process-count - 1, when several hosts share --out (default 0)")
+    p.add_argument("--process-count", metavar="N", type=count, default=1,
+                   help="number of processes sharing the study; each runs every N-th chunk (default 1)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr (default: shown)")
+    p.add_argument("--no-figures", action="store_true", help="write CSV and JSON only, no PNG figures (default: figures too)")
+
+
+def check_study(args) -> None:
+    check_run(args)
+    if args.process_index >= args.process_count:
+        raise CliError(f"--process-index {args.process_index}: must be < --process-count ({args.process_count})")
+
+
+def study_kwargs(args) -> dict:
+    """The keywords of ``studies.cutoff_study`` / ``sweep_study`` that the shared options set."""
+    return dict(
+        seeds=args.seeds, seed=args.seed, duration=args.duration, dt=args.dt, warmup=args.warmup, wk=args.wk,
+        awz_limit=args.awz_limit, contact_loss=args.contact_loss, envelope=args.envelope,
+        dtype=dtype(args), chunk_seeds=args.chunk_seeds, batch_size=args.batch_size,
+        progress=not args.no_progress, process_index=args.process_index, process_count=args.process_count,
+        label=f"{args.vehicle} ({args.damper} dampers)",
+    )
+
+
+def add_run_options(p, *, seeds_default: int, duration_default: float, damper: bool = True) -> None:
+    """Speed, common seeds (>= 2), time, Wk and vehicle of the gradient commands."""
+    add_speed(p)
+    add_seeds(p, default=seeds_default, kind=count2, what="number of common road seeds, >= 2")
+    add_time(p, duration=duration_default)
+    add_wk(p)
+    add_vehicle(p, damper="table" if damper else None, damper_help="damper definition of the vehicle (the report's Table 6 with table)")
+
+
+def run_keywords(args) -> dict:
+    """dt, warmup, wk and dtype of a gradient command."""
+    return dict(dt=args.dt, warmup=args.warmup, wk=args.wk, dtype=dtype(args))
+
+
+def cli_inputs(args, gd: float, letter) -> dict:
+    """The command-line inputs recorded beside a gradient command's JSON."""
+    from ..road import classify
+
+    return dict(vehicle=args.vehicle, damper=getattr(args, "damper", "ehsa"), speed_kmh=float(args.speed_kmh),
+                gd_m3=float(gd), iso_class=classify(gd), iso_class_option=letter)
+
+
+def check_distinct(option: str, values, what: str = "value") -> None:
+    if values is not None and len(set(values)) != len(values):
+        raise CliError(f"{option}: list each {what} once; got {' '.join(values)}")

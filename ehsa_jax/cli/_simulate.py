@@ -1,0 +1,134 @@
+"""``ehsa-jax simulate``: Monte Carlo ride simulation over random ISO 8608 roads."""
+
+from __future__ import annotations
+
+import math
+import time
+
+from ._options import add_simulate_options, check_output, check_run, dtype, load_vehicle, roughness, with_option
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "simulate", help="Monte Carlo ride simulation over random ISO 8608 roads",
+        description="Simulate the vehicle over N random ISO 8608 roads and report per corner the mean "
+        "and RMS damper power (W), damper velocity (m/s), stroke (m), road holding xi (-) and ISO 2631 "
+        "comfort a_wz (m/s^2), mean +- standard error over seeds, and the first constraint broken. "
+        "Example: ehsa-jax simulate --iso-class A --speed-kmh 60 --seeds 64",
+    )
+    add_simulate_options(p)
+    p.set_defaults(func=run)
+
+
+def model_vehicle(args):
+    """The --vehicle / --damper car, or its --corner quarter car with --model quarter."""
+    car = load_vehicle(args.vehicle, damper=args.damper)
+    if args.model != "quarter":
+        return car
+    from ..vehicle import QuarterCar
+
+    return QuarterCar.from_full(car, args.corner)
+
+
+def record_inputs(doc: dict, args, gd: float, letter) -> None:
+    """Add the command-line inputs (km/h, class letter, ...) to a result's JSON ``inputs``."""
+    from ..road import classify
+
+    doc["inputs"].update(
+        vehicle=args.vehicle, model=args.model, damper=args.damper, speed_kmh=float(args.speed_kmh),
+        roughness_m3=gd, iso_class=classify(gd), iso_class_option=letter,
+        corner=args.corner if args.model == "quarter" else None,
+    )
+
+
+def metric_table(metrics: dict, header: str, *, sem: bool = True) -> tuple[list[str], list[str]]:
+    """(table lines, the a_wz points): metric rows, one column per corner and point."""
+    from .._format import format_pm
+
+    points = list(metrics["awz_m_s2"])
+    corners = list(next(m for k, m in metrics.items() if k != "awz_m_s2"))
+    cols = points if set(corners) <= set(points) else corners + [p for p in points if p not in corners]
+    head = [header] + cols
+    rows = [[name] + [format_pm(per[c]["mean"], per[c]["sem"] if sem else 0.0) if c in per else "" for c in cols]
+            for name, per in metrics.items()]
+    widths = [max(len(r[i]) for r in rows + [head]) for i in range(len(head))]
+
+    def line(r):
+        return "  ".join((cell.ljust(w) if i == 0 else cell.rjust(w)) for i, (cell, w) in enumerate(zip(r, widths)))
+
+    return [line(head), "  ".join("-" * w for w in widths)] + [line(r) for r in rows], points
+
+
+def describe_model(inp: dict) -> str:
+    model = f"quarter car ({inp.get('corner')} corner)" if inp.get("model") == "quarter" else "full car"
+    return f"vehicle   {inp.get('vehicle')}, {model}, damper {inp.get('damper')}"
+
+
+def describe_road(inp: dict) -> str:
+    return (f"road      ISO 8608 Gd(n0) = {inp['gd_m3']:.4g} m^3 (class {inp.get('iso_class')}), "
+            f"speed {inp.get('speed_kmh'):.4g} km/h = {inp['speed_m_s']:.4g} m/s")
+
+
+def format_simulation(doc: dict) -> str:
+    """The human-readable report of ``ehsa-jax simulate`` from its JSON document."""
+    from .._format import format_pm
+    from ..comfort import comfort_rating
+
+    inp, metrics = doc["inputs"], doc["metrics"]
+    table, points = metric_table(metrics, "metric (mean ± sem over seeds)")
+    lines = [
+        describe_model(inp), describe_road(inp),
+        f"run       {doc['n_seeds']} seeds from {inp['seed']}, {inp['duration_s']:g} s measured after "
+        f"{inp['warmup_s']:g} s warm-up, dt {inp['dt_s']:g} s, {inp['dtype']}, Wk {inp['wk']}"
+        + (", contact loss" if inp.get("contact_loss") else "") + (", enveloping" if inp.get("envelope") else ""),
+        "", *table, "", f"ISO 2631-1 comfort (a_wz, limit {inp.get('awz_limit_m_s2', 1.6):g} m/s^2):",
+    ]
+    for p in points:
+        m = metrics["awz_m_s2"][p]["mean"]
+        rating = comfort_rating(m) if m is not None and math.isfinite(m) else "n/a (every seed failed)"
+        lines.append(f"  {p:<4} a_wz = {format_pm(m, metrics['awz_m_s2'][p]['sem'])} m/s^2: {rating}")
+    counts = doc["first_violation_counts"]
+    lines += ["", f"failed seeds (non-finite state): {doc['n_failed']} of {doc['n_seeds']}",
+              "first constraint violated: " + ", ".join(f"{k} {v}" for k, v in counts.items())
+              + "  (xi >= 1: wheel lift-off; stroke: beyond the limits; awz: a_wz(CoG) above the limit)"]
+    return "\n".join(lines)
+
+
+def run_simulation(vehicle, args, gd: float):
+    """``ehsa_jax.simulate`` with the options of ``ehsa-jax simulate`` (speed in m/s)."""
+    from .._simulate import simulate
+
+    return simulate(
+        vehicle, speed=args.speed_kmh / 3.6, gd=gd, seeds=args.seeds, seed=args.seed, duration=args.duration,
+        dt=args.dt, warmup=args.warmup, wk=args.wk, contact_loss=args.contact_loss, envelope=args.envelope,
+        dtype=dtype(args),
+    )
+
+
+def run(args) -> int:
+    json_path = check_output("--json", args.json)
+    gd, letter = roughness(args)
+    check_run(args)
+    from .._cache import enable_compilation_cache
+    from .._io import json_safe, write_json
+
+    enable_compilation_cache()
+    vehicle = model_vehicle(args)
+    t0 = time.perf_counter()
+    try:
+        result = run_simulation(vehicle, args, gd)
+    except ValueError as e:
+        raise with_option(e) from None
+    elapsed = time.perf_counter() - t0
+    doc = result.to_json()
+    record_inputs(doc, args, gd, letter)
+    if doc["n_failed"] >= doc["n_seeds"]:  # no seed left to average: no numbers at all
+        for per_point in doc["metrics"].values():
+            for v in per_point.values():
+                v["mean"] = v["sem"] = None
+    doc = json_safe(doc)
+    if json_path is not None:
+        write_json(json_path, doc)
+    print(format_simulation(doc))
+    print(f"\n({elapsed:.1f} s{'; JSON written to ' + str(json_path) if json_path else ''})")
+    return 0
