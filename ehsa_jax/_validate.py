@@ -8,6 +8,11 @@ import warnings
 
 import numpy as np
 
+from ._constants import ISO_CLASSES
+
+_GD_MAX = 2.0 * ISO_CLASSES["H"][1]
+"""Largest roughness without a warning: twice the class-H geometric mean, m^3 (5.2e-1)."""
+
 
 class InputError(ValueError):
     """A user input is outside its allowed range (the CLI turns it into exit code 2)."""
@@ -34,6 +39,7 @@ def _fmt(value) -> str:
 
 
 def check_finite(name: str, value):
+    """``value`` (any shape) if every element is a finite number, else InputError."""
     if is_traced(value):
         return value
     arr = _values(value)
@@ -44,41 +50,40 @@ def check_finite(name: str, value):
     return value
 
 
-def check_positive(name: str, value, unit: str = ""):
+def _check_bound(name: str, value, unit: str, ok, bound: str):
+    """InputError unless ``ok(values)`` holds everywhere (``bound`` as in the message: "> 0")."""
     if is_traced(value):
         return value
     check_finite(name, value)
-    if not np.all(np.asarray(value, dtype=float) > 0):
-        raise InputError(f"{name} must be > 0{(' ' + unit) if unit else ''}; got {_fmt(value)}")
+    if not np.all(ok(np.asarray(value, dtype=float))):
+        raise InputError(f"{name} must be {bound}{(' ' + unit) if unit else ''}; got {_fmt(value)}")
     return value
+
+
+def check_positive(name: str, value, unit: str = ""):
+    """``value`` (any shape) if every element is finite and > 0, else InputError."""
+    return _check_bound(name, value, unit, lambda x: x > 0, "> 0")
 
 
 def check_nonnegative(name: str, value, unit: str = ""):
-    if is_traced(value):
-        return value
-    check_finite(name, value)
-    if not np.all(np.asarray(value, dtype=float) >= 0):
-        raise InputError(f"{name} must be >= 0{(' ' + unit) if unit else ''}; got {_fmt(value)}")
-    return value
+    """``value`` (any shape) if every element is finite and >= 0, else InputError."""
+    return _check_bound(name, value, unit, lambda x: x >= 0, ">= 0")
 
 
 def check_range(name: str, value, lo: float, hi: float, unit: str = ""):
-    if is_traced(value):
-        return value
-    check_finite(name, value)
-    arr = np.asarray(value, dtype=float)
-    if not np.all((arr >= lo) & (arr <= hi)):
-        raise InputError(f"{name} must be in [{lo:g}, {hi:g}]{(' ' + unit) if unit else ''}; got {_fmt(value)}")
-    return value
+    """``value`` (any shape) if every element is in [lo, hi], else InputError."""
+    return _check_bound(name, value, unit, lambda x: (x >= lo) & (x <= hi), f"in [{lo:g}, {hi:g}]")
 
 
 def check_choice(name: str, value, choices):
+    """``value`` if it is one of ``choices``, else InputError."""
     if value not in choices:
         raise InputError(f"{name} must be one of {', '.join(map(str, choices))}; got {value!r}")
     return value
 
 
 def check_int(name: str, value, lo: int = 1):
+    """``value`` as an int if it is a whole number >= lo, else InputError."""
     if isinstance(value, bool) or not float(value).is_integer() or int(value) < lo:
         raise InputError(f"{name} must be an integer >= {lo}; got {value!r}")
     return int(value)
@@ -88,7 +93,7 @@ def check_roughness(gd):
     """gd (m^3): error when negative or not finite, warning outside ISO 8608 classes A-H."""
     check_nonnegative("roughness gd", gd, "m^3")
     arr = np.asarray(gd, dtype=float)
-    if np.any(arr > 262144e-6 * 2) or np.any(arr == 0):
+    if np.any(arr > _GD_MAX) or np.any(arr == 0):
         warnings.warn(
             f"roughness gd = {_fmt(gd)} m^3 is outside the ISO 8608 classes A-H (0, 5.2e-1]",
             stacklevel=3,

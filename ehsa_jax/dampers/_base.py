@@ -24,6 +24,9 @@ from .._validate import InputError
 class AbstractDamper(eqx.Module):
     """A damper: ``force(v)`` in N for damper velocity v in m/s (compression positive)."""
 
+    is_linear: eqx.AbstractClassVar[bool]
+    """True for a viscous damper F = c v (the spectral engine needs one)."""
+
     @abc.abstractmethod
     def force(self, v: Float[Array, "..."]) -> Float[Array, "..."]:
         """Damper force F (N, at the damper, resisting compression when > 0) at damper
@@ -33,16 +36,10 @@ class AbstractDamper(eqx.Module):
     def load_fraction(self) -> Float[Array, "*b"]:
         """Fraction of the mechanical power F v that reaches an electrical load (0: passive)."""
 
-    @property
     @abc.abstractmethod
-    def is_linear(self) -> bool:
-        """True for a viscous damper F = c v (the spectral engine needs one)."""
-
-    @abc.abstractmethod
-    def linear_rate(self, bound: bool = False) -> Float[Array, "*b"]:
-        """Damping coefficient (N s/m) of a linear damper; with ``bound`` the largest slope of
-        a nonlinear one (used to bound the stiffest mode). Nonlinear without bound:
-        InputError (``nonlinear_error``)."""
+    def max_slope(self) -> Float[Array, "*b"]:
+        """Largest |dF/dv| (N s/m): the coefficient of a linear damper, a bound for the stiffest
+        mode otherwise."""
 
     @abc.abstractmethod
     def for_integration(self) -> "AbstractDamper":
@@ -59,12 +56,14 @@ class AbstractDamper(eqx.Module):
     def check(self, name: str) -> None:
         """Raise InputError naming ``name`` when a parameter is outside its range."""
 
-
-def nonlinear_error(damper: AbstractDamper) -> InputError:
-    """The error of asking a nonlinear damper for its (unbounded) linear rate."""
-    return InputError(
-        f"{type(damper).__name__} is nonlinear: the spectral (linear) engine needs damper 'linear'"
-    )
+    def linear_rate(self, bound: bool = False) -> Float[Array, "*b"]:
+        """Damping coefficient (N s/m) of a linear damper; with ``bound`` the largest slope of
+        a nonlinear one (used to bound the stiffest mode). Nonlinear without bound: InputError."""
+        if not (bound or self.is_linear):
+            raise InputError(
+                f"{type(self).__name__} is nonlinear: the spectral (linear) engine needs damper 'linear'"
+            )
+        return self.max_slope()
 
 
 def column(x, dtype) -> Float[Array, " n"]:

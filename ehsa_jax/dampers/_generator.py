@@ -4,13 +4,14 @@ transmission (the report's eq. (1))."""
 from __future__ import annotations
 
 import typing
+from typing import ClassVar
 
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
 from .._validate import check_nonnegative, check_positive, check_range
-from ._base import AbstractDamper, columns, nonlinear_error
+from ._base import AbstractDamper, columns
 
 
 @typing.final
@@ -26,6 +27,7 @@ class GeneratorDamper(AbstractDamper):
     eta Re / (Ri + Re) F v.
     """
 
+    is_linear: ClassVar[bool] = False
     torque_constant: Float[Array, "*b"]
     """Kt, N m/A."""
     emf_constant: Float[Array, "*b"]
@@ -92,13 +94,8 @@ class GeneratorDamper(AbstractDamper):
     def load_fraction(self):
         return self.efficiency * self.external_resistance / self.resistance
 
-    @property
-    def is_linear(self) -> bool:
-        return False
 
-    def linear_rate(self, bound: bool = False):
-        if not bound:
-            raise nonlinear_error(self)
+    def max_slope(self):
         return self.low_speed_coefficient  # F = c v / (1 + x^2) is steepest at v = 0
 
     def for_integration(self) -> "GeneratorDamper":

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import typing
+from typing import ClassVar
 
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
@@ -15,6 +16,7 @@ from ._base import AbstractDamper, columns, passive
 class LinearDamper(AbstractDamper):
     """Viscous damper F = c v; ``coefficient`` c in N s/m at the damper."""
 
+    is_linear: ClassVar[bool] = True
     coefficient: Float[Array, "*b"]
 
     def __init__(self, coefficient: ArrayLike):
@@ -27,11 +29,8 @@ class LinearDamper(AbstractDamper):
     def load_fraction(self):
         return passive()
 
-    @property
-    def is_linear(self) -> bool:
-        return True
 
-    def linear_rate(self, bound: bool = False):
+    def max_slope(self):
         return self.coefficient
 
     def for_integration(self) -> "LinearDamper":

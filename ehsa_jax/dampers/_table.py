@@ -4,6 +4,7 @@ evaluates)."""
 from __future__ import annotations
 
 import typing
+from typing import ClassVar
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -11,7 +12,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from .._validate import InputError, check_finite, is_traced
-from ._base import AbstractDamper, column, nonlinear_error, passive
+from ._base import AbstractDamper, column, passive
 
 
 def _slopes(velocity, force):
@@ -34,6 +35,7 @@ class TableDamper(AbstractDamper):
     vectorises over any batch and is differentiable in the table values.
     """
 
+    is_linear: ClassVar[bool] = False
     velocity: Float[Array, " m"]
     force_values: Float[Array, " m"]
 
@@ -67,13 +69,8 @@ class TableDamper(AbstractDamper):
     def load_fraction(self):
         return passive()
 
-    @property
-    def is_linear(self) -> bool:
-        return False
 
-    def linear_rate(self, bound: bool = False):
-        if not bound:
-            raise nonlinear_error(self)
+    def max_slope(self):
         return jnp.max(jnp.abs(_slopes(self.velocity, self.force_values)), axis=0)
 
     def for_integration(self) -> "HingeDamper":
@@ -102,6 +99,7 @@ class HingeDamper(AbstractDamper):
     ``knots`` (m/s) and ``kinks`` (N s/m, slope changes) of shape (k,) or batch-last (k, n).
     """
 
+    is_linear: ClassVar[bool] = False
     knots: Float[Array, "k *b"]
     offset: Float[Array, "*b"]
     slope: Float[Array, "*b"]
@@ -118,13 +116,8 @@ class HingeDamper(AbstractDamper):
     def load_fraction(self):
         return passive()
 
-    @property
-    def is_linear(self) -> bool:
-        return False
 
-    def linear_rate(self, bound: bool = False):
-        if not bound:
-            raise nonlinear_error(self)
+    def max_slope(self):
         segments = jnp.concatenate([self.slope[None], self.slope + jnp.cumsum(self.kinks, axis=0)], axis=0)
         return jnp.max(jnp.abs(segments), axis=0)
 

@@ -1,11 +1,7 @@
 """Vehicle parameters (equinox Modules): the 7-DOF full car and the 2-DOF quarter car.
 
-Coordinates are measured from static equilibrium (gravity is balanced by the static spring
-and tyre deflections). Heave z_B up, pitch theta and roll phi as in the report's Appendix A:
-the body above a corner moves by z_B + gx theta + gy phi with gx = -L_F (front), +L_B (rear),
-gy = +L_L (left), -L_R (right). Corners are ordered FL, FR, RL, RR (a quarter car has one
-corner, "Q"). Suspension deflection is positive in compression; the damper sees the wheel
-deflection divided by the motion ratio MR and the wheel sees the spring rate K / MR^2.
+Axle quantities are per wheel; springs and dampers are given at the spring and the damper
+(the wheel sees K / MR^2 and F / MR, MR = wheel travel / damper travel).
 """
 
 from __future__ import annotations
@@ -19,43 +15,49 @@ from .._validate import InputError, check_choice, check_nonnegative, check_posit
 
 
 class FullCar(eqx.Module):
-    """7-DOF full car (report Fig. 10a, Appendix A, Table 1). SI units.
-
-    Axle quantities are per wheel. ``spring_rate`` is the rate of the spring itself (the
-    wheel sees K / MR^2), dampers act at the damper (the wheel sees F / MR). Stroke limits
-    (m, at the damper, from static ride height) bound compression and extension.
-    ``contact_length`` (m) is the tyre contact-patch length used by the enveloping filter.
-
-    Fields and units: ``l_front``, ``l_rear`` (CoG to the front / rear axle, L_F and L_B),
-    ``l_left``, ``l_right`` (CoG to the left / right wheels) in m; ``body_mass`` (sprung
-    mass) in kg; ``pitch_inertia``, ``roll_inertia`` in kg m^2; ``unsprung_mass_front``,
-    ``unsprung_mass_rear`` in kg; ``spring_rate_front``, ``spring_rate_rear`` in N/m (at the
-    spring); ``motion_ratio_front``, ``motion_ratio_rear`` (wheel travel / damper travel,
-    dimensionless); ``tyre_rate_front``, ``tyre_rate_rear`` in N/m;
-    ``stroke_compression_limit``, ``stroke_extension_limit`` and ``contact_length`` in m;
-    ``damper_front``, ``damper_rear``: dampers (force in N against damper velocity in m/s).
-    """
+    """7-DOF full car (report Fig. 10a, Appendix A, Table 1). SI units; every float leaf has
+    shape () or (n,) (a batch of parameter sets)."""
 
     l_front: Float[Array, "*b"]
+    """CoG to the front axle L_F, m."""
     l_rear: Float[Array, "*b"]
+    """CoG to the rear axle L_B, m."""
     l_left: Float[Array, "*b"]
+    """CoG to the left wheels L_L, m."""
     l_right: Float[Array, "*b"]
+    """CoG to the right wheels L_R, m."""
     body_mass: Float[Array, "*b"]
+    """Sprung mass, kg."""
     pitch_inertia: Float[Array, "*b"]
+    """kg m^2."""
     roll_inertia: Float[Array, "*b"]
+    """kg m^2."""
     unsprung_mass_front: Float[Array, "*b"]
+    """Per wheel, kg."""
     unsprung_mass_rear: Float[Array, "*b"]
+    """Per wheel, kg."""
     spring_rate_front: Float[Array, "*b"]
+    """Rate of the spring itself, N/m (the wheel sees K / MR^2)."""
     spring_rate_rear: Float[Array, "*b"]
+    """N/m, at the spring."""
     motion_ratio_front: Float[Array, "*b"]
+    """Wheel travel / damper travel MR, dimensionless."""
     motion_ratio_rear: Float[Array, "*b"]
+    """MR, dimensionless."""
     tyre_rate_front: Float[Array, "*b"]
+    """Tyre radial rate k_t, N/m."""
     tyre_rate_rear: Float[Array, "*b"]
+    """N/m."""
     stroke_compression_limit: Float[Array, "*b"]
+    """Damper travel from static ride height to the bump stop, m."""
     stroke_extension_limit: Float[Array, "*b"]
+    """Damper travel from static ride height to full droop, m."""
     contact_length: Float[Array, "*b"]
+    """Tyre contact-patch length of the enveloping filter, m (0: point contact)."""
     damper_front: AbstractDamper
+    """Front damper: force (N) against damper velocity (m/s)."""
     damper_rear: AbstractDamper
+    """Rear damper."""
 
     @property
     def wheelbase(self):
@@ -64,23 +66,26 @@ class FullCar(eqx.Module):
 
 
 class QuarterCar(eqx.Module):
-    """2-DOF quarter car (report Fig. 10b, eqs. 5-8). SI units, same conventions as FullCar.
-
-    Fields and units: ``sprung_mass``, ``unsprung_mass`` in kg; ``spring_rate`` in N/m (at the
-    spring); ``motion_ratio`` (wheel travel / damper travel, dimensionless); ``tyre_rate`` in
-    N/m; ``stroke_compression_limit``, ``stroke_extension_limit``, ``contact_length`` in m;
-    ``damper``: force in N against damper velocity in m/s.
-    """
+    """2-DOF quarter car (report Fig. 10b, eqs. 5-8). SI units, same conventions as FullCar."""
 
     sprung_mass: Float[Array, "*b"]
+    """kg."""
     unsprung_mass: Float[Array, "*b"]
+    """kg."""
     spring_rate: Float[Array, "*b"]
+    """At the spring, N/m."""
     motion_ratio: Float[Array, "*b"]
+    """Wheel travel / damper travel, dimensionless."""
     tyre_rate: Float[Array, "*b"]
+    """N/m."""
     stroke_compression_limit: Float[Array, "*b"]
+    """At the damper, m."""
     stroke_extension_limit: Float[Array, "*b"]
+    """At the damper, m."""
     contact_length: Float[Array, "*b"]
+    """Tyre contact-patch length, m."""
     damper: AbstractDamper
+    """Force (N) against damper velocity (m/s)."""
 
     @property
     def wheelbase(self):
