@@ -7,7 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import ehsa_jax as ej
-from ehsa_jax.dampers._dampers import LinearDamper, TableDamper
+from ehsa_jax.dampers import LinearDamper, TableDamper
 
 SETTINGS = settings(max_examples=6, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])

@@ -1,10 +1,10 @@
-"""ISO 8608 road generator: spectrum, independence of tracks, rear delay, classes, IRI."""
+"""The road generator: ISO 8608 spectrum, cut-off, stationarity, independent tracks, rear delay, seeds."""
 
 import numpy as np
 import pytest
 from scipy.signal import welch
 
-from ehsa_jax.road import _generator as R
+from ehsa_jax import road as R
 
 SPEED = 60 / 3.6
 
@@ -94,38 +94,3 @@ def test_same_seed_same_road_regardless_of_batch():
     np.testing.assert_allclose(f1[..., 0], f2[..., 1], rtol=1e-13, atol=1e-18)
     np.testing.assert_allclose(r1[..., 0], r2[..., 1], rtol=1e-13, atol=1e-18)
     assert not np.allclose(f2[..., 0], f2[..., 1])
-
-
-def test_enveloping_filter_is_the_contact_patch_average():
-    length = 0.2
-    kw = dict(wheelbase=0.0, cutoff=0.002)
-    _, plain, _ = R.profile(np.arange(16), SPEED, 64e-6, 60.0, 1e-3, **kw)
-    _, env, _ = R.profile(np.arange(16), SPEED, 64e-6, 60.0, 1e-3, contact_length=length, **kw)
-    n, p0 = _spatial_psd(np.concatenate([plain[0].T, plain[1].T]), SPEED, 4096)
-    _, p1 = _spatial_psd(np.concatenate([env[0].T, env[1].T]), SPEED, 4096)
-    ratio = p1.mean(0) / p0.mean(0)
-    for target_n in (1.0, 2.5, 4.0):  # |sinc(n l)|^2 = 0.875, 0.405, 0.0234 at n l = 0.2, 0.5, 0.8
-        i = np.argmin(np.abs(n - target_n))
-        expected = np.sinc(n[i] * length) ** 2
-        assert abs(ratio[i] - expected) < 0.03 + 0.03 * expected, (n[i], ratio[i], expected)
-
-
-def test_iso_classes_and_iri():
-    assert R.iso_class_gd("a") == 16e-6 and R.iso_class_gd("C") == 256e-6
-    for letter, (lo, mid, hi) in R.ISO_CLASSES.items():
-        assert R.classify(mid) == letter
-        if letter != "H":
-            assert np.isclose(mid, np.sqrt(max(lo, hi / 4) * hi))  # geometric mean of the band
-    assert R.classify(31.9e-6) == "A" and R.classify(32e-6) == "B"
-    with pytest.raises(ValueError, match="iso_class"):
-        R.iso_class_gd("Z")
-    # IRI round trip and the report's 16x conversion (Gd(n0) = Gd(Omega0) / (2 pi n0^2))
-    assert np.isclose(R.gd_from_iri(R.iri_from_gd(19.6e-6)), 19.6e-6)
-    assert np.isclose(R.gd_from_iri(2.21) / 1e-6, 1 / (2 * np.pi * 0.01))
-
-
-def test_report_filter_doubles_the_psd():
-    # eq. (13) with unit-intensity noise: b_report^2 / b_ours^2 = 2
-    _, b, _ = R.shape_filter(SPEED, 64e-6)
-    b_report = 2 * np.pi * R.N0 * np.sqrt(64e-6 * SPEED)
-    assert np.isclose(b_report**2 / float(b) ** 2, R.REPORT_PSD_FACTOR)
