@@ -46,13 +46,13 @@ QUICK = bool(os.environ.get("EHSA_QUICK"))  # the test suite runs the notebooks 
 if QUICK:  # the test suite's small runs: compile fast (XLA optimisations off), the runs are short anyway
     jax.config.update("jax_disable_most_optimizations", True)
 T_START = time.perf_counter()
-N_SEEDS = 4 if QUICK else 16            # road seeds, shared by every run (common random numbers)
-DURATION = 2.0 if QUICK else 10.0       # measured s per run (after 2 s of warm-up)
+N_SEEDS = 2 if QUICK else 16            # road seeds, shared by every run (common random numbers)
+DURATION = 0.5 if QUICK else 10.0       # measured s per run (after 2 s of warm-up)
 METRICS = ("power_mean_W", "power_rms_W", "xi_rms", "awz_m_s2")
 speed, gd = ej.kmh(60), ej.iso_class_gd("B")   # 60 km/h; Gd(n0) = 64e-6 m^3
+run_kw = dict(metrics=METRICS, seeds=N_SEEDS, duration=DURATION, warmup=0.5 if QUICK else 2.0)
 car = ej.sunswift_vii("table")
 lin = ej.sunswift_vii("linear")
-run_kw = dict(metrics=METRICS, seeds=N_SEEDS, duration=DURATION)
 
 # %% [markdown]
 # ## 1 Every elasticity from one AD pass
@@ -65,7 +65,7 @@ run_kw = dict(metrics=METRICS, seeds=N_SEEDS, duration=DURATION)
 
 # %%
 sens = ej.sensitivity(car, speed, gd, **run_kw)
-print(f"{N_SEEDS} seeds x {DURATION:.0f} s, {sens.mode} mode, {sens.seconds:.1f} s including compilation, "
+print(f"{N_SEEDS} seeds x {DURATION:g} s, {sens.mode} mode, {sens.seconds:.1f} s including compilation, "
       f"{int(sens.failed.sum())} failed seeds")
 print(sens.table())
 
@@ -84,7 +84,7 @@ for a, (metric, points, title) in zip(ax, panels):
     a.axvline(0, color="k", lw=0.6); a.set_title(title); a.grid(True, axis="x", alpha=0.3)
     a.set_xlabel("elasticity d ln(metric) / d ln(parameter) (-)"); a.legend(fontsize=8)
 ax[0].set_yticks(y, names); ax[0].invert_yaxis()
-fig.suptitle(f"Table 6 dampers, {speed * 3.6:.0f} km/h, Gd = {gd:.3g} m$^3$, {N_SEEDS} seeds x {DURATION:.0f} s (error bars ± 2 sem)")
+fig.suptitle(f"Table 6 dampers, {speed * 3.6:.0f} km/h, Gd = {gd:.3g} m$^3$, {N_SEEDS} seeds x {DURATION:g} s (error bars ± 2 sem)")
 plt.tight_layout(); plt.show()
 for pt in ("front", "rear"):
     e, se = sens.of("power_mean_W", pt, f"tyre_rate_{pt}")
@@ -292,12 +292,13 @@ print(f"d ln P[front] / d ln k_t,front: MC {E_mc[o, j]:.4f} ± {S_mc[o, j]:.4f},
 t0 = time.perf_counter()
 again = ej.sensitivity(car, speed, gd, **run_kw)
 t_sens = time.perf_counter() - t0
-ej.simulate(car, speed, gd, seeds=N_SEEDS, duration=DURATION)                 # compiles
+sim_kw = {k: v for k, v in run_kw.items() if k != "metrics"}
+ej.simulate(car, speed, gd, **sim_kw)                 # compiles
 t0 = time.perf_counter()
-sim = ej.simulate(car, speed, gd, seeds=N_SEEDS, duration=DURATION)
+sim = ej.simulate(car, speed, gd, **sim_kw)
 t_sim = time.perf_counter() - t0
 n_p, n_o = len(sens.parameters), len(sens.outputs)
-print(f"one sensitivity ({sens.mode} mode, {n_p} parameters x {n_o} outputs per seed, {N_SEEDS} seeds x {DURATION:.0f} s): {t_sens:.2f} s "
+print(f"one sensitivity ({sens.mode} mode, {n_p} parameters x {n_o} outputs per seed, {N_SEEDS} seeds x {DURATION:g} s): {t_sens:.2f} s "
       f"(first call, with compilation: {sens.seconds:.1f} s)")
 print(f"one simulate of the same seeds: {t_sim:.3f} s -> a sensitivity costs {t_sens / t_sim:.0f} simulations, "
       f"{t_sens / t_sim / n_o:.1f} per output; central differences would cost {2 * n_p} simulations")

@@ -29,6 +29,7 @@
 import os
 import time
 
+import jax
 import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
@@ -37,12 +38,14 @@ import ehsa_jax as ej
 
 QUICK = bool(os.environ.get("EHSA_QUICK"))  # the test suite runs the notebooks small
 
+if QUICK:  # the test suite's small runs: compile fast (XLA optimisations off), the runs are short anyway
+    jax.config.update("jax_disable_most_optimizations", True)
 T_START = time.perf_counter()
 N_SEEDS = 2 if QUICK else 4             # road seeds shared by every evaluation (common random numbers)
-DURATION = 4.0 if QUICK else 10.0       # measured s per run (after 2 s of warm-up)
-N_SCAN = 6 if QUICK else 16             # external resistances scanned, 0.05-20 ohm (log spaced)
+DURATION = 1.0 if QUICK else 10.0       # measured s per run (after 2 s of warm-up)
+N_SCAN = 4 if QUICK else 16             # external resistances scanned, 0.05-20 ohm (log spaced)
 BARRIER = (1e-2,) if QUICK else (1e-2, 1e-3, 1e-4)   # log-barrier weights, decreasing
-MAX_STEPS = 8 if QUICK else 60          # BFGS steps per barrier weight
+MAX_STEPS = 4 if QUICK else 60          # BFGS steps per barrier weight
 AWZ_LIMIT = ej.COMFORT_LIMIT_M_S2       # 1.6 m/s^2, the report's comfort limit (a_wz at the CoG)
 XI_RMS_MAX = 0.25                       # RMS road-holding index at each axle (the default 1/3 would not bind below 20 ohm)
 speed, gd = ej.kmh(60), ej.iso_class_gd("B")   # 60 km/h; Gd(n0) = 64e-6 m^3
@@ -126,7 +129,7 @@ for ax, d in dampers.items():
 # one common external resistance for the four dampers (per_axle=True designs front and rear apart)
 t0 = time.perf_counter()
 des = ej.optimise_ehsa(ehsa, speed, gd, **design_kw)
-print(f"optimise_ehsa (external resistance): {time.perf_counter() - t0:.0f} s, {N_SEEDS} seeds x {DURATION:.0f} s, feasible: {des.feasible}")
+print(f"optimise_ehsa (external resistance): {time.perf_counter() - t0:.0f} s, {N_SEEDS} seeds x {DURATION:g} s, feasible: {des.feasible}")
 print(f"scan start {des.start['external_resistance_ohm']:.3g} ohm ({des.start['power_electrical_W']:.2f} W)")
 for it in des.iterations:
     print(f"  barrier {it['barrier']:.0e}: {it['steps']:3d} BFGS steps, converged {it['converged']}, Re = {it['design']['external_resistance']:.4g} ohm")
@@ -157,7 +160,7 @@ ax[2].set_ylabel("RMS road-holding index xi_rms (-)")
 for a in ax:
     a.axvline(re_opt, color="r", lw=0.8, alpha=0.6)
     a.set_xlabel("external resistance Re (ohm), front = rear"); a.legend(fontsize=8); a.grid(True, which="both", alpha=0.25)
-fig.suptitle(f"Sunswift VII with generator dampers, {speed * 3.6:.0f} km/h, Gd = {gd:.3g} m$^3$, {N_SEEDS} seeds x {DURATION:.0f} s")
+fig.suptitle(f"Sunswift VII with generator dampers, {speed * 3.6:.0f} km/h, Gd = {gd:.3g} m$^3$, {N_SEEDS} seeds x {DURATION:g} s")
 plt.tight_layout(); plt.show()
 print(f"quarter-car law, four corners: {law:.2f} W")
 print(" Re (ohm)  c (N s/m)  P_el (W)  P_mech (W)  P_el/P_mech  eta Re/(Ri+Re)  xi_rms F / R    a_wz CoG / F / R (m/s^2)")
