@@ -42,11 +42,11 @@ not monotone in Gd, the bracket keeps the smallest broken Gd and the largest saf
 (counted in ``non_monotone``).
 
 **Chunks and resume.** Seeds are processed in chunks (``chunk_seeds`` seeds for all speeds);
-each finished chunk is written atomically (temporary file + ``os.replace``) to
-``out/chunks/``, with the study arguments in ``out/study.json`` (see ``_store``). A re-run with the same
-arguments skips the finished chunks; different arguments in the folder raise
-``StudyError`` (nothing is ever mixed). A progress bar on stderr shows chunks done and the
-ETA. ``process_index``/``process_count`` let several processes (hosts) share one study: each
+each finished chunk is written atomically to ``out/chunks/``, with the study arguments in
+``out/study.json`` (see ``_store``). A re-run with the same arguments skips the finished
+chunks; different arguments in the folder, or a chunk file that is not this chunk's, raise
+``StudyError`` (nothing is ever mixed). A progress bar (tqdm, stderr) shows chunks done and
+the ETA. ``process_index``/``process_count`` let several processes (hosts) share one study: each
 runs the chunks c with c % count == index (see docs/scale_out.md).
 
 **Probability view.** With m monotone in Gd (checked in the tests) a seed is broken at Gd
@@ -91,7 +91,7 @@ from ._search import (
     next_log_gd,
     root_estimate,
 )
-from ._store import resume, run_args, vehicle_signature
+from ._store import merge_chunks, resume, run_args, vehicle_signature
 
 
 class _Column:
@@ -401,16 +401,7 @@ class CutoffResult:
         data = finish_chunk([], speeds.size, n_seeds, n_corners, args["max_iter"])
         data["seeds"] = np.arange(args["seed"], args["seed"] + n_seeds)
         data["status"][:] = -1
-        missing = []
-        for c, a, b in plan:
-            if c not in done:
-                missing.append(c)
-                continue
-            for k, v in done[c].items():
-                if k == "seeds":
-                    data[k][a:b] = v
-                else:
-                    data[k][:, a:b] = v
+        missing = merge_chunks(plan, done, data, seed_axis=1)
         corners = FULL_CORNERS if n_corners == 4 else ("Q",)
         return cls(args=args, speeds_m_s=np.asarray(speeds), missing_chunks=missing, corners=corners, run=run,
                    calibration=calibration, **data)

@@ -12,13 +12,12 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import math
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
-from .._io import atomic_write_bytes, write_json
+from .._io import atomic_write_bytes, json_safe, write_json
 from .._validate import InputError
 from ._scheduler import chunk_plan, progress_bar
 
@@ -30,21 +29,9 @@ class StudyError(InputError):
 
 
 def canonical(x):
-    """JSON-ready canonical form: floats to 7 significant digits (float32 and float64 agree)."""
-    if isinstance(x, dict):
-        return {str(k): canonical(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [canonical(v) for v in x]
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        x = float(x)
-        return x if not math.isfinite(x) else float(f"{x:.7g}")
-    if isinstance(x, np.ndarray):
-        return canonical(x.tolist())
-    return x
+    """JSON-ready canonical form (``json_safe``), floats to 7 significant digits (float32 and
+    float64 arguments agree)."""
+    return json.loads(json.dumps(json_safe(x)), parse_float=lambda s: float(f"{float(s):.7g}"))
 
 
 def vehicle_signature(vehicle) -> dict:
@@ -191,3 +178,17 @@ def resume(out, args, label, ids, chunk_seeds, process_index, process_count, kin
                 done[c] = data
     mine = [p for p in plan if p[0] % process_count == process_index and p[0] not in done]
     return plan, folder, done, mine, progress_bar(len(plan), len(done), label=kind, enabled=progress)
+
+
+def merge_chunks(plan, done: dict, data: dict, seed_axis: int) -> list[int]:
+    """Fill ``data`` (arrays of every seed: ``seeds`` (n,), the others with the seeds on axis
+    ``seed_axis``) from the finished chunks ``done`` ({chunk: arrays}); returns the chunks of
+    ``plan`` that are missing."""
+    missing = []
+    for c, a, b in plan:
+        if c not in done:
+            missing.append(c)
+            continue
+        for k, v in done[c].items():
+            data[k][(slice(None),) * (0 if k == "seeds" else seed_axis) + (slice(a, b),)] = v
+    return missing

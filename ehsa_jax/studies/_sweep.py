@@ -20,7 +20,7 @@ from ..solve import RunSpec, run_spec
 from ..vehicle import check_vehicle
 from ._margin import MARGIN_TERMS, axle_means, margins
 from ._scheduler import check_process, n_devices, seed_ids, simulate_columns, study_speeds
-from ._store import resume, run_args, vehicle_signature
+from ._store import merge_chunks, resume, run_args, vehicle_signature
 
 
 def sweep_study(
@@ -138,16 +138,7 @@ class SweepResult:
         n = plan[-1][2]
         data = _chunk_template(speeds.size, gds.size, n, n_corners)
         data["seeds"] = np.arange(args["seed"], args["seed"] + n)
-        missing = []
-        for c, a, b in plan:
-            if c not in done:
-                missing.append(c)
-                continue
-            for k, v in done[c].items():
-                if k == "seeds":
-                    data[k][a:b] = v
-                else:
-                    data[k][:, :, a:b] = v
+        missing = merge_chunks(plan, done, data, seed_axis=2)
         return cls(args=args, speeds_m_s=speeds, gd_m3=gds, missing_chunks=missing, run=run, **data)
 
     @property
