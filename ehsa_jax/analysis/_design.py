@@ -33,12 +33,16 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
-from ..comfort import COMFORT_LIMIT_M_S2
-from ..dampers import GeneratorDamper
-from ..road import DEFAULT_CUTOFF, classify, seed_keys
-from ._sensitivity import _column_metrics, _leaf_names, _mean_sem, _Problem, _reduce, _setup
+from .._simulate import simulate
+from .._stats import mean_sem
 from .._validate import InputError, check_choice, check_int, check_positive, check_roughness
-from ..vehicle import FullCar
+from ..comfort import COMFORT_LIMIT_M_S2, wk_filter
+from ..dampers import GeneratorDamper
+from ..road import classify
+from ..solve import RunSpec, check_dt, run_spec
+from ..vehicle import FullCar, corner_model
+from ._parameters import leaf_names, reduce_outputs
+from ._problem import column_metrics, set_up
 
 VARIABLES = ("external_resistance", "transmission_ratio")
 XI_RMS_MAX = 1.0 / 3.0
@@ -83,18 +87,16 @@ class DesignResult:
         return dataclasses.asdict(self)
 
 
-def _scan(vehicle, speed, gd, resistances, seeds, sim_kw):
+def _scan(vehicle, speed, gd, resistances, seeds, seed, spec: RunSpec):
     """Total electrical / mechanical power and the constraint metrics vs external resistance."""
-    from .._simulate import simulate
-
     cars = [eqx.tree_at(lambda c: (c.damper_front.external_resistance, c.damper_rear.external_resistance), vehicle,
                         (jnp.asarray(r, float), jnp.asarray(r, float))) for r in resistances]
-    res = simulate(cars, np.full(len(cars), speed), np.full(len(cars), gd), seeds=seeds, **sim_kw)
+    res = simulate(cars, np.full(len(cars), speed), np.full(len(cars), gd), seeds=seeds, seed=seed, spec=spec)
     out = {"external_resistance_ohm": [float(r) for r in resistances],
            "power_electrical_W": np.sum(res.mean("power_electrical_W"), axis=-1).tolist(),
            "power_mechanical_W": np.sum(res.mean("power_mean_W"), axis=-1).tolist()}
     cols = {k: np.moveaxis(v, -1, 0).reshape(v.shape[-1], -1) for k, v in res.metrics.items()}
-    y = np.asarray(_reduce(cols, _SCAN, True)).reshape(len(_SCAN), len(cars), -1)
+    y = np.asarray(reduce_outputs(cols, _SCAN, True)).reshape(len(_SCAN), len(cars), -1)
     ok = ~np.any(res.failed, axis=0)
     for (m, p), row in zip(_SCAN, y):
         out[f"{m}[{p}]"] = row[:, ok].mean(axis=1).tolist()
@@ -103,10 +105,6 @@ def _scan(vehicle, speed, gd, resistances, seeds, sim_kw):
 
 def _check_box_dt(vehicle, variables, resistance_range, ratio_range, dt, wk):
     """The stiffest design in the box (least resistance, largest ratio) must be RK4-stable."""
-    from ..comfort import wk_filter
-    from .._simulate import check_dt
-    from ..vehicle import corner_model
-
     r = jnp.asarray(resistance_range[0], float)
     stiff = eqx.tree_at(lambda c: (c.damper_front.external_resistance, c.damper_rear.external_resistance), vehicle, (r, r))
     if "transmission_ratio" in variables:
@@ -140,6 +138,7 @@ def optimise_ehsa(
     rtol: float = 1e-6,
     max_steps: int = 60,
     dtype: str = "float64",
+    spec: RunSpec | None = None,
     **kw,
 ) -> DesignResult:
     """Maximise the electrical power of the generator dampers (``damper="ehsa"``) of a full car
@@ -152,8 +151,10 @@ def optimise_ehsa(
     leads of 10-40 mm: a finer lead with the least resistance would need dt < 1 ms; the stiffest
     corner of the box is checked against dt up front); ``per_axle`` designs front and rear separately. ``seeds`` road seeds x
     ``duration`` s are shared by every evaluation; ``n_scan`` resistances are scanned first.
-    Other keywords (dt, warmup, wk, cutoff, chunk) go to the simulator.
+    ``spec`` (a ``solve.RunSpec``) and/or its fields as keywords (dt, warmup, wk, cutoff,
+    chunk, ...) set the simulator's run (``duration`` and ``dtype`` as given here).
     """
+    spec = run_spec(spec, duration=duration, dtype=dtype, **kw)
     if not isinstance(vehicle, FullCar) or not all(isinstance(d, GeneratorDamper) for d in (vehicle.damper_front, vehicle.damper_rear)):
         raise InputError("vehicle must be a FullCar with generator dampers (damper 'ehsa')")
     if not variables:
@@ -171,12 +172,11 @@ def optimise_ehsa(
     check_roughness(gd)
     check_positive("speed", speed, "m/s")
     n_scan = check_int("n_scan", n_scan, lo=2)
-    _check_box_dt(vehicle, variables, resistance_range, ratio_range, kw.get("dt", 1e-3), kw.get("wk", "iso2631"))
-    sim_kw = dict(duration=duration, dtype=dtype, **kw)
+    _check_box_dt(vehicle, variables, resistance_range, ratio_range, spec.dt, spec.wk)
 
     # 1. resistance scan (nominal transmission ratio): the figure and a feasible start
     rs = np.geomspace(*resistance_range, n_scan)
-    scan = _scan(vehicle, speed, gd, rs, seeds, dict(sim_kw, seed=seed))
+    scan = _scan(vehicle, speed, gd, rs, seeds, seed, spec)
     limits = np.array([awz_limit] * len(awz_points) + [xi_rms_max] * 2)
     g = np.array([scan[f"{m}[{p}]"] for m, p in constraints]).T  # (n_scan, n_constraints)
     feasible = np.all(g < limits, axis=1)
@@ -195,7 +195,7 @@ def optimise_ehsa(
     for j, (_, leaves) in enumerate(design):
         tie[r : r + len(leaves), j] = 1.0
         r += len(leaves)
-    nominal = dict(zip(_leaf_names(vehicle), jax.tree.leaves(vehicle)))
+    nominal = dict(zip(leaf_names(vehicle), jax.tree.leaves(vehicle)))
     base = np.array([float(nominal[n]) for n in names])
     offset = np.log((tie @ base[np.argmax(tie, 0)]) / base)  # tied leaves all start at the first one's value
     lo = np.array([(resistance_range if "resistance" in n else ratio_range)[0] for n in names])
@@ -207,15 +207,11 @@ def optimise_ehsa(
 
     outs = (("power_electrical_W", "front"), ("power_electrical_W", "rear"),
             ("power_mean_W", "front"), ("power_mean_W", "rear")) + constraints
-    ids, cfg, wkf, jdt, env, contact = _setup(
-        vehicle, speed, gd, seeds=seeds, seed=seed, duration=duration, dt=kw.get("dt", 1e-3),
-        warmup=kw.get("warmup", 2.0), wk=kw.get("wk", "iso2631"), cutoff=kw.get("cutoff", DEFAULT_CUTOFF),
-        contact_loss=False, envelope=False, dtype=dtype, chunk=kw.get("chunk", 1000), forward_mode=False)
+    setup = set_up(vehicle, speed, gd, seeds=seeds, seed=seed, spec=spec.replace(contact_loss=False, envelope=False))
+    ids, jdt = setup.ids, setup.jdt
     n = ids.size
     with jax.enable_x64(dtype == "float64"):
-        problem = _Problem(vehicle=jax.tree.map(lambda x: jnp.asarray(x, jdt), vehicle), speed=jnp.full((n,), speed, jdt),
-                           gd=jnp.full((n,), gd, jdt), keys=seed_keys(ids), contact=jnp.zeros((n,), jdt),
-                           cutoff=jnp.asarray(kw.get("cutoff", DEFAULT_CUTOFF), jdt), wk=wkf, cfg=cfg, env=env)
+        problem = setup.problem(vehicle, speed, gd)
         tie_j, off_j, lo_j, hi_j, lim_j = (jnp.asarray(x, jdt) for x in (tie, offset, lo_d, hi_d, limits))
 
         def to_d(w):
@@ -223,8 +219,8 @@ def optimise_ehsa(
 
         def means(w, problem):
             theta = jnp.broadcast_to((tie_j @ to_d(w) + off_j)[:, None], (len(names), n))
-            m, _ = _column_metrics(problem, names, theta)
-            return jnp.mean(_reduce(m, outs, True), axis=-1)
+            m, _ = column_metrics(problem, names, theta)
+            return jnp.mean(reduce_outputs(m, outs, True), axis=-1)
 
         def objective(w, args):
             problem, mu = args
@@ -258,21 +254,19 @@ def optimise_ehsa(
 
     # 3. the optimum's metrics with standard errors (same seeds) and the scan at its ratio
     flat, treedef = jax.tree.flatten(vehicle)
-    leaf_names = _leaf_names(vehicle)
+    leaves = leaf_names(vehicle)
     for name, val in zip(names, values):
-        flat[leaf_names.index(name)] = jnp.asarray(val, float)
+        flat[leaves.index(name)] = jnp.asarray(val, float)
     optimum_car = jax.tree.unflatten(treedef, flat)
-    from .._simulate import simulate
-
-    res = simulate(optimum_car, speed, gd, seeds=ids, **sim_kw)
+    res = simulate(optimum_car, speed, gd, seeds=ids, spec=spec)
     cols = {k: np.moveaxis(v, -1, 0) for k, v in res.metrics.items()}  # (points, N)
-    y = np.asarray(_reduce(cols, outs, True))
-    total = lambda a, b: _mean_sem(2.0 * (y[a] + y[b]), res.failed)  # noqa: E731  (two dampers per axle)
-    mu_y, se_y = _mean_sem(y, res.failed)
+    y = np.asarray(reduce_outputs(cols, outs, True))
+    total = lambda a, b: mean_sem(2.0 * (y[a] + y[b]), res.failed)  # noqa: E731  (two dampers per axle)
+    mu_y, se_y = mean_sem(y, res.failed)
     cons = {f"{m}[{p}]": {"value": float(mu_y[4 + i]), "sem": float(se_y[4 + i]), "limit": float(limits[i])}
             for i, (m, p) in enumerate(constraints)}
     if "transmission_ratio" in variables:  # the figure at the optimum's transmission ratio
-        scan = _scan(optimum_car, speed, gd, rs, seeds, dict(sim_kw, seed=seed))
+        scan = _scan(optimum_car, speed, gd, rs, seeds, seed, spec)
     inputs = dict(speed_m_s=float(speed), gd_m3=float(gd), iso_class=classify(float(gd)), seeds=int(n), seed=int(seed),
                   duration_s=float(duration), variables=list(variables), per_axle=bool(per_axle),
                   resistance_range_ohm=list(resistance_range), ratio_range_rad_m=list(ratio_range),

@@ -1,5 +1,21 @@
-"""Time integration: the RK4 solvers."""
+"""Time integration: the RK4 solvers, the integration strategies, the run specification and
+the layout of a run in batches."""
 
+from ._batching import batch_slices as batch_slices
+from ._batching import batch_width as batch_width
+from ._batching import check_dt as check_dt
+from ._batching import max_abs_eigenvalue as max_abs_eigenvalue
+from ._batching import run_batches as run_batches
+from ._batching import seed_ids as seed_ids
+from ._batching import seed_mesh as seed_mesh
+from ._batching import shard as shard
+from ._integration import AbstractIntegration as AbstractIntegration
+from ._integration import CheckpointedScan as CheckpointedScan
+from ._integration import Diffeqsolve as Diffeqsolve
+from ._integration import ForwardMode as ForwardMode
+from ._integration import GridInput as GridInput
+from ._integration import StepArgs as StepArgs
+from ._integration import StepInput as StepInput
 from ._rk4 import RK4 as RK4
 from ._rk4 import MonitoredRK4 as MonitoredRK4
 from ._spec import RunSpec as RunSpec

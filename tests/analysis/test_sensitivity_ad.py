@@ -32,7 +32,7 @@ GD = 64e-6  # class B, m^3
 TABLE = ej.sunswift_vii("table")
 WHEELBASE = float(TABLE.l_front + TABLE.l_rear)  # 3.12 m
 # The rear input is the front one delayed by tau = wheelbase / u, taken from the Ornstein-Uhlenbeck
-# bridge inside grid step floor(tau / dt) (see tests/test_gradients.py). The sample paths are
+# bridge inside grid step floor(tau / dt) (see tests/solve/test_integration_strategies.py). The sample paths are
 # continuous in tau but the bridge noise switches to the next step where tau / dt crosses an
 # integer, so finite differences must not straddle one: put the delay half-way between two
 # whole steps (187.5 steps, u = 16.64 m/s ~ 59.9 km/h); a step h in ln(speed) or ln(l_front)

@@ -1,4 +1,5 @@
-"""Gradients through the Monte-Carlo simulator (diffrax + Monitored RK4 + road generator)."""
+"""The integration strategies (solve.Diffeqsolve, CheckpointedScan, ForwardMode): gradients through the
+Monte-Carlo simulator (diffrax + MonitoredRK4 + road generator) and the three derivative routes agree."""
 
 import equinox as eqx
 import jax
@@ -6,6 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import ehsa_jax as ej
+from ehsa_jax.solve import CheckpointedScan, Diffeqsolve, ForwardMode
 from ehsa_jax.comfort import wk_discrete
 from ehsa_jax.road import Road, history_length, seed_keys
 from helpers import SIM
@@ -50,7 +52,7 @@ def test_gradients_match_central_differences_with_common_random_numbers():
 
 def test_derivative_routes_agree():
     """Three routes to the same derivative of the full table-damper run (float64): tangents
-    through the checkpointed scan (``cfg.scan``, values from diffeqsolve), through diffeqsolve
+    through the checkpointed scan (``CheckpointedScan``, values from diffeqsolve), through diffeqsolve
     with ``diffrax.ForwardMode``, and the reverse pass (the dot-product test <u, J v> = <J^T u, v>)."""
     import dataclasses
 
@@ -67,13 +69,14 @@ def test_derivative_routes_agree():
         m, _, _ = SIM.run_columns(SIM.corner_model(car, jnp.float64), wk, r, cfg)
         return jnp.concatenate([m[k].reshape(-1) for k in names])
 
-    scan = dataclasses.replace(CFG, scan=True)
-    fwd = dataclasses.replace(CFG, forward_mode=True)
+    scan = dataclasses.replace(CFG, integration=CheckpointedScan())
+    fwd = dataclasses.replace(CFG, integration=ForwardMode())
+    plain = dataclasses.replace(CFG, integration=Diffeqsolve())
     theta, v = jnp.zeros(4), jnp.array([0.3, -0.7, 0.5, 0.2])
     y_s, t_s = jax.jit(lambda: jax.jvp(lambda th: run(th, scan), (theta,), (v,)))()
     y_f, t_f = jax.jit(lambda: jax.jvp(lambda th: run(th, fwd), (theta,), (v,)))()
     np.testing.assert_allclose(y_s, y_f, rtol=1e-12)
-    np.testing.assert_allclose(y_s, jax.jit(lambda: run(theta, CFG))(), rtol=1e-12)
+    np.testing.assert_allclose(y_s, jax.jit(lambda: run(theta, plain))(), rtol=1e-12)
     scale = np.max(np.abs(np.asarray(t_f)))
     np.testing.assert_allclose(t_s, t_f, rtol=1e-9, atol=1e-12 * scale)
     assert np.max(np.abs(np.asarray(t_s))) > 0

@@ -1,0 +1,76 @@
+"""Parameter paths of a vehicle (the leaves that sensitivities and sweeps scale) and the points
+a metric is reported at (axle means, the CoG)."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from .._metrics import PER_CORNER
+from .._validate import check_choice
+from ..vehicle import FullCar, QuarterCar
+
+ROAD_PARAMETERS = ("speed", "gd")
+"""Road inputs that can be differentiated like vehicle parameters (m/s, m^3)."""
+
+DEFAULT_METRICS = ("power_mean_W", "xi_rms", "awz_m_s2")
+METRICS = PER_CORNER + ("awz_m_s2",)
+# leaves that do not move the stationary statistics (limits are only checked) or are the
+# abscissae of a damper table (its force scale is the "damping" parameter)
+NOT_PARAMETERS = ("stroke_compression_limit", "stroke_extension_limit", "contact_length", "velocity")
+
+
+def leaf_names(vehicle) -> list[str]:
+    """Dotted path of every leaf of a vehicle, in ``jax.tree.leaves`` order."""
+    paths = jax.tree_util.tree_flatten_with_path(vehicle)[0]
+    return [".".join(str(getattr(k, "name", k)) for k in path) for path, _ in paths]
+
+
+def parameter_names(vehicle: FullCar | QuarterCar, envelope: bool = False) -> tuple[str, ...]:
+    """Names of every parameter the sensitivity covers: the vehicle's physical leaves
+    (``damper_front.force_values`` scales a whole damper table) then ``speed`` and ``gd``.
+
+    Stroke limits are left out (they are checked, not felt) and so is ``contact_length`` unless
+    ``envelope`` (it only acts through the enveloping filter).
+    """
+    skip = set(NOT_PARAMETERS) - ({"contact_length"} if envelope else set())
+    names = [n for n in leaf_names(vehicle) if n.split(".")[-1] not in skip]
+    return tuple(names) + ROAD_PARAMETERS
+
+
+def metric_points(vehicle: FullCar | QuarterCar, metric: str) -> tuple[str, ...]:
+    """The points a metric is reported at: ("front", "rear") or ("CoG", "front", "rear") for
+    ``awz_m_s2`` on a full car; ("Q",) for a quarter car."""
+    if isinstance(vehicle, QuarterCar):
+        return ("Q",)
+    return ("CoG", "front", "rear") if metric == "awz_m_s2" else ("front", "rear")
+
+
+def output_points(vehicle, metrics) -> tuple[tuple[str, str], ...]:
+    """(metric, point) outputs of ``metrics`` (names of ``METRICS``) on ``vehicle``."""
+    for m in metrics:
+        check_choice("metric", m, METRICS)
+    return tuple((m, p) for m in metrics for p in metric_points(vehicle, m))
+
+
+def reduce_outputs(m: dict, outputs: tuple[tuple[str, str], ...], full: bool):
+    """Per-column metrics (points, n) -> (O, n) at the requested (metric, point) outputs."""
+    rows = []
+    for name, point in outputs:
+        x = m[name]
+        if not full:
+            rows.append(x[0])
+            continue
+        off = 1 if name == "awz_m_s2" else 0
+        rows.append({"CoG": lambda: x[0], "front": lambda: 0.5 * (x[off] + x[off + 1]),
+                     "rear": lambda: 0.5 * (x[off + 2] + x[off + 3])}[point]())
+    return jnp.stack(rows)
+
+
+def with_factor(vehicle, parameter: str, factor: float):
+    """The vehicle with leaf ``parameter`` (a dotted name of ``leaf_names``) times ``factor``."""
+    names = leaf_names(vehicle)
+    flat, treedef = jax.tree.flatten(vehicle)
+    j = names.index(parameter)
+    flat[j] = jnp.asarray(flat[j]) * factor
+    return jax.tree.unflatten(treedef, flat)

@@ -1,0 +1,186 @@
+"""The differentiable column problem shared by the sensitivities, the calibration and the EHSA
+design: one compiled batch of road seeds at one operating point, parameters as per-column
+log-factors, values and derivatives of the axle-point outputs."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array
+
+from .._simulate import Settings, run_columns
+from .._stats import ratio_mean_sem
+from .._validate import InputError, check_choice, check_positive, check_roughness
+from ..comfort import wk_discrete
+from ..road import Road, envelope_steps, history_length, seed_keys
+from ..solve import AbstractIntegration, CheckpointedScan, RunSpec, check_dt, run_batches, run_spec, seed_ids
+from ..vehicle import FullCar, check_vehicle, corner_model
+from ._parameters import leaf_names, reduce_outputs
+
+MODES = ("auto", "reverse", "forward")
+
+
+def analysis_spec(spec: RunSpec | None, duration: float | None, default_duration: float, **keywords) -> RunSpec:
+    """The run specification of an analysis entry point: ``spec`` with ``keywords`` changed;
+    ``duration`` (s) when given, else ``spec``'s, else ``default_duration``."""
+    if duration is None and spec is None:
+        duration = default_duration
+    if duration is not None:
+        keywords["duration"] = duration
+    return run_spec(spec, **keywords)
+
+
+class Problem(eqx.Module):
+    """Everything one compiled batch needs except the parameter offsets (array leaves)."""
+
+    vehicle: eqx.Module
+    speed: Array
+    gd: Array
+    keys: Array
+    contact: Array
+    cutoff: Array
+    wk: eqx.Module
+    cfg: Settings = eqx.field(static=True)
+    env: int = eqx.field(static=True)
+
+
+@dataclasses.dataclass(frozen=True)
+class Setup:
+    """A checked operating point: seed ids, compiled settings, discrete Wk filters, working
+    dtype, enveloping steps and contact length (m)."""
+
+    ids: np.ndarray
+    cfg: Settings
+    wk: eqx.Module
+    jdt: type
+    env: int
+    contact: float
+    spec: RunSpec
+
+    def problem(self, vehicle, speed: float, gd: float, ids=None) -> Problem:
+        """The column problem of the seeds ``ids`` (default all)."""
+        ids = self.ids if ids is None else ids
+        n, jdt = len(ids), self.jdt
+        return Problem(vehicle=jax.tree.map(lambda x: jnp.asarray(x, jdt), vehicle), speed=jnp.full((n,), speed, jdt),
+                       gd=jnp.full((n,), gd, jdt), keys=seed_keys(ids), contact=jnp.full((n,), self.contact, jdt),
+                       cutoff=jnp.asarray(self.spec.road_cutoff, jdt), wk=self.wk, cfg=self.cfg, env=self.env)
+
+
+def set_up(vehicle, speed, gd, *, seeds, seed, spec: RunSpec, integration: AbstractIntegration = CheckpointedScan()) -> Setup:
+    """Check the inputs of a differentiated run at one operating point."""
+    check_vehicle(vehicle)
+    check_positive("speed", speed, "m/s")
+    check_roughness(gd)
+    if np.ndim(speed) or np.ndim(gd):
+        raise InputError("speed and gd must be scalars here (one operating point)")
+    ids = seed_ids(seeds, seed, minimum=2)
+    if ids.ndim != 1:
+        raise InputError(f"seeds must be a count >= 2 or a list of at least 2 integer ids >= 0; got {seeds!r}")
+    jdt = jnp.float64 if spec.dtype == "float64" else jnp.float32
+    with jax.enable_x64(spec.dtype == "float64"):
+        wkf = wk_discrete(spec.wk, spec.dt, jdt, "rk4")
+        check_dt(corner_model(vehicle, jdt), wkf.filter, spec.dt)
+    wheelbase = float(np.asarray(vehicle.wheelbase))
+    contact = float(np.asarray(vehicle.contact_length)) if spec.envelope else 0.0
+    env = envelope_steps(np.asarray([contact]), float(speed), spec.dt) if spec.envelope else 0
+    # margin for the delay to grow while differentiating w.r.t. speed or wheelbase
+    cfg = Settings.of(spec, history_length(1.05 * wheelbase / float(speed), spec.dt, env), integration)
+    return Setup(ids, cfg, wkf, jdt, env, contact, spec)
+
+
+def scaled(problem: Problem, names: tuple[str, ...], theta):
+    """The problem's vehicle, speed and gd with parameter ``names[i]`` multiplied by
+    exp(theta[i]) (theta (P, n): one copy per column)."""
+    flat, treedef = jax.tree.flatten(problem.vehicle)
+    leaves = leaf_names(problem.vehicle)
+    speed, gd = problem.speed, problem.gd
+    for i, name in enumerate(names):
+        f = jnp.exp(theta[i])
+        if name == "speed":
+            speed = speed * f
+        elif name == "gd":
+            gd = gd * f
+        else:
+            j = leaves.index(name)
+            x = flat[j]
+            flat[j] = x[..., None] * f if jnp.ndim(x) else x * f
+    flat = [x * jnp.ones_like(problem.speed) if jnp.ndim(x) == 0 else x for x in flat]  # every scalar leaf per column
+    return jax.tree.unflatten(treedef, flat), speed, gd
+
+
+def column_metrics(problem: Problem, names, theta):
+    """Per-column metrics (points, n) and finite flags (n,) at parameter offsets theta."""
+    vehicle, speed, gd = scaled(problem, names, theta)
+    dtype = problem.speed.dtype
+    wheelbase = jnp.broadcast_to(jnp.asarray(vehicle.wheelbase, dtype), speed.shape)
+    road = Road(speed=speed, gd=gd, cutoff=problem.cutoff, delay=wheelbase / speed,
+                contact_length=problem.contact, keys=problem.keys, envelope_steps_max=problem.env)
+    m, stats, _ = run_columns(corner_model(vehicle, dtype), problem.wk, road, problem.cfg)
+    return m, stats.finite
+
+
+@eqx.filter_jit
+def jacobian(problem: Problem, names: tuple[str, ...], outputs: tuple, mode: str):
+    """Values (O, n), per-column derivatives d y / d ln p (O, P, n) and finite flags (n,)."""
+    n = problem.keys.shape[-1]
+    full = isinstance(problem.vehicle, FullCar)
+    n_p, n_o = len(names), len(outputs)
+    dtype = problem.speed.dtype
+
+    def f(theta):
+        m, finite = column_metrics(problem, names, theta)
+        return reduce_outputs(m, outputs, full), finite
+
+    if mode == "reverse":  # one backward pass per output, every column at once
+        y, vjp, finite = jax.vjp(f, jnp.zeros((n_p, n), dtype), has_aux=True)
+        cot = jnp.broadcast_to(jnp.eye(n_o, dtype=dtype)[:, :, None], (n_o, n_o, n))
+        # one after the other: vmapping the backward pass over the outputs puts a leading batch
+        # axis on every array of the recomputed forward pass, which is several times slower
+        jac = jax.lax.map(lambda c: vjp(c)[0], cot)  # (O, P, n)
+        return y, jac, finite
+
+    def g(t):  # one shared offset per parameter: the columns are independent
+        return f(jnp.broadcast_to(t[:, None], (n_p, n)))
+
+    def tangent(v):
+        y, dy, finite = jax.jvp(g, (jnp.zeros((n_p,), dtype),), (v,), has_aux=True)
+        return y, dy, finite
+
+    y, dy, finite = jax.vmap(tangent, out_axes=(None, 0, None))(jnp.eye(n_p, dtype=dtype))
+    return y, jnp.moveaxis(dy, 0, 1), finite
+
+
+def evaluate(vehicle, speed, gd, names, outputs, mode, *, seeds, seed, spec: RunSpec):
+    """(seed ids, values (O, N), derivatives (O, P, N), failures (N,)) over all seeds, in batches."""
+    check_choice("mode", mode, MODES)
+    setup = set_up(vehicle, speed, gd, seeds=seeds, seed=seed, spec=spec)
+    ids = setup.ids
+    n = ids.size
+    width = min(spec.batch_size, n)
+    starts = list(range(0, n, width))
+    with jax.enable_x64(spec.dtype == "float64"):
+        batches = [setup.problem(vehicle, speed, gd, ids[np.arange(s, s + width).clip(max=n - 1)]) for s in starts]
+        static = (tuple(names), tuple(outputs), mode)
+        compiled = jacobian.lower(batches[0], *static).compile()
+
+        def run(i):
+            take = slice(0, min(width, n - starts[i]))
+            return [np.asarray(x)[..., take] for x in compiled(batches[i], *static)]
+
+        done = run_batches(run, len(starts), spec.workers)
+    y, jac, finite = (np.concatenate([d[k] for d in done], axis=-1).astype(float) for k in range(3))
+    failed = ~finite.astype(bool) | ~np.all(np.isfinite(jac), axis=(0, 1)) | ~np.all(np.isfinite(y), axis=0)
+    return ids, y, jac, failed
+
+
+def elasticity(num, den, failed):
+    """Ratio of seed means mean(num) / mean(den) and its delta-method standard error (seeds
+    with ``failed`` left out; at least 2 must remain)."""
+    n = int(np.sum(~np.asarray(failed, bool)))
+    if n < 2:
+        raise InputError(f"need at least 2 seeds that did not fail; got {n}")
+    return ratio_mean_sem(num, den, failed)

@@ -1,0 +1,142 @@
+"""Columns, batches and devices: how a Monte-Carlo run is laid out.
+
+A run's columns are (parameter sets x road seeds), set-major. They are cut into compiled
+batches of a fixed width (the last one padded); XLA:CPU runs one batch on one core, so the
+batches run on a pool of threads, and with several devices the column axis of a batch is
+sharded over them. The step is checked against the stiffest mode of the linearised car.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import jax
+import numpy as np
+
+from .._validate import InputError, rk4_stable_dt
+from ..vehicle import CornerModel, linear_matrices
+
+_EIG_CACHE: dict = {}
+
+
+def seed_ids(seeds, seed: int, minimum: int = 1) -> np.ndarray:
+    """Road seed ids (N,) or (P, N): a count ``seeds`` from ``seed``, or explicit ids."""
+    from .._validate import check_int
+
+    if isinstance(seeds, (int, np.integer)):
+        n = check_int("seeds", seeds, lo=minimum)
+        first = check_int("seed", seed, lo=0)
+        return np.arange(first, first + n)
+    ids = np.asarray(seeds)
+    if (ids.ndim not in (1, 2) or ids.shape[-1] < minimum or ids.size == 0 or np.any(ids < 0)
+            or np.any(ids != np.round(ids))):
+        least = "a positive count" if minimum <= 1 else f"a count >= {minimum}"
+        raise InputError(f"seeds must be {least} or a list of (at least {minimum}) integer ids >= 0; got {seeds!r}")
+    return ids.astype(np.int64)
+
+
+def max_abs_eigenvalue(model: CornerModel) -> float:
+    """Largest |eigenvalue| (rad/s) of the linearised ride model over all columns.
+
+    Nonlinear dampers enter with their largest slope, the stiffest case. One stacked
+    ``np.linalg.eigvals`` over the columns.
+    """
+    m, c, k, _ = linear_matrices(model, bound=True)
+    m, c, k = (np.asarray(x, dtype=np.float64) for x in (m, c, k))
+    key = (m.tobytes(), c.tobytes(), k.tobytes(), m.shape, c.shape, k.shape)
+    if key in _EIG_CACHE:
+        return _EIG_CACHE[key]
+    nq, n = m.shape[0], max(m.shape[-1], c.shape[-1], k.shape[-1])
+    mi = 1.0 / np.broadcast_to(m, (nq, n))  # (nq, n)
+    k, c = (np.moveaxis(np.broadcast_to(x, (nq, nq, n)), -1, 0) for x in (k, c))  # (n, nq, nq)
+    mi = mi.T[:, :, None]
+    a = np.zeros((n, 2 * nq, 2 * nq))
+    a[:, :nq, nq:] = np.eye(nq)
+    a[:, nq:, :nq] = -mi * k
+    a[:, nq:, nq:] = -mi * c
+    out = float(np.max(np.abs(np.linalg.eigvals(a))))
+    if len(_EIG_CACHE) > 256:
+        _EIG_CACHE.clear()
+    _EIG_CACHE[key] = out
+    return out
+
+
+def check_dt(model: CornerModel, wk, dt: float) -> None:
+    """Raise InputError unless RK4 with step ``dt`` (s) is stable for the stiffest mode
+    (``wk``: a ``WkFilter`` with ``max_abs_eigenvalue``)."""
+    lam = max(max_abs_eigenvalue(model), _wk_eigenvalue(wk))
+    if dt > rk4_stable_dt(lam):
+        raise InputError(
+            f"dt = {dt:g} s is too large for the stiffest mode (|lambda| = {lam:.4g} rad/s, "
+            f"{lam / (2 * np.pi):.4g} Hz): RK4 needs dt <= {rk4_stable_dt(lam):.3g} s"
+        )
+
+
+def _wk_eigenvalue(wk) -> float:
+    key = (type(wk).__name__, np.asarray(wk.A).tobytes()) if hasattr(wk, "A") else None
+    if key is not None and key in _EIG_CACHE:
+        return _EIG_CACHE[key]
+    lam = float(wk.max_abs_eigenvalue)
+    if key is not None:
+        _EIG_CACHE[key] = lam
+    return lam
+
+
+def run_batches(fn, n: int, workers: int | None = None) -> list:
+    """``[fn(i) for i in range(n)]`` on a pool of threads (XLA:CPU runs one batch on one core)."""
+    n_workers = min(max(1, workers or os.cpu_count() or 1), n)
+    if n_workers == 1:
+        return [fn(i) for i in range(n)]
+    with ThreadPoolExecutor(n_workers) as pool:
+        return list(pool.map(fn, range(n)))
+
+
+@functools.cache
+def seed_mesh():
+    """The mesh over this process's devices for the column (seed) axis, or None on one device.
+
+    The mesh axis must be of type Auto: diffrax's loops reject jax's default Explicit axes.
+    """
+    devices = jax.local_devices()  # this process's devices (several with jax.distributed)
+    if len(devices) == 1:
+        return None
+    return jax.make_mesh((len(devices),), ("seeds",), axis_types=(jax.sharding.AxisType.Auto,))
+
+
+def batch_width(n_cols: int, batch_size: int) -> int:
+    """Columns per compiled batch: ``batch_size`` per device, at most the run's columns
+    (rounded up to a multiple of the device count)."""
+    d = len(jax.local_devices())
+    return min(batch_size * d, -(-n_cols // d) * d)
+
+
+def shard(tree, width: int):
+    """Place a batch on the seed mesh: leaves whose trailing axis is the column axis are
+    split over the devices, the others replicated (nothing to do on one device)."""
+    mesh = seed_mesh()
+    if mesh is None:
+        return tree
+    from jax.sharding import NamedSharding, PartitionSpec
+
+    def put(x):
+        if not isinstance(x, jax.Array):
+            return x
+        if x.ndim >= 1 and x.shape[-1] == width:
+            spec = PartitionSpec(*([None] * (x.ndim - 1)), "seeds")
+        else:
+            spec = PartitionSpec()
+        return jax.device_put(x, NamedSharding(mesh, spec))
+
+    return jax.tree.map(put, tree)
+
+
+def batch_slices(n_cols: int, width: int) -> list[tuple[np.ndarray, slice]]:
+    """For each batch: the column indices it computes (the last batch padded with the last
+    column) and the slice of its columns that are kept."""
+    out = []
+    for start in range(0, n_cols, width):
+        cols = np.arange(start, start + width).clip(max=n_cols - 1)
+        out.append((cols, slice(0, min(width, n_cols - start))))
+    return out

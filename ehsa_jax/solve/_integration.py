@@ -1,0 +1,167 @@
+"""How one chunk of fixed solver steps is integrated, and differentiated: the integration
+strategies (as diffrax's ``AbstractAdjoint`` subclasses are).
+
+Every strategy takes the same chunk state ``y0 = (x, z, acc)`` (``MonitoredRK4``'s state)
+and the same ``StepArgs`` (the model, the Wk filters, the road input on the chunk's step grid
+and the first measured step), and returns the state after ``length`` unit steps:
+
+- ``Diffeqsolve()``: ``diffrax.diffeqsolve`` with ``RecursiveCheckpointAdjoint`` (the
+  fastest forward run; what ``simulate`` uses);
+- ``CheckpointedScan()``: values from ``diffeqsolve``, derivatives (``jax.jvp`` and, by
+  transposition, reverse mode) from the same solver steps in a ``lax.scan`` with one
+  checkpoint per step, 5-10x cheaper in reverse mode than differentiating diffeqsolve's loop
+  (``benchmarks/bench_gradients.py``);
+- ``ForwardMode()``: ``diffeqsolve`` with ``diffrax.ForwardMode`` (for ``jax.jvp`` / ``jacfwd``).
+
+The Wk states of the chunk state are one stacked array; ``CheckpointedScan`` steps them as a
+tuple of arrays (no slicing in the derivative passes: forward-mode Jacobian 1.6x faster) and
+converts at the chunk's ends, the one place where the layout changes.
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+import functools
+from collections.abc import Callable
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+
+class GridInput(eqx.Module):
+    """A road input on a chunk's step grid: ``values[:, k]`` at step k (time in steps),
+    shape (nc, length + 1, n); linear between the grid points."""
+
+    values: Float[Array, "nc m n"]
+
+    def at(self, t):
+        i = jnp.clip(jnp.floor(t).astype(jnp.int32), 0, self.values.shape[1] - 2)
+        frac = (t - i).astype(self.values.dtype)
+        z0 = jax.lax.dynamic_index_in_dim(self.values, i, axis=1, keepdims=False)
+        z1 = jax.lax.dynamic_index_in_dim(self.values, i + 1, axis=1, keepdims=False)
+        return z0 + frac * (z1 - z0)
+
+    def steps(self) -> tuple[Array, Array]:
+        """The two samples bracketing each step, each (length, nc, n) (a scan's inputs)."""
+        return jnp.moveaxis(self.values[:, :-1], 1, 0), jnp.moveaxis(self.values[:, 1:], 1, 0)
+
+
+class StepInput(eqx.Module):
+    """The road input over one step: the samples ``z0`` at step ``origin`` and ``z1`` one step
+    later, each (nc, n); linear between them (no dynamic slice in a scan's step)."""
+
+    z0: Float[Array, "nc n"]
+    z1: Float[Array, "nc n"]
+    origin: Float[Array, ""]
+
+    def at(self, t):
+        return self.z0 + (t - self.origin).astype(self.z0.dtype) * (self.z1 - self.z0)
+
+
+class StepArgs(eqx.Module):
+    """The ``args`` of the ride vector field: corner model, discrete Wk filters, the road input
+    (``GridInput`` or ``StepInput``) and the first measured step of the chunk (warm-up mask)."""
+
+    model: eqx.Module
+    wk: eqx.Module
+    road: GridInput | StepInput
+    start: Array
+
+
+class AbstractIntegration(eqx.Module):
+    """How a chunk of ``length`` unit steps of a ``MonitoredRK4`` is integrated."""
+
+    @abc.abstractmethod
+    def integrate(self, solver, length: int, y0, args: StepArgs, recorder: Callable | None = None):
+        """``(y1, ok, record)``: the state ``(x, z, acc)`` after ``length`` steps, whether the
+        solver succeeded, and ``recorder(t, state, args)`` at every step (None without one)."""
+
+
+def _solve(solver, length: int, y0, args, adjoint, recorder=None):
+    """``length`` unit steps of ``solver`` from y0 with ``diffrax.diffeqsolve``."""
+    if recorder is None:
+        saveat = diffrax.SaveAt(t1=True)
+    else:
+        saveat = diffrax.SaveAt(subs=[diffrax.SubSaveAt(t1=True), diffrax.SubSaveAt(steps=True, fn=recorder)])
+    sol = diffrax.diffeqsolve(
+        solver.term(), solver, t0=0.0, t1=float(length), dt0=1.0, y0=y0, args=args, saveat=saveat,
+        stepsize_controller=diffrax.ConstantStepSize(), adjoint=adjoint, max_steps=length, throw=False,
+    )
+    ys = sol.ys if recorder is None else sol.ys[0]
+    rec = None if recorder is None else sol.ys[1]
+    return jax.tree.map(lambda v: v[0], ys), sol.result == diffrax.RESULTS.successful, rec
+
+
+class Diffeqsolve(AbstractIntegration):
+    """``diffrax.diffeqsolve`` with ``RecursiveCheckpointAdjoint`` (one checkpoint per step of
+    the chunk): the forward Monte-Carlo run."""
+
+    def integrate(self, solver, length, y0, args, recorder=None):
+        return _solve(solver, length, y0, args, diffrax.RecursiveCheckpointAdjoint(checkpoints=length), recorder)
+
+
+class ForwardMode(AbstractIntegration):
+    """``diffrax.diffeqsolve`` with ``diffrax.ForwardMode``: for ``jax.jvp`` / ``jacfwd``."""
+
+    def integrate(self, solver, length, y0, args, recorder=None):
+        return _solve(solver, length, y0, args, diffrax.ForwardMode(), recorder)
+
+
+class CheckpointedScan(AbstractIntegration):
+    """Values from ``diffeqsolve``'s loop, derivatives from the same solver steps in a
+    checkpointed ``lax.scan`` (``jax.custom_jvp``; reverse mode by transposing the JVP). Under
+    the chunk checkpoint of ``run_columns`` the forward pass then runs ``diffeqsolve`` and the
+    backward pass recomputes the chunk in the scan. A recorded run (time histories) integrates
+    with ``diffeqsolve`` as ``Diffeqsolve`` does."""
+
+    def integrate(self, solver, length, y0, args, recorder=None):
+        if recorder is not None:
+            return Diffeqsolve().integrate(solver, length, y0, args, recorder)
+        return _integrate(solver, length, y0, args), jnp.asarray(True), None
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1))
+def _integrate(solver, length: int, y0, args):
+    return _solve(solver, length, y0, args, diffrax.RecursiveCheckpointAdjoint(checkpoints=length))[0]
+
+
+@_integrate.defjvp
+def _integrate_jvp(solver, length, primals, tangents):
+    _, dout = jax.jvp(functools.partial(_scan_steps, solver, length), primals, tangents)
+    return _integrate(solver, length, *primals), dout
+
+
+def _scan_steps(solver, length: int, y0, args: StepArgs):
+    """The chunk's ``length`` steps of ``solver`` in a ``lax.scan``, one checkpoint per step.
+
+    Same arithmetic as ``diffeqsolve`` with constant unit steps. Reverse-mode AD of
+    ``diffeqsolve``'s loop adds a cotangent of the whole chunk road at every step
+    (O(length^2) per chunk) on top of its per-step bookkeeping; here each step reads its two
+    road samples as scan inputs, whose cotangents are stacked, and recomputes one step in the
+    backward pass. Memory: one carry per step of the chunk. Returns (x, z, acc).
+    """
+    term = solver.term()
+    pairs = args.road.steps()  # each (L, nc, n)
+    k = jnp.arange(length)
+    x, z, acc = y0
+    y0 = (x, tuple(z), acc)  # Wk states as a tuple of arrays: elementwise derivative passes
+
+    def args_at(kk, z0, z1):
+        return dataclasses.replace(args, road=StepInput(z0, z1, kk.astype(z0.dtype)))
+
+    state = solver.init(term, 0.0, 1.0, y0, args_at(k[0], pairs[0][0], pairs[1][0]))
+
+    @functools.partial(jax.checkpoint, prevent_cse=False)
+    def body(carry, xs):
+        y, st = carry
+        kk, (z0, z1) = xs
+        t0 = kk.astype(z0.dtype)
+        y, _, _, st, _ = solver.step(term, t0, t0 + 1, y, args_at(kk, z0, z1), st, False)
+        return (y, st), None
+
+    ((x1, z1, acc1), _), _ = jax.lax.scan(body, (y0, state), (k, pairs))
+    return x1, jnp.stack(z1), acc1
