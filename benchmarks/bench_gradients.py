@@ -37,21 +37,22 @@ import jax.numpy as jnp
 import numpy as np
 
 import ehsa_jax as ej
-import ehsa_jax.analysis._sensitivity as S  # its internals: the compiled programs timed one by one
+import ehsa_jax.analysis._parameters as P  # the column problem's internals: the compiled programs timed one by one
+import ehsa_jax.analysis._problem as S
+from ehsa_jax.solve import CheckpointedScan, Diffeqsolve, RunSpec
 from _results import write_results  # noqa: E402  (benchmarks/_results.py)
 
 N_SEEDS = 64
 
 
 def problem(car, duration, forward_mode=False, scan=True):
-    ids, cfg, wkf, jdt, env, contact = S._setup(
-        car, ej.kmh(60), 64e-6, seeds=N_SEEDS, seed=0, duration=duration, dt=1e-3, warmup=2.0, wk="iso2631",
-        cutoff=0.01, contact_loss=False, envelope=False, dtype="float32", chunk=1000, forward_mode=forward_mode,
-        scan=scan)
-    veh = jax.tree.map(lambda x: jnp.asarray(x, jdt), car)
-    return S._Problem(vehicle=veh, speed=jnp.full((N_SEEDS,), ej.kmh(60), jdt), gd=jnp.full((N_SEEDS,), 64e-6, jdt),
-                      keys=ej.road.seed_keys(ids), contact=jnp.zeros((N_SEEDS,), jdt), cutoff=jnp.asarray(0.01, jdt),
-                      wk=wkf, cfg=cfg, env=env)
+    """The column problem of 64 seeds; ``scan``: the gradients' ``CheckpointedScan`` (tangents of
+    either mode go through its scan), else ``Diffeqsolve`` (what simulate runs)."""
+    spec = RunSpec(duration=duration, dt=1e-3, warmup=2.0, wk="iso2631", road_cutoff=0.01, dtype="float32",
+                   chunk_steps=1000)
+    setup = S.set_up(car, ej.kmh(60), 64e-6, seeds=N_SEEDS, seed=0, spec=spec,
+                     integration=CheckpointedScan() if scan else Diffeqsolve())
+    return setup.problem(car, ej.kmh(60), 64e-6)
 
 
 def interleaved(calls, rounds):
@@ -74,26 +75,26 @@ def main():
     a = ap.parse_args()
     duration, reps = (5.0, 1) if a.quick else (20.0, 2)
     car = ej.sunswift_vii("table")
-    names = S.parameter_names(car)
-    outputs = S._outputs(car, S.DEFAULT_METRICS)
+    names = P.parameter_names(car)
+    outputs = P.output_points(car, P.DEFAULT_METRICS)
     p_mc = problem(car, duration, scan=False)  # what simulate runs: diffeqsolve's loop
     p_rev, p_fwd = problem(car, duration), problem(car, duration, forward_mode=True)
     n_p = len(names)
 
-    forward = eqx.filter_jit(lambda pb: S._column_metrics(pb, names, jnp.zeros((n_p, N_SEEDS), jnp.float32)))
+    forward = eqx.filter_jit(lambda pb: S.column_metrics(pb, names, jnp.zeros((n_p, N_SEEDS), jnp.float32)))
 
     @eqx.filter_jit
     def grad_scalar(pb):
         def f(theta):
-            m, _ = S._column_metrics(pb, names, theta)
+            m, _ = S.column_metrics(pb, names, theta)
             return jnp.mean(0.5 * (m["power_mean_W"][0] + m["power_mean_W"][1]))
         return jax.grad(f)(jnp.zeros((n_p, N_SEEDS), jnp.float32))
 
     @eqx.filter_jit
     def grad_all(pb):  # a scalar that needs every part of the model: power, xi and the Wk filters
         def f(theta):
-            m, _ = S._column_metrics(pb, names, theta)
-            return jnp.sum(jnp.mean(S._reduce(m, outputs, True), axis=1))
+            m, _ = S.column_metrics(pb, names, theta)
+            return jnp.sum(jnp.mean(P.reduce_outputs(m, outputs, True), axis=1))
         return jax.grad(f)(jnp.zeros((n_p, N_SEEDS), jnp.float32))
 
     # the cheap rows interleaved, best of several rounds: the baseline is timed beside the
@@ -107,17 +108,17 @@ def main():
     rows = [(label, t) for (label, _, _), t in zip(cheap, times)]
     t_fwd = rows[0][1]
     rows.append((f"sensitivity, {len(outputs)} outputs x {n_p} parameters per seed, reverse",
-                 interleaved([(S._jacobian, (p_rev, names, outputs, "reverse"))], reps)[0]))
+                 interleaved([(S.jacobian, (p_rev, names, outputs, "reverse"))], reps)[0]))
     rows.append((f"sensitivity, {len(outputs)} outputs x {n_p} parameters per seed, forward (ForwardMode)",
-                 interleaved([(S._jacobian, (p_fwd, names, outputs, "forward"))], reps)[0]))
+                 interleaved([(S.jacobian, (p_fwd, names, outputs, "forward"))], reps)[0]))
 
     mem = []
     for dur in (10.0, 100.0):
         for label, fn, pb, extra in (
             ("forward (diffeqsolve)", forward, problem(car, dur, scan=False), ()),
             ("grad (reverse)", grad_scalar, problem(car, dur), ()),
-            ("sensitivity reverse", S._jacobian, problem(car, dur), (names, outputs, "reverse")),
-            ("sensitivity forward", S._jacobian, problem(car, dur, True), (names, outputs, "forward")),
+            ("sensitivity reverse", S.jacobian, problem(car, dur), (names, outputs, "reverse")),
+            ("sensitivity forward", S.jacobian, problem(car, dur, True), (names, outputs, "forward")),
         ):
             ma = fn.lower(pb, *extra).compile().compiled.memory_analysis()
             mem.append((label, int(dur / 1e-3), (ma.temp_size_in_bytes + ma.output_size_in_bytes) / 2**20))

@@ -51,6 +51,7 @@ from scipy.integrate import solve_ivp
 import ehsa_jax
 from ehsa_jax.comfort import wk_discrete, wk_filter
 from ehsa_jax.road import Road, history_length, seed_keys
+from ehsa_jax.solve import GridInput, StepArgs
 from ehsa_jax.vehicle import RideState, corner_model, equilibrium
 import ehsa_jax._simulate as sim  # its internals: the step function and monitor timed against bare loops
 from _machine import machine_info  # noqa: E402  (benchmarks/_machine.py)
@@ -162,7 +163,7 @@ def scan_run(model, wk, road, rc: RunCfg):
     n = road.keys.shape[-1]
     (ride, x), rs = _start(model, wk, road, rc)
     evaluate = sim._make_evaluate(rc.dt, rc.contact_loss)
-    args_shape = (model, wk, (jnp.zeros((model.n_corners, rc.chunk + 1, n), dtype), 0), jnp.zeros((), dtype))
+    args_shape = StepArgs(model, wk, GridInput(jnp.zeros((model.n_corners, rc.chunk + 1, n), dtype)), jnp.zeros((), dtype))
     ex = jax.eval_shape(lambda: sim._monitor(0.0, ride, x, evaluate(0.0, ride, args_shape)[1], args_shape))
     full = lambda tree, v: jax.tree.map(lambda s: jnp.full(s.shape, v, s.dtype), tree)  # noqa: E731
     empty = dict(sum=full(ex["sum"], 0.0), max=full(ex["max"], -jnp.inf), min=full(ex["min"], jnp.inf),
@@ -174,7 +175,7 @@ def scan_run(model, wk, road, rc: RunCfg):
         k0 = i * rc.chunk
         rs, zg = _road_chunk(model, road, rs, k0, rc.chunk, rc.dt)
         start = (rc.warm_steps - k0).astype(dtype)
-        args = (model, wk, (zg, 0), start)
+        args = StepArgs(model, wk, GridInput(zg), start)
         t_start = jnp.zeros((), dtype)
         g0 = sim._monitor(t_start, ride, x, evaluate(t_start, ride, args)[1], args)["sum"]
 
@@ -299,14 +300,14 @@ def tsit5_run(model, wk, road, rc: RunCfg):
     def vf(t, y, args):
         ride, x = y
         dride, aux = evaluate(t, ride, args)
-        return dride, rc.dt * args[1].filter.derivative(x, aux["u"])
+        return dride, rc.dt * args.wk.filter.derivative(x, aux["u"])
 
     term = diffrax.ODETerm(vf)
 
     def chunk(carry, i):
         y, rs = carry
         rs, zg = _road_chunk(model, road, rs, i * rc.chunk, rc.chunk, rc.dt)
-        args = (model, wk, (zg, 0), jnp.zeros((), dtype))
+        args = StepArgs(model, wk, GridInput(zg), jnp.zeros((), dtype))
         sol = diffrax.diffeqsolve(
             term, diffrax.Tsit5(), t0=0.0, t1=float(rc.chunk), dt0=1.0, y0=y, args=args,
             saveat=diffrax.SaveAt(t1=True), stepsize_controller=diffrax.ConstantStepSize(), max_steps=rc.chunk,
@@ -320,7 +321,7 @@ def tsit5_run(model, wk, road, rc: RunCfg):
 def run_tsit5(car, n_seeds, duration, batch_size=BATCH):
     rc, bs = batches(car, n_seeds, duration, batch_size, warmup=0.0)
     wkd = wk_discrete(WK, DT, DTYPE, "rk4")
-    out = [np.asarray(tsit5_run(model, wkd, road, rc)[0].q) for model, road, _ in bs]
+    out = [np.asarray(tsit5_run(model, wkd, road, rc)[0].joined().q) for model, road, _ in bs]
     return out, rc.n_chunks * rc.chunk
 
 
