@@ -3,7 +3,6 @@ batched ``simulate`` call for many (speed, roughness, seed) columns, and the pro
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 
 import numpy as np
@@ -49,9 +48,6 @@ def n_devices() -> int:
     return len(jax.local_devices())
 
 
-_OLD_NAMES = {"road_cutoff": "cutoff", "chunk_steps": "chunk"}
-
-
 def simulate_columns(vehicle, speed, gd, seeds, spec, width: int):
     """One ``simulate`` call for columns (speed_i m/s, gd_i m^3, seed_i) under the run
     specification ``spec`` (a ``RunSpec``), padded to a multiple of ``width`` columns (the
@@ -65,8 +61,7 @@ def simulate_columns(vehicle, speed, gd, seeds, spec, width: int):
     n = speed.size
     n_pad = -(-n // width) * width
     idx = np.concatenate([np.arange(n), np.zeros(n_pad - n, dtype=int)])
-    run = {_OLD_NAMES.get(k, k): v for k, v in dataclasses.asdict(spec).items()}
-    r = simulate(vehicle, speed=speed[idx].astype(float), gd=gd[idx].astype(float), seeds=seeds[idx].reshape(-1, 1), **run)
+    r = simulate(vehicle, speed=speed[idx].astype(float), gd=gd[idx].astype(float), seeds=seeds[idx].reshape(-1, 1), spec=spec)
     metrics = {k: v[:n, 0] for k, v in r.metrics.items()}
     return metrics, r.violation[:n, 0], r.failed[:n, 0]
 

@@ -1,6 +1,11 @@
 """Session-scoped fixtures of the study tests: each xdist worker builds them at most once,
 and every in-process run compiles one program (batches of ``WIDTH`` columns)."""
 
+import fcntl
+import json
+import os
+from pathlib import Path
+
 import pytest
 from study_helpers import SMALL, SPEEDS, python, result
 
@@ -13,21 +18,39 @@ def table_car():
     return ej.sunswift_vii("table")
 
 
+def _shared(tmp_path_factory, worker_id):
+    """The test session's folder, shared by the xdist workers (pytest's own without xdist)."""
+    base = tmp_path_factory.getbasetemp()
+    return base if worker_id == "master" else base.parent
+
+
 @pytest.fixture(scope="session")
-def study(table_car, tmp_path_factory):
-    """A finished cut-off study (3 speeds x 2 chunks of 4 seeds x 5 s) and its folder."""
-    out = tmp_path_factory.mktemp("cutoff")
-    res = studies.cutoff_study(table_car, SPEEDS, seeds=8, chunk_seeds=4, out=out, **SMALL)
+def study(table_car, tmp_path_factory, worker_id):
+    """A finished cut-off study (3 speeds x 2 chunks of 4 seeds x 5 s) and its folder. The
+    first xdist worker computes it; the other resumes it from the folder (no simulation)."""
+    root = _shared(tmp_path_factory, worker_id)
+    out = root / "cutoff_study"
+    with open(root / "cutoff_study.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        res = studies.cutoff_study(table_car, SPEEDS, seeds=8, chunk_seeds=4, out=out, **SMALL)
     return res, out
 
 
 @pytest.fixture(scope="session")
-def cache(tmp_path_factory):
-    """A compilation cache shared by the subprocesses of a worker."""
-    return tmp_path_factory.mktemp("jax-cache")
+def cache():
+    """The test session's persistent compilation cache (tests/conftest.py), shared by the
+    subprocesses of both xdist workers: a program one of them compiled, the others load."""
+    return Path(os.environ["EHSA_JAX_CACHE_DIR"])
 
 
 @pytest.fixture(scope="session")
-def reference(tmp_path_factory, cache):
-    """The subprocess study (6 seeds in chunks of 2, 1 device, batches of up to 128)."""
-    return result(python([tmp_path_factory.mktemp("ref") / "study", 128], cache))
+def reference(tmp_path_factory, cache, worker_id):
+    """The subprocess study (6 seeds in chunks of 2, 1 device, batches of up to 128), run once
+    per test session: the first xdist worker computes it, the other reads it."""
+    root = _shared(tmp_path_factory, worker_id)
+    done = root / "study_reference.json"
+    with open(root / "study_reference.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists():
+            done.write_text(json.dumps(result(python([root / "study_reference", 128], cache))))
+    return json.loads(done.read_text())

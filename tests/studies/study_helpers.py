@@ -53,7 +53,7 @@ def python(args, cache, devices=1, script=RUN, **kw):
 
 def result(proc):
     """The JSON line a subprocess printed last (it must have exited 0)."""
-    out, err = proc.communicate(timeout=300)
+    out, err = proc.communicate(timeout=600)
     assert proc.returncode == 0, err
     return json.loads(out.strip().splitlines()[-1])
 

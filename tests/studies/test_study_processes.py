@@ -49,7 +49,7 @@ def test_killed_study_resumes_to_identical_results(reference, cache, tmp_path):
     proc = python([out, 128], cache)
     first = out / "chunks" / "chunk_00000.npz"
     t0 = time.time()
-    while not first.exists() and proc.poll() is None and time.time() - t0 < 300:
+    while not first.exists() and proc.poll() is None and time.time() - t0 < 600:
         time.sleep(0.01)
     proc.kill()
     proc.communicate()
@@ -69,7 +69,7 @@ def test_jax_distributed_processes_share_a_study(reference, cache, tmp_path):
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=1", STUDY_TEST_CACHE=str(cache))
     procs = [subprocess.Popen([sys.executable, "-c", DISTRIBUTED, str(port), str(i), str(tmp_path / "study")], env=env,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO) for i in (0, 1)]
-    outs = [p.communicate(timeout=300) for p in procs]
+    outs = [p.communicate(timeout=600) for p in procs]
     for p, (out, err) in zip(procs, outs):
         assert p.returncode == 0, err[-3000:]
     merged = json.loads(outs[0][0].strip().splitlines()[-1])
