@@ -60,6 +60,7 @@ import jax.scipy.special
 import numpy as np
 from jaxtyping import Array, ArrayLike, Complex, Float
 
+from ._metrics import SPECTRAL_METRICS as _SPECTRAL_METRICS
 from .comfort import WK_KINDS, wk_response
 from .road import DEFAULT_CUTOFF, shape_filter
 from ._validate import InputError, check_choice, check_int, check_nonnegative, check_positive, check_roughness
@@ -84,17 +85,9 @@ F_MAX_HZ = 1e4
 F_LO_FACTOR = 1e-3
 """The grid starts at F_LO_FACTOR x cutoff x u (Hz), three decades below the road cut-off."""
 
-SPECTRAL_METRICS = (
-    "power_mean_W",
-    "power_rms_W",
-    "power_electrical_W",
-    "tyre_power_W",
-    "damper_velocity_rms_m_s",
-    "stroke_rms_m",
-    "xi_rms",
-    "awz_m_s2",
-)
-"""Metric names (the simulator's, less the extremes xi_max, stroke_min_m, stroke_max_m)."""
+SPECTRAL_METRICS = _SPECTRAL_METRICS
+"""Metric names (from the metric table ``_metrics``: the simulator's, less the extremes xi_max,
+stroke_min_m, stroke_max_m)."""
 
 _SERIES_TERMS = 17  # |x| < 1: truncation (1/17!) < 3e-15
 
