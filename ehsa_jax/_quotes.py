@@ -1,6 +1,7 @@
-"""The report's quoted numbers, in one place: Table 10 (the cut-off study) and the ratios of
-its one-at-a-time sweeps (section 7.2, Figs. 23-27). No jax: read by the studies, the
-analysis, the report stages and the command line."""
+"""The report's quoted numbers, in one place: Table 10 (the cut-off study), the ratios of its
+one-at-a-time sweeps (section 7.2, Figs. 23-27), the inputs and values of Figs. 12, 14 and 18,
+Table 1's masses, the section 8.3 calibration and the harvestable power. No jax: read by the
+studies, the analysis, the report stages and the command line."""
 
 from __future__ import annotations
 

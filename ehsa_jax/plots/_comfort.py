@@ -28,10 +28,6 @@ def plot_wk(path, f_range=WK_PLOT_RANGE_HZ, n_points: int = 600):
     for kind, style in zip(WK_KINDS, ("-", "--", ":")):
         mag = np.abs(np.asarray(wk_response(kind, f)))
         ax.loglog(f, mag, ls=style, lw=1.5, label=labels.get(kind, kind))
-    ax.set_xlabel("frequency f (Hz)")
-    ax.set_ylabel("|Wk(j 2 pi f)| (-)")
-    ax.set_title("ISO 2631-1 vertical weighting Wk")
     ax.set_xlim(*f_range)
-    ax.grid(True, which="both", alpha=0.25)
-    ax.legend(fontsize=8)
+    dress(ax, "frequency f (Hz)", "|Wk(j 2 pi f)| (-)", "ISO 2631-1 vertical weighting Wk")
     return save_figure(fig, path)

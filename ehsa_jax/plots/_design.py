@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ._style import POINT_COLOURS, dress, save_figure, subplots
+from ._style import POINT_COLOURS, save_figure, subplots
 
 def plot_design(result, path):
     """The EHSA design of a ``design.DesignResult``: against the external load resistance (ohm,

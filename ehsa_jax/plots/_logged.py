@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._style import dress, save_figure, subplots
+from ._style import save_figure, subplots
 
 def plot_log(analysis, path):
     """Logged-data figure (report Figs. 33-36) of a ``measured.Analysis``: damper velocity

@@ -68,9 +68,6 @@ def plot_road(t, front, rear, speed: float, gd: float, path, *, wheelbase: float
     ax2.set_xlim(lo, hi)
     ymin = max(np.min(g[g > 0]) if np.any(g > 0) else gd * 1e-6, 1e-16)
     ax2.set_ylim(ymin / 3.0, max(np.max(g), ISO_CLASSES["H"][1] * (lo / N0) ** -2) * 3.0)
-    ax2.set_xlabel("spatial frequency n (cycles/m)")
-    ax2.set_ylabel("displacement PSD Gd(n) (m$^3$)")
-    ax2.set_title("spatial PSD with ISO 8608 classes A-H (dashed: class boundaries)")
-    ax2.grid(True, which="both", alpha=0.2)
-    ax2.legend(loc="lower left", fontsize=8)
+    dress(ax2, "spatial frequency n (cycles/m)", "displacement PSD Gd(n) (m$^3$)",
+          "spatial PSD with ISO 8608 classes A-H (dashed: class boundaries)", grid=0.2, loc="lower left")
     return save_figure(fig, path)

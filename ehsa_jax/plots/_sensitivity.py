@@ -7,10 +7,9 @@ import math
 import numpy as np
 
 from .._metrics import LABELS
-from ._style import POINT_COLOURS, dress, save_figure, subplots
+from ._style import POINT_COLOURS, save_figure, subplots
 
 _METRIC_COLOURS = {"power_mean_W": "C0", "xi_rms": "C3", "awz_m_s2": "C2"}
-POINT_COLOURS = {"CoG": "0.45", "front": "C0", "rear": "C1", "Q": "C0"}
 
 
 def plot_sensitivity(result, path):

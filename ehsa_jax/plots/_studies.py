@@ -95,11 +95,8 @@ def plot_break_probability(speeds_m_s, gd, p, lo, hi, path, *, markers: bool = F
             ax.step(gd, p[i], where="post", color=c, label=f"{ui:.4g} km/h")
     ax.set_xlim(gd.min(), gd.max())
     ax.set_ylim(-0.02, 1.02)
-    ax.set_xlabel("roughness Gd(n0) (m$^3$, ISO 8608)")
-    ax.set_ylabel("P(a constraint is broken within the run)")
-    ax.set_title("break probability over road seeds (band: Wilson 95 %)")
-    ax.grid(True, which="both", alpha=0.25)
-    ax.legend(fontsize=8, ncol=2, loc="lower right")
+    dress(ax, "roughness Gd(n0) (m$^3$, ISO 8608)", "P(a constraint is broken within the run)",
+          "break probability over road seeds (band: Wilson 95 %)", ncol=2, loc="lower right")
     return save_figure(fig, path)
 
 
@@ -122,11 +119,8 @@ def plot_power_vs_roughness(speeds_m_s, gd, mean, sem, path, *, axle: str = "fro
         if not keep.all():
             ax.plot(gd[~keep], mean[i, ~keep], "o:", ms=2, color=c, alpha=0.4)
     ax.set_xlim(gd.min() / 1.2, gd.max() * 1.2)
-    ax.set_xlabel("roughness Gd(n0) (m$^3$, ISO 8608)")
-    ax.set_ylabel(f"mean power per {axle} damper (W)")
-    ax.set_title(f"power dissipated in each {axle} damper against roughness (mean ± sem over seeds)")
-    ax.grid(True, which="both", alpha=0.25)
-    ax.legend(fontsize=8, ncol=2, loc="upper left")
+    dress(ax, "roughness Gd(n0) (m$^3$, ISO 8608)", f"mean power per {axle} damper (W)",
+          f"power dissipated in each {axle} damper against roughness (mean ± sem over seeds)", ncol=2, loc="upper left")
     return save_figure(fig, path)
 
 
