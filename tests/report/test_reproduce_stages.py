@@ -70,10 +70,11 @@ def quick(tmp_path_factory):
         fcntl.flock(lock, fcntl.LOCK_EX)  # one worker computes, the others wait and copy
         if not done.is_file():
             out = shared / "reproduce_quick" / "report"
+            out.parent.mkdir(exist_ok=True)
             rc, stdout, stderr, wall = _main(["reproduce", "--quick", "--out", str(out)])
-            assert rc == 0, stderr
-            done.write_text(json.dumps(dict(out=str(out), stdout=stdout, stderr=stderr, wall=wall, pid=os.getpid())))
+            done.write_text(json.dumps(dict(rc=rc, out=str(out), stdout=stdout, stderr=stderr, wall=wall, pid=os.getpid())))
     run = json.loads(done.read_text())
+    assert run["rc"] == 0, run["stderr"]  # (a failed run fails every test that needs it, computed once)
     if run["pid"] == os.getpid():  # this process computed it
         return Path(run["out"]), run["stdout"], run["stderr"], run["wall"]
     out = root / "reproduce_quick_copy" / "report"
