@@ -32,11 +32,17 @@ class Entry:
     files: tuple[str, ...] = ()
 
     def to_json(self) -> dict:
-        return json_safe(dataclasses.asdict(self))
+        d = dataclasses.asdict(self)
+        d.update({k: _plain(d[k]) for k in ("report", "ours", "ours_sem")})  # array scalars (numpy, jax) to float
+        return json_safe(d)
 
     @classmethod
     def from_json(cls, d: dict) -> "Entry":
         return cls(**dict(d, files=tuple(d.get("files", ()))))
+
+
+def _plain(v):
+    return v if v is None or isinstance(v, (str, int, float)) else float(v)
 
 
 def _log(msg: str) -> None:
