@@ -26,9 +26,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _results import write_results  # noqa: E402  (benchmarks/_results.py)
+from _results import write_results
 
-from ehsa_jax.cli._main import COMMANDS  # noqa: E402
+from ehsa_jax.cli._main import COMMANDS
 
 SIMULATE = ["simulate", "--seeds", "4", "--duration", "2", "--speed-kmh", "60", "--iso-class", "B"]
 HELP_TARGET_S, SIMULATE_TARGET_S = 0.3, 2.0

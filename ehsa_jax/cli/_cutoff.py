@@ -7,10 +7,18 @@ same arguments resumes, different arguments in DIR are refused.
 from __future__ import annotations
 
 import math
-import time
 
 from .._constants import REPORT_SPEEDS_KMH
-from ._options import CliError, add_study_options, check_out, check_study, load_vehicle, number, number_list, study_kwargs, with_option
+from ._options import (
+    CliError,
+    add_study_options,
+    check_out,
+    check_study,
+    load_vehicle,
+    number,
+    number_list,
+    run_study,
+)
 
 
 def add_speeds(p) -> None:
@@ -88,24 +96,13 @@ def run(args) -> int:
     enable_compilation_cache()
     import numpy as np
 
-    from ..studies import StudyError, cutoff_study, write_cutoff_outputs
+    from ..studies import cutoff_study, write_cutoff_outputs
 
     car = load_vehicle(args.vehicle, damper=args.damper)
-    t0 = time.perf_counter()
-    try:
-        res = cutoff_study(
-            car, np.asarray(args.speeds_kmh) / 3.6, tol=args.tol, max_iter=args.max_iter,
-            gd_start=None if args.gd_start is None else np.asarray(args.gd_start if len(args.gd_start) > 1 else args.gd_start[0]),
-            calibrate=not args.no_calibrate, out=out, **study_kwargs(args),
-        )
-    except StudyError as e:
-        raise CliError(f"--out: {e}") from None
-    except ValueError as e:
-        raise with_option(e) from None
-    elapsed = time.perf_counter() - t0
-    if not res.complete:
-        print(f"this process finished its chunks; {len(res.missing_chunks)} chunk(s) of other processes are not in "
-              f"{str(out)!r} yet: re-run with --process-index 0 --process-count 1 (or any index) once they are, to merge")
+    gd_start = None if args.gd_start is None else np.asarray(args.gd_start if len(args.gd_start) > 1 else args.gd_start[0])
+    res, elapsed = run_study(cutoff_study, args, out, car, np.asarray(args.speeds_kmh) / 3.6, tol=args.tol,
+                             max_iter=args.max_iter, gd_start=gd_start, calibrate=not args.no_calibrate)
+    if res is None:
         return 0
     written = write_cutoff_outputs(res, out, figures=not args.no_figures)
     print(format_cutoff(res.summary(), args.tol))

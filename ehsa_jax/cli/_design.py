@@ -6,7 +6,12 @@ from __future__ import annotations
 import math
 import time
 
-from .._constants import COMFORT_LIMIT_M_S2, DESIGN_VARIABLES, SUMMARY_POINTS, XI_RMS_MAX
+from .._constants import (
+    COMFORT_LIMIT_M_S2,
+    DESIGN_VARIABLES,
+    SUMMARY_POINTS,
+    XI_RMS_MAX,
+)
 from ._options import (
     GRADIENT_OPTION_NAMES,
     add_roughness,

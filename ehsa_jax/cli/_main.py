@@ -49,7 +49,6 @@ from . import (
 )
 from ._options import PROG, CliError, Parser, UsageError
 
-
 COMMANDS = (_simulate, _spectral, _road, _vehicle, _wk, _analyse, _cutoff, _sweep, _sensitivity, _calibrate,
             _design, _reproduce)
 """The command modules, in the order of ``ehsa-jax --help``; each has ``add_parser(subparsers)``."""

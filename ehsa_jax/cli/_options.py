@@ -373,6 +373,29 @@ def study_kwargs(args) -> dict:
     )
 
 
+def run_study(study, args, out, *positional, **keywords):
+    """``study(*positional, out=out, **keywords, **study_kwargs(args))`` with its errors as option
+    errors; returns (result, seconds), or (None, seconds) after saying which chunks other
+    processes still owe."""
+    import time
+
+    from ..studies import StudyError
+
+    t0 = time.perf_counter()
+    try:
+        res = study(*positional, out=out, **keywords, **study_kwargs(args))
+    except StudyError as e:
+        raise CliError(f"--out: {e}") from None
+    except ValueError as e:
+        raise with_option(e) from None
+    elapsed = time.perf_counter() - t0
+    if res.complete:
+        return res, elapsed
+    print(f"this process finished its chunks; {len(res.missing_chunks)} chunk(s) of other processes are not in "
+          f"{str(out)!r} yet: re-run with --process-index 0 --process-count 1 (or any index) once they are, to merge")
+    return None, elapsed
+
+
 def add_run_options(p, *, seeds_default: int, duration_default: float, damper: bool = True) -> None:
     """Speed, common seeds (>= 2), time, Wk and vehicle of the gradient commands."""
     add_speed(p)

@@ -5,7 +5,15 @@ from __future__ import annotations
 import math
 import time
 
-from ._options import add_simulate_options, check_output, check_run, dtype, load_vehicle, roughness, with_option
+from ._options import (
+    add_simulate_options,
+    check_output,
+    check_run,
+    dtype,
+    load_vehicle,
+    roughness,
+    with_option,
+)
 
 
 def add_parser(sub) -> None:
@@ -110,7 +118,6 @@ def run(args) -> int:
     gd, letter = roughness(args)
     check_run(args)
     from .._cache import enable_compilation_cache
-    from .._io import json_safe, write_json
 
     enable_compilation_cache()
     vehicle = model_vehicle(args)
@@ -126,9 +133,16 @@ def run(args) -> int:
         for per_point in doc["metrics"].values():
             for v in per_point.values():
                 v["mean"] = v["sem"] = None
+    return finish(doc, json_path, format_simulation, f"{elapsed:.1f} s")
+
+
+def finish(doc: dict, json_path, format_doc, took: str) -> int:
+    """Write the JSON document (strict: NaN as null) and print its report and the time taken."""
+    from .._io import json_safe, write_json
+
     doc = json_safe(doc)
     if json_path is not None:
         write_json(json_path, doc)
-    print(format_simulation(doc))
-    print(f"\n({elapsed:.1f} s{'; JSON written to ' + str(json_path) if json_path else ''})")
+    print(format_doc(doc))
+    print(f"\n({took}{'; JSON written to ' + str(json_path) if json_path else ''})")
     return 0

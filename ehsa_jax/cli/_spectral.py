@@ -4,8 +4,22 @@ from __future__ import annotations
 
 import time
 
-from ._options import CliError, add_simulate_options, check_output, check_run, roughness, with_option
-from ._simulate import describe_model, describe_road, metric_table, model_vehicle, record_inputs
+from ._options import (
+    CliError,
+    add_simulate_options,
+    check_output,
+    check_run,
+    roughness,
+    with_option,
+)
+from ._simulate import (
+    describe_model,
+    describe_road,
+    finish,
+    metric_table,
+    model_vehicle,
+    record_inputs,
+)
 
 
 def add_parser(sub) -> None:
@@ -55,7 +69,6 @@ def run(args) -> int:
             "--damper linear (use 'ehsa-jax simulate' for nonlinear dampers)"
         )
     from .._cache import enable_compilation_cache
-    from .._io import json_safe, write_json
     from .._spectral import spectral
 
     enable_compilation_cache()
@@ -69,9 +82,4 @@ def run(args) -> int:
     elapsed = time.perf_counter() - t0
     doc = result.to_json()
     record_inputs(doc, args, gd, letter)
-    doc = json_safe(doc)
-    if json_path is not None:
-        write_json(json_path, doc)
-    print(format_spectral(doc))
-    print(f"\n({elapsed:.2f} s{'; JSON written to ' + str(json_path) if json_path else ''})")
-    return 0
+    return finish(doc, json_path, format_spectral, f"{elapsed:.2f} s")

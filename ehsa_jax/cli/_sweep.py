@@ -6,11 +6,18 @@ same arguments resumes, different arguments in DIR are refused.
 
 from __future__ import annotations
 
-import time
-
 from .._constants import ISO_CLASSES
 from ._cutoff import add_speeds
-from ._options import CliError, add_study_options, check_out, check_study, gd_range, letters, load_vehicle, number_list, study_kwargs, with_option
+from ._options import (
+    add_study_options,
+    check_out,
+    check_study,
+    gd_range,
+    letters,
+    load_vehicle,
+    number_list,
+    run_study,
+)
 
 
 def add_parser(sub) -> None:
@@ -42,24 +49,15 @@ def run(args) -> int:
     import numpy as np
 
     from .._format import format_pm
-    from ..studies import StudyError, sweep_study, write_sweep_outputs
+    from ..studies import sweep_study, write_sweep_outputs
 
     if args.iso_classes is not None:
         gds = [ISO_CLASSES[c][1] for c in args.iso_classes]
     else:
         gds = args.gd_range if args.gd_range is not None else args.roughness
     car = load_vehicle(args.vehicle, damper=args.damper)
-    t0 = time.perf_counter()
-    try:
-        res = sweep_study(car, np.asarray(args.speeds_kmh) / 3.6, np.asarray(gds), out=out, **study_kwargs(args))
-    except StudyError as e:
-        raise CliError(f"--out: {e}") from None
-    except ValueError as e:
-        raise with_option(e) from None
-    elapsed = time.perf_counter() - t0
-    if not res.complete:
-        print(f"this process finished its chunks; {len(res.missing_chunks)} chunk(s) of other processes are not in "
-              f"{str(out)!r} yet: re-run with --process-index 0 --process-count 1 once they are, to merge")
+    res, elapsed = run_study(sweep_study, args, out, car, np.asarray(args.speeds_kmh) / 3.6, np.asarray(gds))
+    if res is None:
         return 0
     written = write_sweep_outputs(res, out, figures=not args.no_figures)
     print(f"{'km/h':>6} {'Gd (m^3)':>10} {'class':>5} {'front W':>16} {'rear W':>16} {'P(broken)':>10}")

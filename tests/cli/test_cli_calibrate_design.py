@@ -6,7 +6,6 @@ simulator to be found (exit 2, one line). Each command runs once (module fixture
 import contextlib
 import io
 import json
-import math
 import re
 
 import pytest
@@ -51,13 +50,13 @@ def test_calibrate_prints_the_json_numbers(calibration):
     assert doc["metric"] == "damper_velocity_rms_m_s" and doc["point"] == "front" and doc["target"] == 0.03
     assert abs(doc["simulated"] / 0.03 - 1) < 1e-3 and doc["gd_sem_m3"] > 0 and doc["iterations"] >= 1
     assert doc["cli"]["speed_kmh"] == 55.44 and doc["inputs"]["speed_m_s"] == pytest.approx(55.44 / 3.6)
-    m = re.search(r"^Gd\(n0\)\s+(\S+) m\^3 ± (\S+) .*class (\w)$", stdout, re.M)
+    m = re.search(r"^Gd\(n0\)\s+(\S+) m\^3 ± (\S+) .*class (\w)$", stdout, re.MULTILINE)
     assert m, stdout
     assert float(m.group(1)) == pytest.approx(doc["gd_m3"], rel=1e-5)
     assert float(m.group(2)) == pytest.approx(doc["gd_sem_m3"], rel=1e-2) and m.group(3) == doc["iso_class"]
-    m = re.search(r"^simulated\s+(\S+) ± (\S+) m/s \(target 0.03\)", stdout, re.M)
+    m = re.search(r"^simulated\s+(\S+) ± (\S+) m/s \(target 0.03\)", stdout, re.MULTILINE)
     assert m and float(m.group(1)) == pytest.approx(doc["simulated"], rel=1e-5)
-    assert re.search(rf"^iterations {doc['iterations']} ", stdout, re.M)
+    assert re.search(rf"^iterations {doc['iterations']} ", stdout, re.MULTILINE)
     for axle in ("front", "rear"):
         p = doc["predicted"][f"power_mean_W[{axle}]"]
         assert f"{axle} axle: mean power per damper {format_pm(p['mean'], p['sem'])} W" in stdout
@@ -87,13 +86,13 @@ def test_design_writes_json_png_and_prints_them(design):
     assert doc["inputs"]["awz_limit_m_s2"] == 1.6 and doc["inputs"]["xi_rms_max"] == pytest.approx(1 / 3)
     assert len(doc["scan"]["external_resistance_ohm"]) == 3 and doc["feasible"] is True
     assert doc["power_electrical_W"]["mean"] <= doc["power_mechanical_W"]["mean"]
-    m = re.search(r"^optimum\s+external_resistance = (\S+) ohm$", stdout, re.M)
+    m = re.search(r"^optimum\s+external_resistance = (\S+) ohm$", stdout, re.MULTILINE)
     assert m and float(m.group(1)) == pytest.approx(r, rel=1e-5)
     pe, pm = doc["power_electrical_W"], doc["power_mechanical_W"]
     assert f"electrical {format_pm(pe['mean'], pe['sem'])} W, mechanical {format_pm(pm['mean'], pm['sem'])} W" in stdout
     assert set(doc["constraints"]) == {"awz_m_s2[CoG]", "xi_rms[front]", "xi_rms[rear]"}
     for k, c in doc["constraints"].items():
-        m = re.search(rf"^constraint  {re.escape(k)} = (\S+) ± \S+ \S+, limit (\S+) \((ok|BROKEN)", stdout, re.M)
+        m = re.search(rf"^constraint  {re.escape(k)} = (\S+) ± \S+ \S+, limit (\S+) \((ok|BROKEN)", stdout, re.MULTILINE)
         assert m, k
         assert float(m.group(1)) == pytest.approx(c["value"], rel=1e-3)
         assert float(m.group(2)) == pytest.approx(c["limit"], rel=1e-3) and m.group(3) == "ok"

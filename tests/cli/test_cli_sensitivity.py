@@ -3,8 +3,8 @@ the report's sweeps (one table-damper, one linear-damper figure): the files it w
 the figures are drawn, the printed numbers are the JSON's. One run (module fixture).
 """
 
-import csv
 import contextlib
+import csv
 import io
 import json
 import math

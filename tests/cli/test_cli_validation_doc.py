@@ -6,10 +6,11 @@ Regenerate it with ``EHSA_UPDATE_DOCS=1 python -m pytest tests/cli/test_cli_vali
 import os
 from pathlib import Path
 
+from test_cli_bad_input import BAD
+
 import ehsa_jax
 from ehsa_jax._cache import CACHE_ENV
 from ehsa_jax.cli import main
-from test_cli_bad_input import BAD
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "validation.md"
 HEADER = """# What is validated
@@ -37,7 +38,7 @@ def _render(tmp_path, capsys) -> str:
         rc = main(argv)
         err = capsys.readouterr().err.strip()
         assert rc == 2
-        show = lambda s: s.replace(str(tmp_path), "DIR").replace("|", "\\|")  # noqa: E731
+        show = lambda s: s.replace(str(tmp_path), "DIR").replace("|", "\\|")
         rows.append(f"| `ehsa-jax {show(' '.join(argv))}` | {show(err)} |")
     return HEADER + "\n".join(rows) + "\n"
 
