@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-import sys
-
 import jax.numpy as jnp
 import numpy as np
 
 import ehsa_jax as ej
 from ehsa_jax.dampers import LinearDamper
 
-SIM = sys.modules["ehsa_jax._simulate"]  # the module (ehsa_jax.simulate is the function)
+import ehsa_jax._simulate as SIM  # noqa: E402  (the module; ehsa_jax.simulate is the function)
 
 
 def quarter(ms=170.0, mu=9.0, k=31600.0, kt=262300.0, c=4550.0, mr=1.0, damper=None) -> ej.QuarterCar:
