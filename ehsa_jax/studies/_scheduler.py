@@ -55,7 +55,7 @@ def simulate_columns(vehicle, speed, gd, seeds, spec, width: int):
 
     Returns per-column numpy metrics (n, ...), violation names (n,) and failed flags (n,).
     """
-    from .. import simulate
+    from .._simulate import simulate
 
     speed, gd, seeds = (np.asarray(a) for a in (speed, gd, seeds))
     n = speed.size
