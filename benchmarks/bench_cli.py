@@ -1,9 +1,11 @@
 """How fast the ``ehsa-jax`` command answers: ``--help`` (top level and every command) and a small
 ``simulate``, cold and warm, each a fresh subprocess as a user runs it.
 
-- cold: a fresh byte-code folder (``PYTHONPYCACHEPREFIX``: every module compiled from source)
-  and, for ``simulate``, an empty JAX compilation cache (``EHSA_JAX_CACHE_DIR``);
-- warm: the same command again with both kept (best of N).
+- cold: no byte code (``PYTHONPYCACHEPREFIX`` an empty folder, ``PYTHONDONTWRITEBYTECODE``: every
+  module compiled from source) and, for ``simulate``, an empty JAX compilation cache
+  (``EHSA_JAX_CACHE_DIR``);
+- warm: the same command as users run it again: the installed ``__pycache__`` byte code and, for
+  ``simulate``, the compilation cache the cold run filled (best of N).
 
 Wall time and CPU time (user + system of the child) are both printed: on a busy machine the
 wall time of a run mostly measures the other processes. Targets (issue 15, item 7): every
@@ -49,10 +51,12 @@ def timed(argv: list[str], env: dict) -> tuple[float, float]:
 def cold_warm(argv: list[str], n: int, scratch: Path, jax_cache: bool) -> dict:
     """The first run in fresh caches, then the best of ``n`` warm runs."""
     name = "_".join(argv)[:40]
-    env = dict(os.environ, PYTHONPYCACHEPREFIX=str(scratch / f"pyc_{name}"))
-    env["EHSA_JAX_CACHE_DIR"] = str(scratch / f"jax_{name}") if jax_cache else "off"
-    cold = timed(argv, env)
-    warm = [timed(argv, env) for _ in range(n)]
+    warm_env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPYCACHEPREFIX", "PYTHONDONTWRITEBYTECODE")}
+    warm_env["EHSA_JAX_CACHE_DIR"] = str(scratch / f"jax_{name}") if jax_cache else "off"
+    cold_env = dict(warm_env, PYTHONPYCACHEPREFIX=str(scratch / f"pyc_{name}"), PYTHONDONTWRITEBYTECODE="1")
+    cold = timed(argv, cold_env)
+    timed(argv, warm_env)  # writes any byte code the checkout lacks
+    warm = [timed(argv, warm_env) for _ in range(n)]
     best = min(warm)
     return dict(cold_wall=cold[0], cold_cpu=cold[1], warm_wall=best[0], warm_cpu=best[1],
                 warm_median=sorted(w for w, _ in warm)[len(warm) // 2])
@@ -78,8 +82,8 @@ def main(argv=None) -> int:
                   f"target {target:g} s", flush=True)
     load = os.getloadavg()
     body = [f"`python benchmarks/bench_cli.py{' --quick' if args.quick else ''}`: each command a fresh subprocess "
-            f"(`python -m ehsa_jax.cli ...`); cold = new byte-code folder (and an empty JAX compilation cache for "
-            f"simulate), warm = best of {n} runs after it. CPU = user + system time of the child. "
+            f"(`python -m ehsa_jax.cli ...`); cold = no byte code (every module compiled from source) and an empty "
+            f"JAX compilation cache for simulate; warm = the installed byte code and the filled cache, best of {n}. CPU = user + system time of the child. "
             f"Load average during the run: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} (1/5/15 min).", "",
             "| command | cold wall (s) | cold CPU (s) | warm wall (s) | warm CPU (s) | target (s) |",
             "|---|---|---|---|---|---|"]
