@@ -82,3 +82,18 @@ ONE_THIRD_OCTAVE_HZ = (
     100.0, 125.0, 160.0, 200.0, 250.0, 315.0, 400.0,
 )
 """Nominal one-third-octave band centre frequencies (Hz) of ISO 2631-1, 0.1 to 400 Hz."""
+
+REPRODUCE_STAGES: dict[str, str] = {
+    "static": "Fig. 12: static check, corner loads and deflections",
+    "road": "Figs. 14 and 19: ISO 8608 road profile and its spatial PSD",
+    "wk": "Fig. 18: Wk weighting filters against ISO 2631-1",
+    "cutoff": "Table 10 and Figs. 20-22: cut-off roughness, power against roughness and speed",
+    "calibration": "Section 8.3: roughness calibrated to the logged damper velocity",
+    "sensitivity": "Figs. 23-27: parameter sensitivity by one-at-a-time sweeps and by AD gradients",
+    "design": "EHSA design: the generator load for the most electrical power within the ride limits",
+}
+"""The stages of ``ehsa-jax reproduce`` in the report's order: name -> title (``report.STAGES``
+runs them; the command's help lists them without importing the library)."""
+
+ROAD_MAX_SEEDS = 16
+"""Most road profiles the ``reproduce`` road stage draws (its figure shows each)."""

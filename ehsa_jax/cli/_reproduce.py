@@ -8,15 +8,13 @@ reuses the finished stages.
 from __future__ import annotations
 
 from .._cache import enable_compilation_cache
-from .._constants import PRESETS
+from .._constants import PRESETS, REPRODUCE_STAGES, ROAD_MAX_SEEDS
 from ._options import check_out, count, load_vehicle
 
 
 def add_parser(sub) -> None:
     """Add the ``reproduce`` command to the ``ehsa-jax`` subparsers."""
-    from ..report import ROAD_MAX_SEEDS, STAGES
-
-    stages = "; ".join(f"{s.name} = {s.title}" for s in STAGES)
+    stages = "; ".join(f"{name} = {title}" for name, title in REPRODUCE_STAGES.items())
     p = sub.add_parser(
         "reproduce", help="reproduce the report's simulation study: figures, tables and report.md in one folder",
         description="Run the report's simulation study stage by stage (" + stages + "). Each stage writes "

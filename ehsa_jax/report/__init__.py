@@ -16,7 +16,7 @@ from ._calibration import CAL_TOL as CAL_TOL
 from ._design import DESIGN_AWZ_LIMIT as DESIGN_AWZ_LIMIT
 from ._reproduce import STAGES as STAGES
 from ._reproduce import reproduce as reproduce
-from ._road import ROAD_MAX_SEEDS as ROAD_MAX_SEEDS
+from .._constants import ROAD_MAX_SEEDS as ROAD_MAX_SEEDS
 from ._sensitivity import SENS_GD_M3 as SENS_GD_M3
 from ._sensitivity import SENS_MODE as SENS_MODE
 from ._sensitivity import SENS_SPEED_KMH as SENS_SPEED_KMH

@@ -57,6 +57,7 @@ from __future__ import annotations
 import time
 
 from ._calibration import calibration_params, calibration_run
+from .._constants import REPRODUCE_STAGES
 from ._cutoff import cutoff_params, cutoff_run
 from ._design import design_params, design_run
 from ._road import road_params, road_run
@@ -66,19 +67,17 @@ from ._static import static_args, static_run
 from ._wk import wk_args, wk_run
 from ._write import write_report
 
-STAGES: list[Stage] = [
-    Stage("static", "Fig. 12: static check, corner loads and deflections", static_run, static_args),
-    Stage("road", "Figs. 14 and 19: ISO 8608 road profile and its spatial PSD", road_run, road_params),
-    Stage("wk", "Fig. 18: Wk weighting filters against ISO 2631-1", wk_run, wk_args),
-    Stage("cutoff", "Table 10 and Figs. 20-22: cut-off roughness, power against roughness and speed", cutoff_run,
-          cutoff_params),
-    Stage("calibration", "Section 8.3: roughness calibrated to the logged damper velocity", calibration_run,
-          calibration_params, version=2),
-    Stage("sensitivity", "Figs. 23-27: parameter sensitivity by one-at-a-time sweeps and by AD gradients", sensitivity_run,
-          sensitivity_params, version=2),
-    Stage("design", "EHSA design: the generator load for the most electrical power within the ride limits", design_run,
-          design_params),
-]
+_RUN = {
+    "static": (static_run, static_args, 1),
+    "road": (road_run, road_params, 1),
+    "wk": (wk_run, wk_args, 1),
+    "cutoff": (cutoff_run, cutoff_params, 1),
+    "calibration": (calibration_run, calibration_params, 2),
+    "sensitivity": (sensitivity_run, sensitivity_params, 2),
+    "design": (design_run, design_params, 1),
+}
+STAGES: list[Stage] = [Stage(name, title, *_RUN[name][:2], version=_RUN[name][2])
+                       for name, title in REPRODUCE_STAGES.items()]
 """The stages of the reproduction, in the order of the report (append stages here)."""
 
 

@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import math
 
+from .._constants import ROAD_MAX_SEEDS
 from .._io import write_csv
 from .._quotes import FIG14_GD_M3, FIG14_SPEED_KMH
 from .._stats import mean_sem
 from ._stages import Context, Entry, write_table
 
-ROAD_MAX_SEEDS = 16
 """At most this many road seeds for the profiles (their PSD needs no more)."""
 
 
