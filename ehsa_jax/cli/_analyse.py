@@ -3,14 +3,7 @@
 from __future__ import annotations
 
 from .._constants import DAMPER_KINDS
-from ._options import (
-    PLOT_SUFFIXES,
-    CliError,
-    check_output,
-    count,
-    load_vehicle,
-    positive,
-)
+from ._options import PLOT_SUFFIXES, CliError, check_output, count, load_vehicle, positive
 
 
 def add_parser(sub) -> None:

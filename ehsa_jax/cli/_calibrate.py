@@ -7,19 +7,8 @@ import time
 
 from .._constants import SUMMARY_POINTS
 from .._metrics import METRIC_NAMES, UNITS
-from ._options import (
-    GRADIENT_OPTION_NAMES,
-    CliError,
-    add_run_options,
-    check_output,
-    check_run,
-    count,
-    load_vehicle,
-    number,
-    positive,
-    run_keywords,
-    with_option,
-)
+from ._options import GRADIENT_OPTION_NAMES, CliError, add_run_options, check_output, check_run, count
+from ._options import load_vehicle, number, positive, run_keywords, with_option
 
 
 def add_parser(sub) -> None:

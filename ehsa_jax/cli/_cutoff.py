@@ -9,16 +9,8 @@ from __future__ import annotations
 import math
 
 from .._constants import REPORT_SPEEDS_KMH
-from ._options import (
-    CliError,
-    add_study_options,
-    check_out,
-    check_study,
-    load_vehicle,
-    number,
-    number_list,
-    run_study,
-)
+from ._options import CliError, add_study_options, check_out, check_study, load_vehicle, number, number_list
+from ._options import run_study
 
 
 def add_speeds(p) -> None:

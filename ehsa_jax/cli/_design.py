@@ -6,28 +6,10 @@ from __future__ import annotations
 import math
 import time
 
-from .._constants import (
-    COMFORT_LIMIT_M_S2,
-    DESIGN_VARIABLES,
-    SUMMARY_POINTS,
-    XI_RMS_MAX,
-)
-from ._options import (
-    GRADIENT_OPTION_NAMES,
-    add_roughness,
-    add_run_options,
-    check_distinct,
-    check_out,
-    check_run,
-    cli_inputs,
-    count2,
-    lo_hi,
-    load_vehicle,
-    positive,
-    roughness,
-    run_keywords,
-    with_option,
-)
+from .._constants import COMFORT_LIMIT_M_S2, DESIGN_VARIABLES, SUMMARY_POINTS, XI_RMS_MAX
+from ._options import GRADIENT_OPTION_NAMES, add_roughness, add_run_options, check_distinct, check_out
+from ._options import check_run, cli_inputs, count2, lo_hi, load_vehicle, positive, roughness, run_keywords
+from ._options import with_option
 
 
 def add_parser(sub) -> None:

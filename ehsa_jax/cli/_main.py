@@ -33,20 +33,8 @@ import warnings
 
 from .._cache import CACHE_ENV as CACHE_ENV
 from .._cache import CACHE_OFF
-from . import (
-    _analyse,
-    _calibrate,
-    _cutoff,
-    _design,
-    _reproduce,
-    _road,
-    _sensitivity,
-    _simulate,
-    _spectral,
-    _sweep,
-    _vehicle,
-    _wk,
-)
+from . import _analyse, _calibrate, _cutoff, _design, _reproduce, _road, _sensitivity, _simulate, _spectral
+from . import _sweep, _vehicle, _wk
 from ._options import PROG, CliError, Parser, UsageError
 
 COMMANDS = (_simulate, _spectral, _road, _vehicle, _wk, _analyse, _cutoff, _sweep, _sensitivity, _calibrate,

@@ -11,16 +11,7 @@ import math
 import os
 from pathlib import Path
 
-from .._constants import (
-    AXLES,
-    DAMPER_KINDS,
-    ISO_CLASSES,
-    ISO_LETTERS,
-    MAX_SEED,
-    MODELS,
-    PRESETS,
-    WK_KINDS,
-)
+from .._constants import AXLES, DAMPER_KINDS, ISO_CLASSES, ISO_LETTERS, MAX_SEED, MODELS, PRESETS, WK_KINDS
 
 PROG = "ehsa-jax"
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")

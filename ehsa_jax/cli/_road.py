@@ -5,20 +5,8 @@ from __future__ import annotations
 import io
 import math
 
-from ._options import (
-    PLOT_SUFFIXES,
-    add_roughness,
-    add_seeds,
-    add_speed,
-    add_time,
-    add_vehicle,
-    check_output,
-    check_run,
-    load_vehicle,
-    nonneg,
-    roughness,
-    with_option,
-)
+from ._options import PLOT_SUFFIXES, add_roughness, add_seeds, add_speed, add_time, add_vehicle, check_output
+from ._options import check_run, load_vehicle, nonneg, roughness, with_option
 
 
 def add_parser(sub) -> None:

@@ -7,21 +7,9 @@ import time
 
 from .._constants import DEFAULT_GRADIENT_METRICS, GRADIENT_MODES, REPORT_SWEEP_FIGURES
 from .._metrics import METRIC_NAMES
-from ._options import (
-    GRADIENT_OPTION_NAMES,
-    CliError,
-    add_roughness,
-    add_run_options,
-    check_distinct,
-    check_out,
-    check_run,
-    cli_inputs,
-    count2,
-    load_vehicle,
-    roughness,
-    run_keywords,
-    with_option,
-)
+from ._options import GRADIENT_OPTION_NAMES, CliError, add_roughness, add_run_options, check_distinct
+from ._options import check_out, check_run, cli_inputs, count2, load_vehicle, roughness, run_keywords
+from ._options import with_option
 
 
 def add_parser(sub) -> None:

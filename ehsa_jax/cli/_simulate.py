@@ -5,15 +5,7 @@ from __future__ import annotations
 import math
 import time
 
-from ._options import (
-    add_simulate_options,
-    check_output,
-    check_run,
-    dtype,
-    load_vehicle,
-    roughness,
-    with_option,
-)
+from ._options import add_simulate_options, check_output, check_run, dtype, load_vehicle, roughness, with_option
 
 
 def add_parser(sub) -> None:

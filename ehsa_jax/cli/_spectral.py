@@ -4,22 +4,8 @@ from __future__ import annotations
 
 import time
 
-from ._options import (
-    CliError,
-    add_simulate_options,
-    check_output,
-    check_run,
-    roughness,
-    with_option,
-)
-from ._simulate import (
-    describe_model,
-    describe_road,
-    finish,
-    metric_table,
-    model_vehicle,
-    record_inputs,
-)
+from ._options import CliError, add_simulate_options, check_output, check_run, roughness, with_option
+from ._simulate import describe_model, describe_road, finish, metric_table, model_vehicle, record_inputs
 
 
 def add_parser(sub) -> None:

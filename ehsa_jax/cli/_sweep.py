@@ -8,16 +8,8 @@ from __future__ import annotations
 
 from .._constants import ISO_CLASSES
 from ._cutoff import add_speeds
-from ._options import (
-    add_study_options,
-    check_out,
-    check_study,
-    gd_range,
-    letters,
-    load_vehicle,
-    number_list,
-    run_study,
-)
+from ._options import add_study_options, check_out, check_study, gd_range, letters, load_vehicle, number_list
+from ._options import run_study
 
 
 def add_parser(sub) -> None:

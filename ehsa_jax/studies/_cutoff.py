@@ -77,20 +77,8 @@ from ..solve import RunSpec, run_spec
 from ..vehicle import check_vehicle
 from ._margin import MARGIN_TERMS, axle_means, margins
 from ._scheduler import check_process, n_devices, seed_ids, simulate_columns, study_speeds
-from ._search import (
-    CLOSE,
-    GD_MAX_M3,
-    GD_MIN_M3,
-    MAX_STEP,
-    SLOPE0,
-    SLOPE_RANGE,
-    START_GD_M3,
-    START_SPEED_M_S,
-    STATUS,
-    bracket,
-    next_log_gd,
-    root_estimate,
-)
+from ._search import CLOSE, GD_MAX_M3, GD_MIN_M3, MAX_STEP, SLOPE0, SLOPE_RANGE, START_GD_M3, START_SPEED_M_S
+from ._search import STATUS, bracket, next_log_gd, root_estimate
 from ._store import merge_chunks, resume, run_args, vehicle_signature
 
 
