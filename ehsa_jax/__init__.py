@@ -12,6 +12,7 @@ The top-level names are imported on first use (PEP 562), so ``import ehsa_jax.cl
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
 
@@ -29,6 +30,51 @@ _EXPORTS = {
     ".vehicle": ("FullCar", "QuarterCar", "load_vehicle", "preset_text", "static_equilibrium", "sunswift_vii"),
 }
 """Where each top-level name lives: {module: names}."""
+
+if TYPE_CHECKING:  # the same names for type checkers and IDEs (imported lazily at run time)
+    from ._simulate import SimResult as SimResult
+    from ._simulate import simulate as simulate
+    from ._spectral import SpectralResult as SpectralResult
+    from ._spectral import spectral as spectral
+    from ._spectral import spectral_metrics as spectral_metrics
+    from ._validate import InputError as InputError
+    from .analysis import CalibrationResult as CalibrationResult
+    from .analysis import DesignResult as DesignResult
+    from .analysis import OneAtATimeResult as OneAtATimeResult
+    from .analysis import SensitivityResult as SensitivityResult
+    from .analysis import calibrate as calibrate
+    from .analysis import one_at_a_time as one_at_a_time
+    from .analysis import optimise_ehsa as optimise_ehsa
+    from .analysis import parameter_names as parameter_names
+    from .analysis import sensitivity as sensitivity
+    from .comfort import COMFORT_LIMIT_M_S2 as COMFORT_LIMIT_M_S2
+    from .comfort import WK_KINDS as WK_KINDS
+    from .comfort import DiscreteWk as DiscreteWk
+    from .comfort import WkFilter as WkFilter
+    from .comfort import comfort_rating as comfort_rating
+    from .comfort import wk_discrete as wk_discrete
+    from .comfort import wk_filter as wk_filter
+    from .comfort import wk_response as wk_response
+    from .dampers import GeneratorDamper as GeneratorDamper
+    from .dampers import LinearDamper as LinearDamper
+    from .dampers import TableDamper as TableDamper
+    from .dampers import sunswift_damper as sunswift_damper
+    from .road import ISO_CLASSES as ISO_CLASSES
+    from .road import N0 as N0
+    from .road import classify as classify
+    from .road import gd_from_iri as gd_from_iri
+    from .road import iri_from_gd as iri_from_gd
+    from .road import iso_class_gd as iso_class_gd
+    from .road import iso_psd as iso_psd
+    from .road import profile as profile
+    from .solve import RK4 as RK4
+    from .solve import RunSpec as RunSpec
+    from .vehicle import FullCar as FullCar
+    from .vehicle import QuarterCar as QuarterCar
+    from .vehicle import load_vehicle as load_vehicle
+    from .vehicle import preset_text as preset_text
+    from .vehicle import static_equilibrium as static_equilibrium
+    from .vehicle import sunswift_vii as sunswift_vii
 
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
 __all__ = sorted(_WHERE) + ["kmh"]

@@ -148,7 +148,7 @@ def test_public_names_are_reexported_explicitly(init):
     public module shadowed by a function of the same name)."""
     tree = ast.parse(init.read_text())
     for node in tree.body:
-        if isinstance(node, ast.ImportFrom) and node.module != "__future__":
+        if isinstance(node, ast.ImportFrom) and node.level > 0:
             for a in node.names:
                 assert a.name != "*", f"{init}: star import"
                 if not a.name.startswith("_"):
