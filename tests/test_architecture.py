@@ -20,7 +20,7 @@ LAYERS = (
     ("comfort",),
     ("solve",),
     ("_simulate", "_spectral"),
-    ("analysis",),
+    ("analysis", "gradients", "measured", "design"),  # the last three: deprecated aliases
     ("plots",),
     ("studies",),
     ("report",),
