@@ -23,6 +23,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 import functools
+import typing
 from collections.abc import Callable
 
 import diffrax
@@ -96,6 +97,7 @@ def _solve(solver, length: int, y0, args, adjoint, recorder=None):
     return jax.tree.map(lambda v: v[0], ys), sol.result == diffrax.RESULTS.successful, rec
 
 
+@typing.final
 class Diffeqsolve(AbstractIntegration):
     """``diffrax.diffeqsolve`` with ``RecursiveCheckpointAdjoint`` (one checkpoint per step of
     the chunk): the forward Monte-Carlo run."""
@@ -104,6 +106,7 @@ class Diffeqsolve(AbstractIntegration):
         return _solve(solver, length, y0, args, diffrax.RecursiveCheckpointAdjoint(checkpoints=length), recorder)
 
 
+@typing.final
 class ForwardMode(AbstractIntegration):
     """``diffrax.diffeqsolve`` with ``diffrax.ForwardMode``: for ``jax.jvp`` / ``jacfwd``."""
 
@@ -111,6 +114,7 @@ class ForwardMode(AbstractIntegration):
         return _solve(solver, length, y0, args, diffrax.ForwardMode(), recorder)
 
 
+@typing.final
 class CheckpointedScan(AbstractIntegration):
     """Values from ``diffeqsolve``'s loop, derivatives from the same solver steps in a
     checkpointed ``lax.scan`` (``jax.custom_jvp``; reverse mode by transposing the JVP). Under
