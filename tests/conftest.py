@@ -4,7 +4,7 @@
 - One persistent JAX compilation cache for the whole session (``.jax_test_cache`` in the
   repository, git-ignored), shared by the xdist workers and by the command-line subprocesses
   the tests start (``EHSA_JAX_CACHE_DIR``): a program compiled by one worker is loaded, not
-  compiled again, by the other.
+  compiled again, by the other; so do the notebook kernels (``JAX_COMPILATION_CACHE_DIR``).
 """
 
 import os
@@ -13,6 +13,9 @@ from pathlib import Path
 CACHE = Path(__file__).resolve().parents[1] / ".jax_test_cache"
 CACHE.mkdir(exist_ok=True)
 os.environ.setdefault("EHSA_JAX_CACHE_DIR", str(CACHE))
+# JAX reads these at start-up: the notebook kernels and CLI subprocesses share the cache too
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", os.environ["EHSA_JAX_CACHE_DIR"])
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.2")
 
 import jax  # noqa: E402
 
