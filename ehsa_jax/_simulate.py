@@ -36,38 +36,15 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
+from ._cache import export_cache_dir, exported_key, load_exported, save_exported
 from ._metrics import METRIC_NAMES, PER_CORNER
 from .comfort import DiscreteWk, wk_discrete
 from .road import Road, envelope_steps, history_length, seed_keys
-from .solve import (
-    AbstractIntegration,
-    Diffeqsolve,
-    GridInput,
-    MonitoredRK4,
-    RunSpec,
-    StepArgs,
-    batch_slices,
-    batch_width,
-    check_dt,
-    max_abs_eigenvalue,
-    run_batches,
-    run_spec,
-    seed_ids,
-    shard,
-)
+from .solve import AbstractIntegration, Diffeqsolve, GridInput, MonitoredRK4, RunSpec, StepArgs, batch_slices
+from .solve import batch_width, check_dt, max_abs_eigenvalue, run_batches, run_spec, seed_ids, shard
 from ._validate import InputError, check_positive, check_roughness
-from .vehicle import (
-    CornerModel,
-    FullCar,
-    PointMetrics,
-    QuarterCar,
-    RideState,
-    check_vehicle,
-    corner_model,
-    equilibrium,
-    ride_accelerations,
-    ride_forces,
-)
+from .vehicle import CornerModel, FullCar, PointMetrics, QuarterCar, RideState, check_vehicle, corner_model
+from .vehicle import equilibrium, ride_accelerations, ride_forces
 
 __all__ = ["PER_CORNER", "check_dt", "max_abs_eigenvalue", "run_batches"]  # re-exported for the old import paths
 
@@ -309,8 +286,44 @@ def compiled_run(*batch):
     with _COMPILE_LOCK:
         fn = _COMPILED.get(key)
         if fn is None:
-            fn = _COMPILED[key] = _run.lower(*batch).compile()
+            fn = _COMPILED[key] = _exported_run(batch) or _run.lower(*batch).compile()
     return fn
+
+
+def _exported_run(batch):
+    """``compiled_run`` through the program cache beside the compilation cache (``_cache``),
+    keyed by (structure, shapes, dtypes, static settings, package source, jax version, CPU):
+    the exported program (``jax.export``) when stored, else ``run_columns`` traced, exported and
+    stored, so a later process skips tracing (XLA then comes from the compilation cache; a
+    serialised XLA:CPU executable crashed when loaded in another process, so none is kept).
+    Every process runs the exported program, so the results are the same whether it was loaded
+    or traced. None (trace as before) when the cache is off, on several devices,
+    with ``record=True``, or when anything fails (a corrupt or stale file included)."""
+    if batch[-1].record or export_cache_dir() is None or len(jax.local_devices()) != 1:
+        return None
+    try:
+        arrays, static = eqx.partition(batch, eqx.is_array)
+        flat, tree = jax.tree.flatten(arrays)
+        specs = [jax.ShapeDtypeStruct(np.shape(x), x.dtype, weak_type=getattr(x, "weak_type", False)) for x in flat]
+        key = exported_key("run_columns", str(jax.tree.structure(batch)), repr(jax.tree.leaves(static)),
+                           [(s.shape, s.dtype.name, s.weak_type) for s in specs])
+        exp = load_exported(key)
+        if exp is None:
+            def flat_run(*leaves):
+                metrics, stats, _ = run_columns(*eqx.combine(jax.tree.unflatten(tree, leaves), static))
+                return metrics, stats.acc, stats.finite
+
+            exp = jax.export.export(jax.jit(flat_run))(*specs)
+            save_exported(key, exp)
+        compiled = jax.jit(exp.call).lower(*specs).compile()  # XLA from the compilation cache
+    except Exception:  # noqa: BLE001 - the program cache is an optimisation: trace as before
+        return None
+
+    def run(*b):
+        metrics, acc, finite = compiled(*(x for x in jax.tree.leaves(b) if eqx.is_array(x)))
+        return metrics, _Stats(acc, finite), None
+
+    return run
 
 
 # --------------------------------------------------------------------------------------

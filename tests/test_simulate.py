@@ -186,3 +186,44 @@ def test_run_starts_at_rest_in_equilibrium_on_the_delayed_rear_road():
     tyre = np.asarray(model.tyre_rate)[:, 0] * (r.record["zg"][:, 0] - r.record["q"][:, 0, model.n_body :])
     rms = np.sqrt(np.mean(tyre**2, axis=0))  # (corners,) over seeds
     assert np.all(rms[2:] < 1.5 * rms[:2].mean()), rms  # starting on the wrong road: ~5x
+
+
+_EXPORT_RUN = """
+import sys
+import numpy as np
+import ehsa_jax as ej
+from ehsa_jax._cache import enable_compilation_cache
+enable_compilation_cache()
+r = ej.simulate(ej.sunswift_vii("table"), 16.0, 64e-6, seeds=3, duration=0.25, warmup=0.05)
+sys.stdout.write(repr({k: v.tobytes().hex() for k, v in sorted(r.metrics.items())}))
+"""
+
+
+def test_exported_program_gives_the_traced_results_bit_for_bit_and_survives_a_corrupt_file(tmp_path):
+    """simulate's program cache (``jax.export`` beside the compilation cache): a fresh process
+    that traces and exports, one that loads the stored program, and one that finds the file
+    corrupt (and traces again) all give the metrics of the plain traced path, bit for bit."""
+    import os
+    import subprocess
+    import sys
+
+    jax_cache = tmp_path / "jax"
+
+    def run(cache) -> str:
+        env = dict(os.environ, EHSA_JAX_CACHE_DIR=str(cache), JAX_COMPILATION_CACHE_DIR=str(jax_cache))
+        out = subprocess.run([sys.executable, "-c", _EXPORT_RUN], env=env, capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stderr[-2000:]
+        return out.stdout
+
+    traced = run("off")  # no program cache: traced (the compilation cache still shared)
+    exported = jax_cache / "ehsa-exported"
+    assert not exported.exists()
+    assert run(jax_cache) == traced  # traced, exported, stored
+    files = sorted(exported.glob("*.jaxexport"))
+    assert len(files) == 1
+    assert run(jax_cache) == traced  # loaded: no tracing
+    blob = bytearray(files[0].read_bytes())
+    blob[len(blob) // 2] ^= 0xFF  # a corrupt file is traced again and rewritten
+    files[0].write_bytes(bytes(blob))
+    assert run(jax_cache) == traced
+    assert files[0].read_bytes() != bytes(blob)
