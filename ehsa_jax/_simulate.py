@@ -36,7 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from ._cache import export_cache_dir, exported_key, load_exported, save_exported
+from ._cache import export_cache_dir, exported_key, load_exported, load_value, save_exported, save_value
 from ._metrics import METRIC_NAMES, PER_CORNER
 from .comfort import DiscreteWk, wk_discrete
 from .road import Road, envelope_steps, history_length, seed_keys
@@ -493,12 +493,26 @@ _corner_model = eqx.filter_jit(corner_model)
 
 def _set_up(vehicle, p, spec: RunSpec, jdt):
     """The discrete Wk filters and the corner names; checks RK4's stability over every
-    parameter set."""
+    parameter set. A passed check is remembered by the parameter values (in the process and
+    beside the compilation cache), so a repeated run skips the corner model and the eigenvalues."""
     wkf = _wk_discrete(spec.wk, spec.dt, jdt)
     batch_last = jax.tree.map(lambda x: np.moveaxis(np.asarray(x), 0, -1), vehicle) if p else vehicle
-    model = _corner_model(batch_last, jdt)
-    check_dt(model, wkf.filter, spec.dt)
-    return wkf, model.corners
+    leaves = [np.asarray(x) for x in jax.tree.leaves(batch_last)]
+    key = exported_key("set_up", str(jax.tree.structure(batch_last)), spec.wk, spec.dt, jnp.dtype(jdt).name,
+                       [(x.shape, x.dtype.str, x.tobytes()) for x in leaves])
+    corners = _SET_UP.get(key) or load_value(key)
+    if not isinstance(corners, list) or not all(isinstance(c, str) for c in corners):
+        model = _corner_model(batch_last, jdt)
+        check_dt(model, wkf.filter, spec.dt)  # raises when unstable: nothing remembered
+        corners = list(model.corners)
+        save_value(key, corners)
+    if len(_SET_UP) > 256:
+        _SET_UP.clear()
+    _SET_UP[key] = corners
+    return wkf, tuple(corners)
+
+
+_SET_UP: dict = {}
 
 
 _WK: dict = {}

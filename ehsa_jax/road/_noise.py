@@ -45,7 +45,12 @@ def seed_keys(seeds: Int[ArrayLike, " n"]) -> Int[Array, "2 n"]:
     seeds = np.asarray(seeds, dtype=np.int64)
     if np.any(seeds < 0) or np.any(seeds >= MAX_SEED):
         raise ValueError(f"seeds must be integers in [0, 2^32); got {seeds}")
-    s = jnp.asarray(seeds.astype(np.uint32))
+    return _seed_words(jnp.asarray(seeds.astype(np.uint32)))
+
+
+@jax.jit
+def _seed_words(s):
+    """The keys of ``seed_keys`` as one compiled program (op by op it cost ~0.2 s per process)."""
     return jnp.stack(_threefry(s, jnp.uint32(0x5EED5EED), jnp.uint32(0x0E45A), jnp.uint32(0)))
 
 
