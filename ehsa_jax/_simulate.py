@@ -476,12 +476,13 @@ def _batch(vehicle, p, cols: _Columns, take, spec: RunSpec, wkf, jdt, env, cfg, 
     veh = vehicle
     if p is not None:
         veh = jax.tree.map(lambda x: np.moveaxis(np.asarray(x)[cols.set_index[take]], 0, -1), vehicle)
+    put = lambda x: jax.device_put(np.asarray(x, np.dtype(jdt)))  # noqa: E731 - cast on the host: no eager op
     road = Road(
-        speed=jnp.asarray(cols.speed[take], jdt),
-        gd=jnp.asarray(cols.gd[take], jdt),
-        cutoff=jnp.asarray(spec.road_cutoff, jdt),
-        delay=jnp.asarray(cols.delay[take], jdt),
-        contact_length=jnp.asarray(cols.contact[take], jdt),
+        speed=put(cols.speed[take]),
+        gd=put(cols.gd[take]),
+        cutoff=put(spec.road_cutoff),
+        delay=put(cols.delay[take]),
+        contact_length=put(cols.contact[take]),
         keys=seed_keys(cols.seed[take]),
         envelope_steps_max=env,
     )

@@ -45,7 +45,7 @@ def seed_keys(seeds: Int[ArrayLike, " n"]) -> Int[Array, "2 n"]:
     seeds = np.asarray(seeds, dtype=np.int64)
     if np.any(seeds < 0) or np.any(seeds >= MAX_SEED):
         raise ValueError(f"seeds must be integers in [0, 2^32); got {seeds}")
-    return _seed_words(jnp.asarray(seeds.astype(np.uint32)))
+    return _seed_words(seeds.astype(np.uint32))
 
 
 @jax.jit
