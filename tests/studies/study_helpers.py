@@ -46,7 +46,7 @@ print(json.dumps({"devices": jax.device_count(), "calls": r.run["simulate_calls"
 
 def python(args, cache, devices=1, script=RUN, **kw):
     """A Python subprocess running ``script`` with ``devices`` host devices and the cache."""
-    env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={devices}", STUDY_TEST_CACHE=str(cache))
+    env = dict(os.environ, XLA_FLAGS=f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count={devices}", STUDY_TEST_CACHE=str(cache))
     return subprocess.Popen([sys.executable, "-c", script, *map(str, args)], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, cwd=REPO, **kw)
 
