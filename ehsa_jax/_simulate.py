@@ -37,6 +37,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from ._cache import export_cache_dir, exported_key, load_exported, load_value, save_exported, save_value
+from ._constants import CONSTRAINTS
 from ._metrics import METRIC_NAMES, PER_CORNER
 from .comfort import DiscreteWk, wk_discrete
 from .road import Road, envelope_steps, history_length, seed_keys
@@ -47,8 +48,6 @@ from .vehicle import CornerModel, FullCar, PointMetrics, QuarterCar, RideState, 
 from .vehicle import equilibrium, ride_accelerations, ride_forces
 
 __all__ = ["PER_CORNER", "check_dt", "max_abs_eigenvalue", "run_batches"]  # re-exported for the old import paths
-
-CONSTRAINTS = ("none", "xi", "stroke", "awz")
 
 
 class Settings(eqx.Module):
