@@ -28,7 +28,6 @@ written into ``benchmarks/RESULTS.md`` between ``<!-- bench_simulate -->`` marke
 from __future__ import annotations
 
 import argparse
-import inspect
 import json
 import math
 import os
@@ -62,10 +61,10 @@ GD = 64e-6
 WK = "iso2631"
 DT = 1e-3
 DTYPE = jnp.float32
-SIG = inspect.signature(ehsa_jax.simulate).parameters
-BATCH = SIG["batch_size"].default
-CHUNK = SIG["chunk"].default
-WARMUP = SIG["warmup"].default
+DEFAULTS = ehsa_jax.RunSpec()  # simulate's defaults are the run specification's
+BATCH = DEFAULTS.batch_size
+CHUNK = DEFAULTS.chunk_steps
+WARMUP = DEFAULTS.warmup
 STEPS_PER_REAL = int(round((100.0 + WARMUP) / DT))  # RK4 steps of one simulate(duration=100) column
 
 
