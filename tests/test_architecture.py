@@ -20,7 +20,7 @@ LAYERS = (
     ("comfort",),
     ("solve",),
     ("_simulate", "_spectral"),
-    ("analysis", "gradients", "measured", "design"),  # the last three: deprecated aliases
+    ("analysis", "gradients", "measured", "design", "_deprecated"),  # deprecated aliases of old paths
     ("plots",),
     ("studies",),
     ("report",),
