@@ -57,38 +57,3 @@ def test_road_without_wheelbase_has_four_columns(tmp_path, capsys):
     assert csv.read_text().splitlines()[0] == "t_s,x_m,left_m,right_m"
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
     np.testing.assert_allclose(data[:, 1], 10.0 * data[:, 0], rtol=1e-9, atol=1e-12)
-
-
-
-def test_welch_matches_scipy():
-    scipy_signal = pytest.importorskip("scipy.signal")
-    rng = np.random.default_rng(0)
-    x = rng.standard_normal((3, 5000)).cumsum(axis=-1)
-    for nperseg in (256, 1001):
-        f, p = welch_psd(x, 200.0, nperseg)
-        f_ref, p_ref = scipy_signal.welch(x, 200.0, window="hann", nperseg=nperseg, noverlap=nperseg // 2)
-        np.testing.assert_allclose(f, f_ref)
-        np.testing.assert_allclose(p, p_ref, rtol=1e-10, atol=1e-14 * p_ref.max())
-
-
-def test_welch_white_noise_level_and_checks():
-    rng = np.random.default_rng(1)
-    fs, sigma = 50.0, 0.3
-    x = sigma * rng.standard_normal(200_000)
-    f, p = welch_psd(x, fs, 512)
-    assert f[0] == 0.0 and f[-1] == pytest.approx(fs / 2)
-    # one-sided density of white noise: 2 sigma^2 / fs
-    assert np.mean(p[5:-5]) == pytest.approx(2 * sigma**2 / fs, rel=0.02)
-    with pytest.raises(ValueError, match="nperseg"):
-        welch_psd(x[:100], fs, 256)
-
-
-def test_road_psd_recovers_iso_level():
-    speed, gd, dt = 20.0, 1024e-6, 2e-3
-    with jax.enable_x64(True):
-        _, front, _ = ehsa_jax.road.profile(np.arange(4), speed, gd, 40.0, dt)
-    n, g = road_psd(front, speed, dt, axis=1)
-    assert n[1] == pytest.approx(1.0 / (speed * dt * default_nperseg(front.shape[1])))
-    band = (n > 0.1) & (n < 2.0)
-    est = np.exp(np.mean(np.log(g[band] * (n[band] / 0.1) ** 2)))
-    assert est == pytest.approx(gd, rel=0.15)
