@@ -12,31 +12,29 @@ from .._constants import DAMPER_KINDS, PRESETS
 from ..dampers import AbstractDamper, GeneratorDamper, LinearDamper, TableDamper
 from .._validate import InputError, check_choice
 from ._parameters import FullCar, check_vehicle
+from ._schema import VEHICLE, check_document
 
 
-def _damper_from_toml(spec: dict, where: str) -> AbstractDamper:
-    kind = spec.get("kind")
+_BUILD = {
+    "table": lambda d: TableDamper(d["velocity_m_s"], d["force_n"]),
+    "linear": lambda d: LinearDamper(d["coefficient"]),
+    "ehsa": lambda d: GeneratorDamper(**d),
+}
+"""How each damper kind of the schema (``AXLE``'s ``damper`` entry) is built from its checked table."""
+
+_AXLES = ("front", "rear")
+
+
+def _pick_damper(doc: dict, axle: str, damper: str | None, source: str) -> AbstractDamper:
+    definitions = doc[axle]["damper"]
+    name = damper or doc["damper"] or next(iter(definitions))
+    if name not in definitions:
+        raise InputError(f"{source}: damper {name!r} not defined for the {axle} axle; defined: {', '.join(definitions)}")
+    kind, values = definitions[name]
     try:
-        if kind == "table":
-            return TableDamper(spec["velocity_m_s"], spec["force_n"])
-        if kind == "linear":
-            return LinearDamper(spec["coefficient"])
-        if kind == "ehsa":
-            keys = (
-                "torque_constant", "emf_constant", "internal_resistance", "external_resistance",
-                "inductance", "pole_pairs", "transmission_ratio", "efficiency",
-            )
-            unknown = set(spec) - set(keys) - {"kind"}
-            if unknown:
-                raise InputError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}; allowed {', '.join(keys)}")
-            return GeneratorDamper(**{k: spec[k] for k in keys if k in spec})
-    except KeyError as e:
-        raise InputError(f"{where}: missing key {e.args[0]!r}") from None
-    raise InputError(f"{where}.kind must be one of {', '.join(DAMPER_KINDS)}; got {kind!r}")
-
-
-_AXLE_KEYS = ("unsprung_mass", "spring_rate", "motion_ratio", "tyre_rate")
-_AXLE_OPTIONAL = {"stroke_compression_limit": 0.05, "stroke_extension_limit": 0.05, "contact_length": 0.1}
+        return _BUILD[kind](values)
+    except InputError as e:
+        raise InputError(f"{source}: [{axle}.damper.{name}]: {e}") from None
 
 
 def vehicle_from_dict(data: dict, damper: str | None = None, source: str = "vehicle") -> FullCar:
@@ -44,64 +42,59 @@ def vehicle_from_dict(data: dict, damper: str | None = None, source: str = "vehi
 
     The layout is that of the preset, ``ehsa-jax vehicle sunswift-vii`` (tables [geometry],
     [body], [limits], [tyre], [front], [rear] and [front.damper.<kind>], [rear.damper.<kind>]);
-    ``damper`` picks the kind (default: the file's ``damper`` key, else the first defined).
+    every table and key is in ``_schema.VEHICLE`` (docs/vehicle_toml.md): an unknown key, a value
+    of the wrong type, shape or range is an InputError naming ``source``, the table and the key.
+    ``damper`` picks the definition (default: the file's ``damper`` key, else each axle's first).
     """
-
-    def need(section, key):
-        if section not in data or not isinstance(data[section], dict):
-            raise InputError(f"{source}: missing table [{section}]")
-        if key not in data[section]:
-            raise InputError(f"{source}: missing key {section}.{key}")
-        value = data[section][key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(f"{source}: {section}.{key} must be a number; got {value!r}")
-        return float(value)
-
-    geometry = {k: need("geometry", k) for k in ("l_front", "l_rear", "l_left", "l_right")}
-    body = {k: need("body", k) for k in ("mass", "pitch_inertia", "roll_inertia")}
-    axles = {}
-    for ax in ("front", "rear"):
-        axles[ax] = {k: need(ax, k) for k in _AXLE_KEYS}
-        dampers = data[ax].get("damper")
-        if not isinstance(dampers, dict) or not dampers:
-            raise InputError(f"{source}: missing table [{ax}.damper.<kind>] (kinds {', '.join(DAMPER_KINDS)})")
-        default = data.get("damper", next(iter(dampers)))
-        kind = damper or default
-        if kind not in dampers:
-            raise InputError(f"{source}: damper {kind!r} not defined for the {ax} axle; defined: {', '.join(dampers)}")
-        spec = dict(dampers[kind])
-        spec.setdefault("kind", kind)
-        axles[ax]["damper"] = _damper_from_toml(spec, f"{source}: {ax}.damper.{kind}")
-    opt = {k: float(data.get("limits", {}).get(k, data.get("tyre", {}).get(k, d))) for k, d in _AXLE_OPTIONAL.items()}
+    doc = check_document(data, VEHICLE, source)
+    g, b, lim, tyre = doc["geometry"], doc["body"], doc["limits"], doc["tyre"]
+    ax = {a: doc[a] for a in _AXLES}
+    dampers = {a: _pick_damper(doc, a, damper, source) for a in _AXLES}
     car = FullCar(
-        l_front=jnp.asarray(geometry["l_front"]),
-        l_rear=jnp.asarray(geometry["l_rear"]),
-        l_left=jnp.asarray(geometry["l_left"]),
-        l_right=jnp.asarray(geometry["l_right"]),
-        body_mass=jnp.asarray(body["mass"]),
-        pitch_inertia=jnp.asarray(body["pitch_inertia"]),
-        roll_inertia=jnp.asarray(body["roll_inertia"]),
-        unsprung_mass_front=jnp.asarray(axles["front"]["unsprung_mass"]),
-        unsprung_mass_rear=jnp.asarray(axles["rear"]["unsprung_mass"]),
-        spring_rate_front=jnp.asarray(axles["front"]["spring_rate"]),
-        spring_rate_rear=jnp.asarray(axles["rear"]["spring_rate"]),
-        motion_ratio_front=jnp.asarray(axles["front"]["motion_ratio"]),
-        motion_ratio_rear=jnp.asarray(axles["rear"]["motion_ratio"]),
-        tyre_rate_front=jnp.asarray(axles["front"]["tyre_rate"]),
-        tyre_rate_rear=jnp.asarray(axles["rear"]["tyre_rate"]),
-        stroke_compression_limit=jnp.asarray(opt["stroke_compression_limit"]),
-        stroke_extension_limit=jnp.asarray(opt["stroke_extension_limit"]),
-        contact_length=jnp.asarray(opt["contact_length"]),
-        damper_front=axles["front"]["damper"],
-        damper_rear=axles["rear"]["damper"],
+        l_front=jnp.asarray(g["l_front"]),
+        l_rear=jnp.asarray(g["l_rear"]),
+        l_left=jnp.asarray(g["l_left"]),
+        l_right=jnp.asarray(g["l_right"]),
+        body_mass=jnp.asarray(b["mass"]),
+        pitch_inertia=jnp.asarray(b["pitch_inertia"]),
+        roll_inertia=jnp.asarray(b["roll_inertia"]),
+        unsprung_mass_front=jnp.asarray(ax["front"]["unsprung_mass"]),
+        unsprung_mass_rear=jnp.asarray(ax["rear"]["unsprung_mass"]),
+        spring_rate_front=jnp.asarray(ax["front"]["spring_rate"]),
+        spring_rate_rear=jnp.asarray(ax["rear"]["spring_rate"]),
+        motion_ratio_front=jnp.asarray(ax["front"]["motion_ratio"]),
+        motion_ratio_rear=jnp.asarray(ax["rear"]["motion_ratio"]),
+        tyre_rate_front=jnp.asarray(ax["front"]["tyre_rate"]),
+        tyre_rate_rear=jnp.asarray(ax["rear"]["tyre_rate"]),
+        stroke_compression_limit=jnp.asarray(lim["stroke_compression_limit"]),
+        stroke_extension_limit=jnp.asarray(lim["stroke_extension_limit"]),
+        contact_length=jnp.asarray(tyre["contact_length"]),
+        damper_front=dampers["front"],
+        damper_rear=dampers["rear"],
     )
-    return check_vehicle(car)
+    try:
+        return check_vehicle(car)
+    except InputError as e:
+        raise InputError(f"{source}: {e}") from None
 
 
 def preset_text(name: str) -> str:
     """The TOML text of a built-in vehicle preset."""
     check_choice("vehicle", name, PRESETS)
     return resources.files("ehsa_jax").joinpath(f"data/{name}.toml").read_text()
+
+
+def _read_text(path: Path, source: str) -> str:
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise InputError(f"{source}: cannot read the vehicle file: {e.strerror or e}") from None
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = raw[: e.start].count(b"\n") + 1
+        raise InputError(f"{source}: not a UTF-8 text file (byte 0x{raw[e.start]:02x} at line {line}); "
+                         "a vehicle file is TOML, which is UTF-8") from None
 
 
 def load_vehicle(name_or_path: str | Path = "sunswift-vii", damper: str | None = None) -> FullCar:
@@ -117,11 +110,14 @@ def load_vehicle(name_or_path: str | Path = "sunswift-vii", damper: str | None =
         path = Path(name)
         if not path.is_file():
             raise InputError(f"vehicle must be one of {', '.join(PRESETS)} or an existing TOML file; got {name!r}")
-        text, source = path.read_text(), str(path)
+        source = str(path)
+        text = _read_text(path, source)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise InputError(f"{source}: malformed TOML: {e}") from None
+    except RecursionError:
+        raise InputError(f"{source}: malformed TOML: arrays or tables nested too deeply") from None
     return vehicle_from_dict(data, damper=damper, source=source)
 
 
