@@ -455,9 +455,14 @@ def _rows(spec: Table, path: tuple[str, ...]):
 
 def schema_markdown(schema: Table = VEHICLE) -> str:
     """The schema as a Markdown table: table, key, what it holds, unit, default, meaning."""
+    def cell(text: str, code: bool = False) -> str:
+        text = text.replace("|", "\\|")
+        return f"`{text}`" if code else text.replace("<", "&lt;")
+
     lines = ["| table | key | value | unit | default | meaning |", "|---|---|---|---|---|---|"]
     for label, key, spec in _rows(schema, ()):
         what = expected(spec).replace(_unit(spec), "") if hasattr(spec, "unit") else expected(spec)
         unit = getattr(spec, "unit", "") or ("-" if isinstance(spec, (Number, Numbers)) else "")
-        lines.append(f"| `{label}` | `{key}` | {what} | {unit} | {_default_text(spec)} | {spec.doc} |")
+        cells = [cell(label, True), cell(key, True), cell(what), cell(unit), cell(_default_text(spec)), cell(spec.doc)]
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
