@@ -23,11 +23,14 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import itertools
+import json
 import math
 import numbers
+import re
 import reprlib
 from collections.abc import Mapping
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 
@@ -87,7 +90,7 @@ class Table:
     its keys is required)."""
 
     doc: str
-    keys: Mapping[str, "Spec"]
+    keys: Mapping[str, Spec]
     required: bool = True
 
 
@@ -104,7 +107,7 @@ class Named:
     required: bool = True
 
 
-Spec = Union[Number, Numbers, Text, Table, Named]
+Spec = Number | Numbers | Text | Table | Named
 
 
 # ------------------------------------------------------------------------------------------
@@ -196,8 +199,17 @@ assert tuple(AXLE.keys["damper"].kinds) == DAMPER_KINDS
 # Checking a document
 # ------------------------------------------------------------------------------------------
 
+_BARE = re.compile(r"[A-Za-z0-9_<>-]+")
+
+
+def toml_key(key) -> str:
+    """A key as TOML writes it: bare, else quoted (so a message stays on one line)."""
+    key = str(key)
+    return key if _BARE.fullmatch(key) else json.dumps(key)
+
+
 def _where(path: tuple[str, ...]) -> str:
-    return f"[{'.'.join(path)}]" if path else "top level"
+    return f"[{'.'.join(map(toml_key, path))}]" if path else "top level"
 
 
 def _short(text: str, n: int = 80) -> str:
@@ -215,7 +227,7 @@ def describe(value) -> str:
     if isinstance(value, str):
         return f"{_REPR.repr(value)} (a string)"
     if isinstance(value, Mapping):
-        keys = ", ".join(map(str, list(value)[:6])) + (", ..." if len(value) > 6 else "")
+        keys = ", ".join(_short(toml_key(k), 20) for k in list(value)[:6]) + (", ..." if len(value) > 6 else "")
         return f"a table ({keys})" if value else "an empty table"
     if isinstance(value, np.ndarray):
         return f"an array of shape {value.shape}"
@@ -287,8 +299,6 @@ def _allowed_elsewhere(schema: Table, key: str, path=()) -> list[str]:
             out += _allowed_elsewhere(spec, key, here)
         elif isinstance(spec, Named):
             for kind, table in spec.kinds.items():
-                if key == spec.kind_key:
-                    continue
                 out += _allowed_elsewhere(table, key, here + (kind,))
     return list(dict.fromkeys(out))
 
@@ -303,7 +313,7 @@ class _Checker:
 
     def fail(self, path, key, what, value, spec=None, hint=""):
         field = getattr(spec, "field", "")
-        name = f"{_where(path)} {key}" + (f" (vehicle.{field.format(*path)})" if field else "")
+        name = f"{_where(path)} {toml_key(key)}" + (f" (vehicle.{field.format(*path)})" if field else "")
         raise InputError(f"{self.source}: {name}: expected {what}; got {describe(value)}{hint}")
 
     def table(self, spec: Table, value, path) -> dict:
@@ -334,12 +344,12 @@ class _Checker:
             if isinstance(spec, (Table, Named)):
                 if spec.required:
                     kinds = f".<name>] (kinds {', '.join(spec.kinds)})" if isinstance(spec, Named) else "]"
-                    raise InputError(f"{self.source}: missing table [{'.'.join(here)}{kinds}")
+                    raise InputError(f"{self.source}: missing table [{'.'.join(map(toml_key, here))}{kinds}")
                 if isinstance(spec, Named):
                     return {}
                 return None if _has_required(spec) else self.table(spec, {}, here)
             if spec.default is REQUIRED:
-                raise InputError(f"{self.source}: missing key {'.'.join(here)} ({expected(spec)})")
+                raise InputError(f"{self.source}: missing key {'.'.join(map(toml_key, here))} ({expected(spec)})")
             return spec.default
         value = parent[key]
         if isinstance(spec, Table):
@@ -376,7 +386,7 @@ class _Checker:
         if spec.same_length_as is not None:
             other = parent.get(spec.same_length_as)
             n_ok = n_ok and isinstance(other, (list, tuple)) and len(other) == len(xs)
-        if not n_ok or (spec.increasing and any(b <= a for a, b in zip(xs, xs[1:]))):
+        if not n_ok or (spec.increasing and any(b <= a for a, b in itertools.pairwise(xs))):
             self.fail(path, key, expected(spec), value, spec)
         return xs
 
@@ -386,7 +396,7 @@ class _Checker:
         n = len(value)
         if n < spec.min_entries or (spec.max_entries is not None and n > spec.max_entries):
             many = f"{spec.min_entries} to {spec.max_entries}" if spec.max_entries else f">= {spec.min_entries}"
-            raise InputError(f"{self.source}: {_where(path)} needs {many} definition(s) [{'.'.join(path)}.<name>] "
+            raise InputError(f"{self.source}: {_where(path)} needs {many} definition(s) [{'.'.join(map(toml_key, path))}.<name>] "
                              f"(kinds {', '.join(spec.kinds)}); got {n}")
         out = {}
         for name, body in value.items():
@@ -433,6 +443,10 @@ def _default_text(spec) -> str:
     return f"{spec.default:.7g}" if isinstance(spec.default, float) else repr(spec.default)
 
 
+def _label(path: tuple[str, ...]) -> str:
+    return f"[{'.'.join(path)}]" if path else "top level"
+
+
 def _rows(spec: Table, path: tuple[str, ...]):
     """(table label, key, spec) in document order; a table that several keys share (``[front]`` and
     ``[rear]``) once, as ``[front|rear]``."""
@@ -441,9 +455,9 @@ def _rows(spec: Table, path: tuple[str, ...]):
         if isinstance(sub, Table):
             shared.setdefault(id(sub), ([], sub))[0].append(key)
             continue
-        rows.append((_where(path), key, sub))
+        rows.append((_label(path), key, sub))
         if isinstance(sub, Named):
-            rows.append((_where(path + (key, "<name>")), sub.kind_key,
+            rows.append((_label(path + (key, "<name>")), sub.kind_key,
                          Text("the kind of a definition not named after one", default="its name",
                               choices=tuple(sub.kinds))))
             subs += [(path + (key, kind), table) for kind, table in sub.kinds.items()]

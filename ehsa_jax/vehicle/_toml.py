@@ -9,11 +9,10 @@ from pathlib import Path
 import jax.numpy as jnp
 
 from .._constants import DAMPER_KINDS, PRESETS
-from ..dampers import AbstractDamper, GeneratorDamper, LinearDamper, TableDamper
 from .._validate import InputError, check_choice
+from ..dampers import AbstractDamper, GeneratorDamper, LinearDamper, TableDamper
 from ._parameters import FullCar, check_vehicle
-from ._schema import VEHICLE, check_document
-
+from ._schema import VEHICLE, check_document, toml_key
 
 _BUILD = {
     "table": lambda d: TableDamper(d["velocity_m_s"], d["force_n"]),
@@ -34,7 +33,7 @@ def _pick_damper(doc: dict, axle: str, damper: str | None, source: str) -> Abstr
     try:
         return _BUILD[kind](values)
     except InputError as e:
-        raise InputError(f"{source}: [{axle}.damper.{name}]: {e}") from None
+        raise InputError(f"{source}: [{axle}.damper.{toml_key(name)}]: {e}") from None
 
 
 def vehicle_from_dict(data: dict, damper: str | None = None, source: str = "vehicle") -> FullCar:

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 from ehsa_jax import InputError
 from ehsa_jax.vehicle import FullCar, check_vehicle, load_vehicle, vehicle_from_dict
-from ehsa_jax.vehicle._schema import REQUIRED, VEHICLE, Named, Number, Numbers, Table, Text
+from ehsa_jax.vehicle._schema import REQUIRED, VEHICLE, Named, Number, Numbers, Table
 
 FUZZ = settings(max_examples=150, deadline=400, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -239,7 +239,7 @@ def _loads_or_input_error(load):
         car = load()
     except InputError as e:
         message = str(e)
-        assert message and "\n" not in message.strip(), message
+        assert message and "\n" not in message, message
         return None
     assert isinstance(car, FullCar)
     check_vehicle(car)

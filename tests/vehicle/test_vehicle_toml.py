@@ -1,12 +1,31 @@
-"""Vehicle TOML files: round trip and errors."""
+"""Vehicle TOML files: round trip, the strict schema (a table of bad documents and the messages
+they give), the schema against the library, the docs page generated from the schema."""
 
+import inspect
+import os
+import re
 import tomllib
+from pathlib import Path
 
+import jax
 import numpy as np
 import pytest
 
 import ehsa_jax as ej
-from ehsa_jax.vehicle import vehicle_from_dict
+from ehsa_jax import InputError
+from ehsa_jax._constants import DAMPER_KINDS
+from ehsa_jax.dampers import GeneratorDamper, LinearDamper, TableDamper
+from ehsa_jax.vehicle import check_vehicle, load_vehicle, vehicle_from_dict
+from ehsa_jax.vehicle._schema import (
+    AXLE,
+    VEHICLE,
+    Named,
+    Number,
+    Numbers,
+    Table,
+    check_document,
+    schema_markdown,
+)
 
 
 def test_toml_round_trip_and_errors(tmp_path):
@@ -33,19 +52,6 @@ def test_toml_round_trip_and_errors(tmp_path):
 
 
 # --- the strict schema --------------------------------------------------------------------
-
-import inspect  # noqa: E402
-import os  # noqa: E402
-import re  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import jax  # noqa: E402
-
-from ehsa_jax import InputError  # noqa: E402
-from ehsa_jax._constants import DAMPER_KINDS  # noqa: E402
-from ehsa_jax.dampers import GeneratorDamper, LinearDamper, TableDamper  # noqa: E402
-from ehsa_jax.vehicle import check_vehicle, load_vehicle  # noqa: E402
-from ehsa_jax.vehicle._schema import AXLE, VEHICLE, check_document, schema_markdown  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "vehicle_toml.md"
@@ -229,8 +235,6 @@ def test_schema_matches_the_library():
 
 
 def _numbers(table, path):
-    from ehsa_jax.vehicle._schema import Named, Number, Numbers, Table
-
     for key, spec in table.keys.items():
         if isinstance(spec, (Number, Numbers)):
             yield path + (key,), spec
@@ -249,7 +253,7 @@ def test_valid_files_load_unchanged():
     car = load_vehicle(PASSENGER)
     assert float(car.stroke_extension_limit) == 0.08 and float(car.contact_length) == 0.15
     assert float(car.damper_rear.coefficient) == 2000.0
-    blocks = re.findall(r"```toml\n(.*?)```", DOC.read_text(), flags=re.S)
+    blocks = re.findall(r"```toml\n(.*?)```", DOC.read_text(), flags=re.DOTALL)
     assert blocks
     for block in blocks:
         check_vehicle(vehicle_from_dict(tomllib.loads(block), source="docs/vehicle_toml.md"))
@@ -296,6 +300,7 @@ def test_docs_schema_table_is_current():
     current = head + START + schema_markdown() + END + tail
     if os.environ.get("EHSA_UPDATE_DOCS"):
         DOC.write_text(current)
+        text = current
     assert text == current, "docs/vehicle_toml.md is stale: regenerate it (see this test's docstring)"
     for path, spec in _numbers(VEHICLE, ()):
         assert f"`{path[-1]}`" in text, path
