@@ -237,8 +237,8 @@ def describe(value) -> str:
             return f"an array of {n} table(s)"
         return f"a list of {n}: {_short(_REPR.repr(list(value)))}"
     if _is_number(value):
-        return repr(float(value)) if isinstance(value, float) else repr(value)
-    return f"{_short(str(value))} (a {type(value).__name__})"
+        return repr(float(value)) if isinstance(value, float) else _short(repr(value))
+    return f"{_short(' '.join(str(value).split()))} (a {type(value).__name__})"
 
 
 def _is_number(value) -> bool:
@@ -284,7 +284,7 @@ def expected(spec: Spec) -> str:
     if isinstance(spec, Text):
         return f"one of {', '.join(map(repr, spec.choices))}" if spec.choices else "a string"
     if isinstance(spec, Named):
-        return f"a table of damper definitions [<name>] (kinds {', '.join(spec.kinds)})"
+        return f"a table of named definitions [<name>] (kinds {', '.join(spec.kinds)})"
     return "a table"
 
 
@@ -369,7 +369,7 @@ class _Checker:
         if isinstance(value, str):
             hint = (f"; write the number without quotes{' or unit (the unit is ' + spec.unit + ')' if spec.unit else ''}")
         elif isinstance(value, (list, tuple, np.ndarray)):
-            hint = "; per-axle and damper values are single numbers (one vehicle per file)"
+            hint = "; each value is a single number (one vehicle per file)"
         x = _finite(value)
         if x is None:
             self.fail(path, key, expected(spec), value, spec, hint)

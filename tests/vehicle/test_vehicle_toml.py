@@ -87,7 +87,7 @@ BAD_DOCUMENTS = [
     # wrong shapes: per-axle and damper values are single numbers
     (("coefficient = 4550.0", "coefficient = [4550.0, 1.0]"),
      ["[front.damper.linear] coefficient", "vehicle.damper_front.coefficient", "a finite number >= 0 (N s/m)",
-      "got a list of 2: [4550.0, 1.0]", "single numbers"]),
+      "got a list of 2: [4550.0, 1.0]", "a single number"]),
     (("stroke_compression_limit = 0.05", "stroke_compression_limit = [0.05, 0.06]"),
      ["[limits] stroke_compression_limit", "a finite number > 0 (m)", "got a list of 2"]),
     ([('name = "sunswift-vii"', 'name = "sunswift-vii"\nlimits = 5'), (_block("[limits]"), "")],
@@ -177,7 +177,7 @@ def test_missing_tables(tmp_path):
     with pytest.raises(InputError, match=re.escape("[rear.damper] needs >= 1 definition(s)")):
         vehicle_from_dict(bad, source="car.toml")
     bad["rear"]["damper"] = 5
-    with pytest.raises(InputError, match=re.escape("[rear.damper] must be a table of damper definitions")):
+    with pytest.raises(InputError, match=re.escape("[rear.damper] must be a table of named definitions")):
         vehicle_from_dict(bad, source="car.toml")
     with pytest.raises(InputError, match=re.escape("vehicle: top level must be a table; got a list of 2")):
         vehicle_from_dict([1, 2])
