@@ -349,7 +349,7 @@ class _Checker:
                     return {}
                 return None if _has_required(spec) else self.table(spec, {}, here)
             if spec.default is REQUIRED:
-                raise InputError(f"{self.source}: missing key {'.'.join(map(toml_key, here))} ({expected(spec)})")
+                raise InputError(f"{self.source}: missing key {'.'.join(map(toml_key, here))}; expected {expected(spec)}")
             return spec.default
         value = parent[key]
         if isinstance(spec, Table):
