@@ -23,8 +23,17 @@ import numpy as np
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (see the module docstring); returns the path."""
-    path = Path(path)
+    """Write ``data`` to ``path`` atomically (see the module docstring); returns the path.
+    A failed write raises ``OSError`` with ``filename`` set to ``path``."""
+    try:
+        return _write_bytes(Path(path), data)
+    except OSError as e:
+        if e.filename is None and e.errno is not None:  # a failed write(): say which file
+            raise OSError(e.errno, e.strerror or str(e), str(path)) from e
+        raise
+
+
+def _write_bytes(path: Path, data: bytes) -> Path:
     target = Path(os.path.realpath(path))  # through symbolic links
     try:
         mode = os.stat(target).st_mode

@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+import csv
+import io
+import math
+import re
+from pathlib import Path
+
 from .._constants import DAMPER_KINDS
-from ._options import PLOT_SUFFIXES, CliError, check_output, count, load_vehicle, positive
+from ._options import PLOT_SUFFIXES, CliError, check_output, load_vehicle, positive, save_plot, seeds_count, write_output
 
 
 def add_parser(sub) -> None:
@@ -27,7 +33,8 @@ def add_parser(sub) -> None:
     p.add_argument("--calibrate", action="store_true",
                    help="also find the roughness Gd(n0), m^3, at which the simulator matches the measured RMS front damper "
                    "velocity, at the measured mean speed (default off)")
-    p.add_argument("--seeds", metavar="N", type=count, default=16, help="road seeds per simulation of --calibrate (default 16)")
+    p.add_argument("--seeds", metavar="N", type=seeds_count, default=None,
+                   help="road seeds per simulation of --calibrate, only with --calibrate (default 16)")
     p.add_argument("--json", metavar="PATH", help="write the results as JSON (default: none)")
     p.add_argument("--plot", metavar="PATH.png", help="figure to write, time histories, power and histograms; .png, .pdf or .svg (default: none)")
     p.set_defaults(func=run)
@@ -36,33 +43,95 @@ def add_parser(sub) -> None:
 def parse_columns(items) -> dict[str, str]:
     columns = {}
     for item in items:
-        if "=" not in item:
-            raise CliError(f"--columns: expected NAME=ROLE, got {item!r}")
-        name, role = item.split("=", 1)
+        name, eq, role = item.partition("=")
+        if not eq or not name.strip() or not role.strip():
+            raise CliError(f"--columns: expected NAME=ROLE (a column of the log and a quantity), got {item!r}")
+        if name.strip().lower() in {k.strip().lower() for k in columns}:
+            raise CliError(f"--columns: column {name.strip()!r} mapped twice")
         columns[name] = role
     return columns
 
 
 def parse_segment(text: str | None):
-    if not text:
+    if text is None:
         return None
+    msg = f"--segment: expected T0:T1 in s with T0 < T1 (finite numbers), got {text!r}"
     try:
         t0, t1 = (float(x) for x in text.split(":"))
     except ValueError:
-        raise CliError(f"--segment: expected T0:T1 in s, got {text!r}") from None
+        raise CliError(msg) from None
+    if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
+        raise CliError(msg)
     return (t0, t1)
 
 
-def run(args) -> int:
+def log_columns(path: str) -> list[str]:
+    """The column names of the log's header line (as ``read_log`` reads it), for messages."""
+    text = Path(path).read_text(encoding="utf-8-sig", errors="replace")
+    for ln in text.splitlines():
+        if ln.strip() and not ln.lstrip().startswith("#"):
+            delim = ";" if ln.count(";") > ln.count(",") else ","
+            return [c.strip() for c in next(csv.reader(io.StringIO(ln), delimiter=delim))]
+    return []
+
+
+def check_columns(columns: dict[str, str], names: list[str]) -> None:
+    """Every --columns NAME is a column of the log (by name, with or without its unit)."""
+    known = set()
+    for raw in names:
+        known |= {raw.lower(), re.sub(r"\s*[\[\(].*$", "", raw).strip().lower()}
+    for name, role in columns.items():
+        if name.strip().lower() not in known:
+            raise CliError(f"--columns {name}={role}: the log has no column {name.strip()!r}; its columns are "
+                           + ", ".join(repr(n) for n in names))
+
+
+MIN_RATE_FRACTION = 0.99
+"""--rate-hz below this fraction of the log's own sample rate is refused (no anti-alias filter)."""
+
+
+def prepare(args) -> dict:
+    """Check the request before the analysis: output paths, --columns (against the log's header),
+    --segment, the vehicle, the log itself, --rate-hz against the log's sample rate, what
+    --calibrate needs; ``json_path``, ``plot_path``, ``segment``, ``car``, ``log``, ``summary``."""
     json_path = check_output("--json", args.json, (".json",))
     plot_path = check_output("--plot", args.plot, PLOT_SUFFIXES)
     columns = parse_columns(args.columns)
     segment = parse_segment(args.segment)
-    from .._io import write_json
-    from ..analysis import analyse, read_log
+    if args.seeds is not None and not args.calibrate:
+        raise CliError(f"--seeds {args.seeds}: only with --calibrate (the road seeds of its simulations)")
+    if args.seeds is None:
+        args.seeds = 16
+    import numpy as np
+
+    from ..analysis import read_log
 
     car = load_vehicle(args.vehicle, args.damper)
+    if Path(args.log).exists() and not Path(args.log).is_file():  # a device or FIFO would be read forever
+        raise CliError(f"LOG.csv {args.log!r}: not a regular file (the log is a CSV file)")
     log = read_log(args.log, columns)
+    if columns:
+        check_columns(columns, log_columns(args.log))
+    log_rate = 1.0 / float(np.median(np.diff(log.t)))
+    if args.rate_hz is not None and args.rate_hz < MIN_RATE_FRACTION * log_rate:
+        raise CliError(
+            f"--rate-hz {args.rate_hz:g}: below the log's sample rate ({log_rate:.4g} Hz); resampling interpolates without "
+            f"a low-pass filter, so content above {args.rate_hz / 2:.4g} Hz would alias and the damper velocity would be "
+            f"wrong: give --rate-hz >= {log_rate:.4g} or leave it out (the log's rate)")
+    if args.calibrate and (not any(f"stroke_{c}" in log.data for c in ("FL", "FR")) or "speed" not in log.data):
+        raise CliError("--calibrate needs front stroke (stroke_FL/stroke_FR) and speed columns")
+    summary = [f"analyse {args.log}: {log.t.size} samples, {log.t[0]:g}-{log.t[-1]:g} s at {log_rate:.4g} Hz, columns "
+               + ", ".join(log.data) + (f"; resampled at {args.rate_hz:g} Hz" if args.rate_hz else ""),
+               f"vehicle {args.vehicle}" + (f"; calibrate with {args.seeds} seeds" if args.calibrate else "")]
+    return {"json_path": json_path, "plot_path": plot_path, "segment": segment, "car": car, "log": log, "summary": summary}
+
+
+def run(args) -> int:
+    plan = prepare(args)
+    json_path, plot_path, segment, car, log = (plan[k] for k in ("json_path", "plot_path", "segment", "car", "log"))
+    from .._io import write_json
+    from ..analysis import analyse
+
     a = analyse(log, car, segment=segment, rate_hz=args.rate_hz, stroke_at=args.stroke_at)
     s = a.summary
     print(f"{args.log}: {s['segment_s'][0]:g}-{s['segment_s'][1]:g} s at {s['rate_hz']:.4g} Hz"
@@ -88,11 +157,11 @@ def run(args) -> int:
         print(f"calibrated roughness Gd = {cal.gd_m3:.3g} +- {cal.gd_sem_m3:.2g} m^3 (ISO class {cal.iso_class}); "
               f"simulated front mean power there {cal.predicted['power_mean_W[front]']['mean']:.4g} W")
     if json_path is not None:
-        write_json(json_path, s)
+        write_output("--json", json_path, lambda path: write_json(path, s))
         print(f"wrote {json_path}")
     if plot_path is not None:
         from ..plots import plot_log
 
-        plot_log(a, plot_path)
+        save_plot("--plot", plot_path, lambda f: plot_log(a, f))
         print(f"wrote {plot_path}")
     return 0

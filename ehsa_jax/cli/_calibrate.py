@@ -7,8 +7,8 @@ import time
 
 from .._constants import SUMMARY_POINTS
 from .._metrics import METRIC_NAMES, UNITS
-from ._options import GRADIENT_OPTION_NAMES, CliError, add_run_options, check_output, check_run, count
-from ._options import load_vehicle, number, positive, run_keywords, with_option
+from ._options import GRADIENT_OPTION_NAMES, CliError, add_run_options, check_output, check_run, dtype, iterations
+from ._options import load_vehicle, number, positive, run_keywords, run_spec, with_option, write_output
 
 
 def add_parser(sub) -> None:
@@ -30,18 +30,32 @@ def add_parser(sub) -> None:
     p.add_argument("--gd0", metavar="GD", type=positive("m^3"), default=16e-6, help="first roughness of the search, m^3 (default 16e-6)")
     p.add_argument("--tol", metavar="R", type=number("a number in [1e-06, 0.1] (relative)", lo=1e-6, hi=0.1), default=1e-4,
                    help="stop when |simulated / value - 1| < R, dimensionless (default 1e-4)")
-    p.add_argument("--max-iter", metavar="N", type=count, default=12, help="Newton iterations at most (default 12)")
+    p.add_argument("--max-iter", metavar="N", type=iterations(1), default=12, help="Newton iterations at most (default 12)")
     p.add_argument("--float64", action="store_true", help="integrate in double precision (default off: float32)")
     p.add_argument("--json", metavar="PATH", help="also write the result as JSON, written atomically (default: none)")
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
+def prepare(args) -> dict:
+    """Check the request before any work: ``json_path``, ``car``, ``spec``, ``summary``."""
     json_path = check_output("--json", args.json)
     check_run(args)
     valid = SUMMARY_POINTS if args.target == "awz_m_s2" else SUMMARY_POINTS[:2]
     if args.corner not in valid:
         raise CliError(f"--corner {args.corner}: {args.target} is reported at {', '.join(valid)}")
+    spec = run_spec(args, wk=args.wk, dtype=dtype(args))
+    car = load_vehicle(args.vehicle, damper=args.damper)
+    summary = [(f"calibrate {args.target}[{args.corner}] = {args.value:g}: at most {args.max_iter} Newton steps from Gd "
+                f"{args.gd0:g} m^3, {args.seeds} seeds from {args.seed}, {spec.n_steps} + {spec.warm_steps} steps of dt "
+                f"{spec.dt:g} s, {spec.dtype}"),
+               f"vehicle {args.vehicle} ({args.damper} dampers) at {args.speed_kmh:g} km/h"
+               + (f"; JSON to {json_path}" if json_path else "")]
+    return {"json_path": json_path, "car": car, "spec": spec, "summary": summary}
+
+
+def run(args) -> int:
+    plan = prepare(args)
+    json_path, car = plan["json_path"], plan["car"]
     from .._cache import enable_compilation_cache
 
     enable_compilation_cache()
@@ -49,7 +63,6 @@ def run(args) -> int:
     from .._io import write_json
     from ..analysis import calibrate
 
-    car = load_vehicle(args.vehicle, damper=args.damper)
     t0 = time.perf_counter()
     try:
         res = calibrate(car, args.speed_kmh / 3.6, args.value, metric=args.target, point=args.corner, gd0=args.gd0,
@@ -58,7 +71,7 @@ def run(args) -> int:
     except ValueError as e:
         raise with_option(e, GRADIENT_OPTION_NAMES) from None
     elapsed = time.perf_counter() - t0
-    doc = dict(res.to_json(), cli=dict(vehicle=args.vehicle, damper=args.damper, speed_kmh=float(args.speed_kmh)),
+    doc = dict(res.to_json(), cli={"vehicle": args.vehicle, "damper": args.damper, "speed_kmh": float(args.speed_kmh)},
                seconds=elapsed)
     unit = UNITS.get(args.target, "")
     pr = res.predicted
@@ -76,6 +89,6 @@ def run(args) -> int:
         if key in pr:
             print(f"predicted  {key} = {format_pm(pr[key]['mean'], pr[key]['sem'])} {UNITS[key.split('[')[0]]}")
     if json_path is not None:
-        write_json(json_path, doc)
+        write_output("--json", json_path, lambda path: write_json(path, doc))
     print(f"\n({elapsed:.1f} s{'; JSON written to ' + str(json_path) if json_path else ''})")
     return 0

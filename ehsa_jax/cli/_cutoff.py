@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 
 from .._constants import REPORT_SPEEDS_KMH
-from ._options import CliError, add_study_options, check_out, check_study, load_vehicle, number, number_list
-from ._options import run_study
+from ._options import CliError, add_study_options, check_out, check_study, iterations, load_vehicle, number, number_list
+from ._options import run_study, study_spec
 
 
 def add_speeds(p) -> None:
@@ -33,7 +33,7 @@ def add_parser(sub) -> None:
                    default=0.01, help="relative width of the final bracket in Gd, dimensionless (default 0.01 = 1 %%)")
     p.add_argument("--gd-start", metavar="GD[,GD...]", type=number_list("numbers > 0 (m^3)"),
                    help="first roughness of the search, m^3: one value or one per speed (default 64e-6 m^3 x 60 km/h / u)")
-    p.add_argument("--max-iter", metavar="N", type=number("an integer >= 2", lo=2, integer=True), default=30,
+    p.add_argument("--max-iter", metavar="N", type=iterations(2), default=30,
                    help="simulations per seed and speed at most (default 30)")
     p.add_argument("--no-calibrate", action="store_true",
                    help="start every chunk's searches from --gd-start (default off: chunks after the first start from its median cut-off and slope)")
@@ -78,11 +78,23 @@ def format_cutoff(rows, tol: float) -> str:
     return "\n".join(out)
 
 
-def run(args) -> int:
+def prepare(args) -> dict:
+    """Check the request before any work: ``out``, ``car``, ``spec``, ``summary``."""
     out = check_out(args.out)
     check_study(args)
     if args.gd_start is not None and len(args.gd_start) not in (1, len(args.speeds_kmh)):
         raise CliError(f"--gd-start: give one value or one per speed ({len(args.speeds_kmh)}); got {len(args.gd_start)}")
+    spec = study_spec(args)
+    car = load_vehicle(args.vehicle, damper=args.damper)
+    summary = [(f"cut-off study: {len(args.speeds_kmh)} speeds x {args.seeds} seeds from {args.seed}, at most {args.max_iter} "
+                f"simulations each of {spec.n_steps} + {spec.warm_steps} steps of dt {spec.dt:g} s, {spec.dtype}"),
+               f"vehicle {args.vehicle} ({args.damper} dampers); folder {out}"]
+    return {"out": out, "car": car, "spec": spec, "summary": summary}
+
+
+def run(args) -> int:
+    plan = prepare(args)
+    out, car = plan["out"], plan["car"]
     from .._cache import enable_compilation_cache
 
     enable_compilation_cache()
@@ -90,7 +102,6 @@ def run(args) -> int:
 
     from ..studies import cutoff_study, write_cutoff_outputs
 
-    car = load_vehicle(args.vehicle, damper=args.damper)
     gd_start = None if args.gd_start is None else np.asarray(args.gd_start if len(args.gd_start) > 1 else args.gd_start[0])
     res, elapsed = run_study(cutoff_study, args, out, car, np.asarray(args.speeds_kmh) / 3.6, tol=args.tol,
                              max_iter=args.max_iter, gd_start=gd_start, calibrate=not args.no_calibrate)

@@ -6,10 +6,10 @@ from __future__ import annotations
 import math
 import time
 
-from .._constants import COMFORT_LIMIT_M_S2, DESIGN_VARIABLES, SUMMARY_POINTS, XI_RMS_MAX
-from ._options import GRADIENT_OPTION_NAMES, add_roughness, add_run_options, check_distinct, check_out
-from ._options import check_run, cli_inputs, count2, lo_hi, load_vehicle, positive, roughness, run_keywords
-from ._options import with_option
+from .._constants import COMFORT_LIMIT_M_S2, DESIGN_VARIABLES, MAX_SCAN_POINTS, SUMMARY_POINTS, XI_RMS_MAX
+from ._options import GRADIENT_OPTION_NAMES, CliError, add_roughness, add_run_options, check_distinct, check_out
+from ._options import check_run, cli_inputs, dtype, lo_hi, load_vehicle, positive, roughness, run_keywords, run_spec
+from ._options import scan_count, with_option
 
 
 def add_parser(sub) -> None:
@@ -36,20 +36,42 @@ def add_parser(sub) -> None:
                    help="design the front and rear dampers separately (default off: one value for all four dampers)")
     p.add_argument("--resistance-range", metavar="LO:HI", type=lo_hi("ohm"), default=(0.05, 20.0),
                    help="bounds of the external resistance and the scan, ohm (default 0.05:20)")
-    p.add_argument("--ratio-range", metavar="LO:HI", type=lo_hi("rad/m"), default=(2 * math.pi / 0.04, 2 * math.pi / 0.004),
+    p.add_argument("--ratio-range", metavar="LO:HI", type=lo_hi("rad/m"), default=None,
                    help="bounds of the transmission ratio, rad/m of damper travel (default 157.1:1571, ball-screw leads 40-4 mm)")
-    p.add_argument("--n-scan", metavar="N", type=count2, default=12, help="resistances in the scan, >= 2 (default 12)")
+    p.add_argument("--n-scan", metavar="N", type=scan_count, default=12,
+                   help=f"resistances in the scan, 2 to {MAX_SCAN_POINTS} (default 12)")
     p.add_argument("--float32", action="store_true", help="integrate in single precision (default off: float64, smoother for the optimiser)")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder, required (created if missing; files in it are replaced)")
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
+RATIO_RANGE = (2 * math.pi / 0.04, 2 * math.pi / 0.004)
+"""Default bounds of the transmission ratio, rad/m (ball-screw leads 40 mm to 4 mm)."""
+
+
+def prepare(args) -> dict:
+    """Check the request before any work: ``out``, ``gd``, ``letter``, ``car``, ``spec``, ``summary``."""
     out = check_out(args.out)
     check_run(args)
     gd, letter = roughness(args)
     check_distinct("--variables", args.variables, "variable")
     check_distinct("--awz-points", args.awz_points, "point")
+    if args.ratio_range is not None and "transmission_ratio" not in args.variables:
+        raise CliError("--ratio-range: only with --variables transmission_ratio (it bounds the transmission ratio)")
+    if args.ratio_range is None:
+        args.ratio_range = RATIO_RANGE
+    spec = run_spec(args, wk=args.wk, dtype=dtype(args))
+    car = load_vehicle(args.vehicle, damper="ehsa")
+    summary = [(f"design {', '.join(args.variables)}{' per axle' if args.per_axle else ''}: a scan of {args.n_scan} resistances "
+                f"in {args.resistance_range[0]:g}-{args.resistance_range[1]:g} ohm, then BFGS; {args.seeds} seeds from "
+                f"{args.seed}, {spec.n_steps} + {spec.warm_steps} steps of dt {spec.dt:g} s, {spec.dtype}"),
+               f"vehicle {args.vehicle} (generator dampers) at {args.speed_kmh:g} km/h, Gd(n0) {gd:.4g} m^3; folder {out}"]
+    return {"out": out, "gd": gd, "letter": letter, "car": car, "spec": spec, "summary": summary}
+
+
+def run(args) -> int:
+    plan = prepare(args)
+    out, gd, letter, car = (plan[k] for k in ("out", "gd", "letter", "car"))
     from .._cache import enable_compilation_cache
 
     enable_compilation_cache()
@@ -60,7 +82,6 @@ def run(args) -> int:
     from ..analysis import optimise_ehsa
     from ..plots import plot_design
 
-    car = load_vehicle(args.vehicle, damper="ehsa")
     t0 = time.perf_counter()
     try:
         res = optimise_ehsa(car, args.speed_kmh / 3.6, gd, variables=tuple(args.variables), per_axle=args.per_axle,

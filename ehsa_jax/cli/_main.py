@@ -65,6 +65,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     for command in COMMANDS:
         command.add_parser(sub)
+        name = command.__name__.rsplit("._", 1)[-1]
+        sub.choices[name].add_argument(
+            "--check", action="store_true",
+            help="check the options (and the vehicle file, log or output paths they name) and print what would run, "
+            "without running it; exit 0 if it would start, 2 with the message if not (default off)")
+        sub.choices[name].set_defaults(prepare=command.prepare)
     return parser
 
 
@@ -85,8 +91,19 @@ def _version() -> str:
         return f"{PROG} (version unknown)"
 
 
-def main(argv=None) -> int:
-    """Run ``ehsa-jax`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+def check_report(command: str, plan: dict) -> str:
+    """What ``--check`` prints: the options are valid, and what would run."""
+    lines = [f"{PROG} {command}: the options are valid; nothing was run (--check)"]
+    return "\n".join(lines + [f"  {line}" for line in plan.get("summary", [])])
+
+
+def main(argv=None, *, execute: bool = True) -> int:
+    """Run ``ehsa-jax`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status.
+
+    Each command first checks its request (its module's ``prepare(args)``: options, their
+    combinations, the files they name, the library's run specification), then runs it. With
+    ``execute=False`` (as with ``--check``) only the check runs: nothing is computed or written.
+    """
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -107,7 +124,10 @@ def main(argv=None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
-            return int(args.func(args))
+            if execute and not args.check:
+                return int(args.func(args))
+            print(check_report(args.command, args.prepare(args)))
+            return 0
     except UsageError as e:
         print(_one_line(e), file=sys.stderr)
         return 2

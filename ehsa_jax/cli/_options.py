@@ -7,11 +7,14 @@ parser (and ``--help``) imports no jax, numpy or matplotlib.
 from __future__ import annotations
 
 import argparse
+import errno
 import math
 import os
+import stat
 from pathlib import Path
 
-from .._constants import AXLES, DAMPER_KINDS, ISO_CLASSES, ISO_LETTERS, MAX_SEED, MODELS, PRESETS, WK_KINDS
+from .._constants import AXLES, DAMPER_KINDS, ISO_CLASSES, ISO_LETTERS, MAX_BATCH_SIZE, MAX_ITERATIONS, MAX_PROCESSES
+from .._constants import MAX_SCAN_POINTS, MAX_SEED, MAX_SEEDS, MODELS, PRESETS, WK_KINDS
 
 PROG = "ehsa-jax"
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
@@ -41,8 +44,11 @@ class Parser(argparse.ArgumentParser):
 def number(desc: str, *, lo=None, lo_open=False, hi=None, integer=False):
     """argparse ``type=`` for a finite number within [lo, hi] (open at lo if ``lo_open``).
 
-    ``desc`` is the allowed range as printed in the error, e.g. "a number > 0 (s)".
+    ``desc`` is what is allowed, as printed in the error: the range and the unit, e.g.
+    "a number > 0 (s)"; every message reads "must be <desc>; got '<text>'".
     """
+    if not desc or not desc.strip() or desc.strip().startswith("("):
+        raise ValueError(f"option type without a description of what is allowed: {desc!r}")
 
     def parse(text: str):
         try:
@@ -62,20 +68,40 @@ def number(desc: str, *, lo=None, lo_open=False, hi=None, integer=False):
     return parse
 
 
+def _unit(unit: str) -> str:
+    if not unit or not unit.strip():
+        raise ValueError("a number option needs its unit (or 'dimensionless')")
+    return unit
+
+
 def positive(unit: str):
     """A finite number > 0 in ``unit``."""
-    return number(f"a number > 0 ({unit})", lo=0.0, lo_open=True)
+    return number(f"a number > 0 ({_unit(unit)})", lo=0.0, lo_open=True)
 
 
 def nonneg(unit: str):
     """A finite number >= 0 in ``unit``."""
-    return number(f"a number >= 0 ({unit})", lo=0.0)
+    return number(f"a number >= 0 ({_unit(unit)})", lo=0.0)
 
 
-count = number("an integer >= 1", lo=1, integer=True)
-count2 = number("an integer >= 2", lo=2, integer=True)
-index = number("an integer >= 0", lo=0, integer=True)
-seed = number(f"an integer in [0, {MAX_SEED - 1}]", lo=0, hi=MAX_SEED - 1, integer=True)
+def integer(lo: int, hi: int, what: str):
+    """An integer count in [lo, hi] of ``what`` (e.g. "road seeds"); every count has an upper bound."""
+    return number(f"an integer >= {lo} and <= {hi} ({_unit(what)})", lo=lo, hi=hi, integer=True)
+
+
+seeds_count = integer(1, MAX_SEEDS, "road seeds")
+seeds_count2 = integer(2, MAX_SEEDS, "common road seeds")
+chunk_count = integer(1, MAX_SEEDS, "seeds per chunk file")
+scan_count = integer(2, MAX_SCAN_POINTS, "points of the scan")
+batch_count = integer(1, MAX_BATCH_SIZE, "columns per batch")
+process_count = integer(1, MAX_PROCESSES, "processes")
+process_index = integer(0, MAX_PROCESSES - 1, "index of this process")
+seed = number(f"an integer in [0, {MAX_SEED - 1}] (the first road seed id)", lo=0, hi=MAX_SEED - 1, integer=True)
+
+
+def iterations(lo: int):
+    """An iteration count in [lo, MAX_ITERATIONS]."""
+    return integer(lo, MAX_ITERATIONS, "iterations")
 
 
 def iso_letter(text: str) -> str:
@@ -87,12 +113,14 @@ def iso_letter(text: str) -> str:
 
 
 def number_list(desc: str, *, lo=0.0, lo_open=True):
-    """argparse ``type=`` for a comma-separated list of distinct finite numbers > lo."""
+    """argparse ``type=`` for a comma-separated list of at most MAX_SCAN_POINTS distinct finite numbers > lo."""
     one = number(desc, lo=lo, lo_open=lo_open)
 
     def parse(text: str):
         msg = f"must be a comma-separated list of {desc}; got {text!r}"
         items = [t.strip() for t in str(text).split(",")]
+        if len(items) > MAX_SCAN_POINTS:
+            raise argparse.ArgumentTypeError(f"must list at most {MAX_SCAN_POINTS} values; got {len(items)}")
         if any(not t for t in items):
             raise argparse.ArgumentTypeError(msg)
         try:
@@ -119,14 +147,15 @@ def letters(text: str) -> list[str]:
 def gd_range(text: str) -> list[float]:
     """LO:HI:N -> N geometrically spaced values from LO to HI (m^3)."""
     parts = str(text).split(":")
-    msg = f"must be LO:HI:N (m^3, 0 < LO < HI, N an integer >= 2 geometrically spaced values); got {text!r}"
+    msg = (f"must be LO:HI:N (m^3, 0 < LO < HI, N an integer >= 2 and <= {MAX_SCAN_POINTS} geometrically spaced values); "
+           f"got {text!r}")
     if len(parts) != 3:
         raise argparse.ArgumentTypeError(msg)
     try:
         lo, hi, n = float(parts[0]), float(parts[1]), int(parts[2])
     except ValueError:
         raise argparse.ArgumentTypeError(msg) from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi and 2 <= n <= 1000):
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi and 2 <= n <= MAX_SCAN_POINTS):
         raise argparse.ArgumentTypeError(msg)
     return [lo * (hi / lo) ** (k / (n - 1)) for k in range(n)]
 
@@ -172,7 +201,7 @@ def add_roughness(p, *, gd_alias: bool = False) -> None:
                    "class; give --roughness or --iso-class)")
 
 
-def add_seeds(p, *, default: int, kind=count, what: str = "number of road seeds") -> None:
+def add_seeds(p, *, default: int, kind=seeds_count, what: str = "number of road seeds") -> None:
     p.add_argument("--seeds", metavar="N", type=kind, default=default, help=f"{what} (default {default})")
     p.add_argument("--seed", metavar="K", type=seed, default=0, help="first road seed; seeds K .. K+N-1 are used (default 0)")
 
@@ -219,7 +248,7 @@ def add_simulate_options(p, *, damper: str = "table", float64_help: str = "integ
     p.add_argument("--model", choices=MODELS, default="full", help="full car (7 DOF) or quarter car (default full)")
     p.add_argument("--damper", choices=DAMPER_KINDS, default=damper, help=f"damper definition from the vehicle file (default {damper})")
     add_wk(p)
-    p.add_argument("--corner", choices=AXLES, default="front",
+    p.add_argument("--corner", choices=AXLES, default=None,
                    help="which corner the quarter car is cut from, with --model quarter (default front)")
     p.add_argument("--warmup", metavar="S", type=nonneg("s"), default=2.0, help="simulated but unmeasured start of each run, s (default 2)")
     add_tyre(p)
@@ -232,22 +261,70 @@ def add_simulate_options(p, *, damper: str = "table", float64_help: str = "integ
 
 
 def check_output(option: str, path: str | None, suffixes=None) -> Path | None:
-    """Fail early (before any computation) when ``path`` cannot be written."""
+    """Fail early (before any computation) when ``path`` cannot be written.
+
+    A symbolic link is judged by its target (the writer writes through it); an existing device
+    or FIFO (``/dev/null``) must be writable itself (it is written in place, never replaced).
+    """
     if path is None:
         return None
+    if not str(path).strip():
+        raise CliError(f"{option} {path!r}: an empty file name")
     p = Path(path).expanduser()
     if suffixes is not None and p.suffix.lower() not in suffixes:
         raise CliError(f"{option} {path!r}: the file name must end in {', '.join(suffixes)}")
-    if p.is_dir():
+    try:
+        target = Path(os.path.realpath(p))
+        mode = os.stat(target).st_mode if target.exists() else None
+    except OSError as e:  # a loop of links, a name too long, ...
+        raise CliError(f"{option} {path!r}: {e.strerror or e}") from None
+    if mode is not None and stat.S_ISDIR(mode):
         raise CliError(f"{option} {path!r}: is a directory, not a file name")
-    parent = p.parent if str(p.parent) else Path(".")
+    if mode is not None and not stat.S_ISREG(mode):  # a device or FIFO: written in place
+        if not os.access(target, os.W_OK):
+            raise CliError(f"{option} {path!r}: is not writable")
+        return p
+    parent = target.parent
+    shown = str(p.parent) if str(p.parent) else "."
     if not parent.exists():
-        raise CliError(f"{option} {path!r}: directory {str(parent)!r} does not exist")
+        raise CliError(f"{option} {path!r}: directory {shown!r} does not exist")
     if not parent.is_dir():
-        raise CliError(f"{option} {path!r}: {str(parent)!r} is not a directory")
+        raise CliError(f"{option} {path!r}: {shown!r} is not a directory")
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise CliError(f"{option} {path!r}: directory {str(parent)!r} is not writable")
+        raise CliError(f"{option} {path!r}: directory {shown!r} is not writable")
     return p
+
+
+def write_error(option: str, path, e: OSError) -> CliError:
+    """A failed write of ``option``'s file as one line (disk full, no permission, ...)."""
+    reason = e.strerror or str(e) or type(e).__name__
+    if e.errno == errno.ENOSPC:
+        reason += " (disk full)"
+    return CliError(f"{option} {str(path)!r}: cannot write it: {reason}")
+
+
+def write_output(option: str, path, write):
+    """``write(path)`` (an ``ehsa_jax._io`` writer: atomic, through links, devices in place) with a
+    failed write turned into one line naming the option; returns what ``write`` returns."""
+    try:
+        return write(path)
+    except OSError as e:
+        raise write_error(option, path, e) from None
+
+
+def save_plot(option: str, path, draw) -> Path:
+    """Draw a figure with ``draw(file)`` into a scratch file, then write it to ``path`` through
+    ``ehsa_jax._io`` (atomic, through links, devices in place, failures as one line)."""
+    import tempfile
+
+    from .._io import atomic_write_bytes
+
+    path = Path(path)
+    with tempfile.TemporaryDirectory(prefix="ehsa-plot-") as tmp:
+        scratch = Path(tmp) / ("figure" + path.suffix.lower())
+        draw(scratch)
+        data = scratch.read_bytes()
+    return write_output(option, path, lambda q: atomic_write_bytes(q, data))
 
 
 def check_out(path: str) -> Path:
@@ -272,6 +349,49 @@ def check_run(args) -> None:
         raise CliError(f"--seed {args.seed} with --sweep-seeds {args.sweep_seeds}: seed ids must stay below 2^32")
     if args.dt > args.duration:
         raise CliError(f"--dt {args.dt:g}: must be <= --duration ({args.duration:g} s)")
+
+
+def run_spec(args, **fields):
+    """The library's ``RunSpec`` of the command's --duration, --dt, --warmup (and ``fields``),
+    built now so that its checks (e.g. a whole number of steps) fail before any work."""
+    from ..solve import RunSpec
+
+    kw = {"duration": args.duration, "dt": args.dt}
+    if getattr(args, "warmup", None) is not None:
+        kw["warmup"] = args.warmup
+    try:
+        return RunSpec(**kw, **fields)
+    except ValueError as e:
+        raise with_option(e) from None
+
+
+def memory_estimate(what: str, spec, vehicle, speed: float, n_seeds: int) -> str:
+    """The memory guard of a Monte-Carlo run (``ehsa_jax._limits.check_run``, as the library runs
+    it) applied now; returns its estimate as a line for ``--check``."""
+    import numpy as np
+
+    from .._limits import check_run as check_request
+    from .._limits import format_bytes, memory_limit
+    from ..vehicle import FullCar
+
+    full = isinstance(vehicle, FullCar)
+    wheelbase = float(np.max(np.asarray(vehicle.l_front, float) + np.asarray(vehicle.l_rear, float))) if full else 0.0
+    env = float(np.max(np.asarray(vehicle.contact_length, float))) / speed / spec.dt + 1 if spec.envelope else 0
+    try:
+        need = check_request(what, spec, n_seeds=n_seeds, n_sets=1, n_points=4 if full else 1,
+                             delay_max_s=wheelbase / speed, envelope_steps=env, speed_min=speed)
+    except ValueError as e:
+        raise with_option(e) from None
+    return f"estimated memory {format_bytes(need)} (limit {format_bytes(memory_limit())})"
+
+
+def check_corner(args) -> str | None:
+    """--corner only with --model quarter (the full car has every corner); None for the full car."""
+    if args.model != "quarter":
+        if args.corner is not None:
+            raise CliError(f"--corner {args.corner}: only with --model quarter (the full car is simulated at every corner)")
+        return None
+    return args.corner or "front"
 
 
 def roughness(args) -> tuple[float, str | None]:
@@ -302,6 +422,7 @@ OPTION_NAMES = {
     "dt": "--dt", "duration": "--duration", "warmup": "--warmup", "seeds": "--seeds", "seed": "--seed",
     "speed": "--speed-kmh", "wk": "--wk", "roughness": "--roughness", "gd": "--roughness",
     "vehicle": "--vehicle", "corner": "--corner", "damper": "--damper", "dtype": "--float64",
+    "batch_size": "--batch-size", "awz_limit": "--awz-limit", "contact_loss": "--contact-loss", "envelope": "--envelope",
 }
 """The library's messages start with the parameter's name; the options that set it."""
 
@@ -337,11 +458,11 @@ def add_study_options(p, *, seeds_default: int) -> None:
     p.add_argument("--awz-limit", metavar="A", type=positive("m/s^2"), default=1.6, help="comfort limit on a_wz(CoG), m/s^2 (default 1.6)")
     add_tyre(p)
     p.add_argument("--float64", action="store_true", help="integrate in double precision (default off: float32)")
-    p.add_argument("--chunk-seeds", metavar="N", type=count, default=32, help="seeds per chunk file; the unit of resume (default 32)")
-    p.add_argument("--batch-size", metavar="N", type=count, default=128, help="columns per compiled batch (default 128; results do not depend on it)")
-    p.add_argument("--process-index", metavar="I", type=index, default=0,
+    p.add_argument("--chunk-seeds", metavar="N", type=chunk_count, default=32, help="seeds per chunk file; the unit of resume (default 32)")
+    p.add_argument("--batch-size", metavar="N", type=batch_count, default=128, help="columns per compiled batch, rounded up to a multiple of 16 (default 128; per-seed results are bitwise identical for every value)")
+    p.add_argument("--process-index", metavar="I", type=process_index, default=0,
                    help="this process's index, 0 .. --process-count - 1, when several hosts share --out (default 0)")
-    p.add_argument("--process-count", metavar="N", type=count, default=1,
+    p.add_argument("--process-count", metavar="N", type=process_count, default=1,
                    help="number of processes sharing the study; each runs every N-th chunk (default 1)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr (default: shown)")
     p.add_argument("--no-figures", action="store_true", help="write CSV and JSON only, no PNG figures (default: figures too)")
@@ -351,6 +472,12 @@ def check_study(args) -> None:
     check_run(args)
     if args.process_index >= args.process_count:
         raise CliError(f"--process-index {args.process_index}: must be < --process-count ({args.process_count})")
+
+
+def study_spec(args):
+    """The run specification of a study's options (checked now, before any chunk runs)."""
+    return run_spec(args, wk=args.wk, awz_limit=args.awz_limit, contact_loss=args.contact_loss, envelope=args.envelope,
+                    dtype=dtype(args), batch_size=args.batch_size)
 
 
 def study_kwargs(args) -> dict:
@@ -390,7 +517,7 @@ def run_study(study, args, out, *positional, **keywords):
 def add_run_options(p, *, seeds_default: int, duration_default: float, damper: bool = True) -> None:
     """Speed, common seeds (>= 2), time, Wk and vehicle of the gradient commands."""
     add_speed(p)
-    add_seeds(p, default=seeds_default, kind=count2, what="number of common road seeds, >= 2")
+    add_seeds(p, default=seeds_default, kind=seeds_count2, what="number of common road seeds, >= 2")
     add_time(p, duration=duration_default)
     add_wk(p)
     add_vehicle(p, damper="table" if damper else None, damper_help="damper definition of the vehicle (the report's Table 6 with table)")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from .._cache import enable_compilation_cache
 from .._constants import PRESETS, REPRODUCE_STAGES, ROAD_MAX_SEEDS
-from ._options import check_out, count, load_vehicle
+from ._options import check_out, load_vehicle, seeds_count
 
 
 def add_parser(sub) -> None:
@@ -29,7 +29,7 @@ def add_parser(sub) -> None:
     p.add_argument("--vehicle", metavar="NAME|FILE.toml", default="sunswift-vii",
                    help=f"vehicle preset ({', '.join(PRESETS)}) or TOML file, with its default dampers "
                    "(default sunswift-vii: Table 1, Table 6 dampers)")
-    p.add_argument("--seeds", metavar="N", type=count, default=None,
+    p.add_argument("--seeds", metavar="N", type=seeds_count, default=None,
                    help="road seeds of every Monte Carlo stage (default: cut-off 256, sweeps 64, calibration 64, "
                    "road profiles 16, sensitivity 64 (its Figs. 23-27 sweeps 16), design 16; --quick: 4, 4, 8, 4, 4 (4), 4; "
                    f"road profiles at most {ROAD_MAX_SEEDS}; at least 2 for calibration, sensitivity and design)")
@@ -44,11 +44,20 @@ def command_line(args) -> str:
             + (f" --seeds {args.seeds}" if args.seeds is not None else ""))
 
 
+def prepare(args) -> dict:
+    """Check the request before any work: ``out``, ``car``, ``summary``."""
+    out = check_out(args.out)
+    car = load_vehicle(args.vehicle)
+    summary = [f"reproduce {'(quick) ' if args.quick else ''}the stages {', '.join(REPRODUCE_STAGES)} into {out}, vehicle "
+               f"{args.vehicle}" + (f", {args.seeds} seeds" if args.seeds is not None else "")]
+    return {"out": out, "car": car, "summary": summary}
+
+
 def run(args) -> int:
     from ..report import Context, reproduce
 
-    out = check_out(args.out)
-    car = load_vehicle(args.vehicle)
+    plan = prepare(args)
+    out, car = plan["out"], plan["car"]
     enable_compilation_cache()
     ctx = Context(out=out, quick=args.quick, vehicle_spec=args.vehicle, vehicle=car, seeds=args.seeds,
                   progress=not args.no_progress)

@@ -6,7 +6,7 @@ import io
 import math
 
 from ._options import PLOT_SUFFIXES, add_roughness, add_seeds, add_speed, add_time, add_vehicle, check_output
-from ._options import check_run, load_vehicle, nonneg, roughness, with_option
+from ._options import check_run, load_vehicle, nonneg, roughness, run_spec, save_plot, with_option, write_output
 
 
 def add_parser(sub) -> None:
@@ -29,11 +29,27 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
+def prepare(args) -> dict:
+    """Check the request before any work: the output paths, the roughness, the time grid (a whole
+    number of steps, as ``simulate``), the wheelbase; ``csv_path``, ``plot_path``, ``gd``,
+    ``wheelbase``, ``spec``, ``summary``."""
     csv_path = check_output("--csv", args.csv)
     plot_path = check_output("--plot", args.plot, PLOT_SUFFIXES)
     gd, _ = roughness(args)
     check_run(args)
+    spec = run_spec(args)  # the rule of simulate: --duration a whole number of --dt steps
+    wheelbase = args.wheelbase
+    if wheelbase is None:
+        wheelbase = float(load_vehicle(args.vehicle).wheelbase)
+    summary = [(f"road profiles of {args.seeds} seeds from {args.seed}: {spec.n_steps + 1} samples of dt {spec.dt:g} s "
+                f"(0 to {spec.n_steps * spec.dt:g} s) at {args.speed_kmh:g} km/h, Gd(n0) {gd:.4g} m^3, wheelbase {wheelbase:g} m"),
+               f"CSV to {csv_path}" + (f", figure to {plot_path}" if plot_path else "")]
+    return {"csv_path": csv_path, "plot_path": plot_path, "gd": gd, "wheelbase": wheelbase, "spec": spec, "summary": summary}
+
+
+def run(args) -> int:
+    plan = prepare(args)
+    csv_path, plot_path, gd, wheelbase = plan["csv_path"], plan["plot_path"], plan["gd"], plan["wheelbase"]
     from .._cache import enable_compilation_cache
 
     enable_compilation_cache()
@@ -44,9 +60,6 @@ def run(args) -> int:
     from ..plots import road_psd
     from ..road import classify, profile
 
-    wheelbase = args.wheelbase
-    if wheelbase is None:
-        wheelbase = float(load_vehicle(args.vehicle).wheelbase)
     speed = args.speed_kmh / 3.6
     seeds = np.arange(args.seed, args.seed + args.seeds)
     try:
@@ -63,7 +76,7 @@ def run(args) -> int:
     table = np.column_stack(cols)
     buf = io.StringIO()
     np.savetxt(buf, table, delimiter=",", fmt="%.10g", header=",".join(names), comments="")
-    atomic_write_text(csv_path, buf.getvalue())
+    write_output("--csv", csv_path, lambda path: atomic_write_text(path, buf.getvalue()))
 
     n, g = road_psd(front, speed, args.dt, axis=1)
     band = (n >= 0.05) & (n <= min(2.83, 0.25 / (speed * args.dt)))  # ISO band, clear of cut-off and aliasing
@@ -79,6 +92,7 @@ def run(args) -> int:
     if plot_path is not None:
         from ..plots import plot_road
 
-        plot_road(t, front, rear, speed, gd, plot_path, wheelbase=wheelbase if wheelbase > 0 else None)
+        save_plot("--plot", plot_path,
+                  lambda f: plot_road(t, front, rear, speed, gd, f, wheelbase=wheelbase if wheelbase > 0 else None))
         print(f"wrote     {plot_path}")
     return 0

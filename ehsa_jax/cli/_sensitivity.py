@@ -8,8 +8,8 @@ import time
 from .._constants import DEFAULT_GRADIENT_METRICS, GRADIENT_MODES, REPORT_SWEEP_FIGURES
 from .._metrics import METRIC_NAMES
 from ._options import GRADIENT_OPTION_NAMES, CliError, add_roughness, add_run_options, check_distinct
-from ._options import check_out, check_run, cli_inputs, count2, load_vehicle, roughness, run_keywords
-from ._options import with_option
+from ._options import check_out, check_run, cli_inputs, dtype, load_vehicle, roughness, run_keywords, run_spec
+from ._options import seeds_count2, with_option
 
 
 def add_parser(sub) -> None:
@@ -38,7 +38,7 @@ def add_parser(sub) -> None:
     p.add_argument("--sweeps", metavar="FIG", nargs="*", choices=REPORT_SWEEP_FIGURES, default=None,
                    help="also run the report's one-at-a-time sweeps (no value: all of fig23 ... fig27; or name some) "
                    "(default: none)")
-    p.add_argument("--sweep-seeds", metavar="N", type=count2, default=None,
+    p.add_argument("--sweep-seeds", metavar="N", type=seeds_count2, default=None,
                    help="common road seeds of the sweeps, >= 2 (default: --seeds)")
     p.set_defaults(func=run)
 
@@ -53,20 +53,19 @@ def print_quotes(rows, seeds: int, step: float) -> None:
               f"{r['report']:>7g} {format_pm(r['ours'], r['ours_sem']):>16} {format_pm(r['tangent'], r['tangent_sem']):>16}")
 
 
-def run(args) -> int:
+def prepare(args) -> dict:
+    """Check the request before any work: ``out``, ``gd``, ``letter``, ``car``, ``cars`` (the sweeps'
+    vehicles by damper), ``spec``, ``summary``."""
     out = check_out(args.out)
     check_run(args)
     gd, letter = roughness(args)
     check_distinct("--metrics", args.metrics, "metric")
-    from .._cache import enable_compilation_cache
-
-    enable_compilation_cache()
-    from pathlib import Path
-
-    from .._io import write_json
+    check_distinct("--sweeps", args.sweeps, "figure")
+    if args.sweep_seeds is not None and args.sweeps is None:
+        raise CliError(f"--sweep-seeds {args.sweep_seeds}: only with --sweeps (it sets the sweeps' seeds)")
+    spec = run_spec(args, wk=args.wk, dtype=dtype(args))
     from .._quotes import REPORT_SWEEPS
-    from ..analysis import parameter_names, sensitivity
-    from ..plots import plot_sensitivity
+    from ..analysis import parameter_names
 
     car = load_vehicle(args.vehicle, damper=args.damper)
     if args.parameters is not None:
@@ -80,6 +79,25 @@ def run(args) -> int:
         for name in args.sweeps or REPORT_SWEEP_FIGURES:
             d = REPORT_SWEEPS[name]["damper"]
             cars.setdefault(d, car if d == args.damper else load_vehicle(args.vehicle, damper=d))
+    summary = [f"sensitivity of {', '.join(args.metrics)} to {len(args.parameters) if args.parameters else 'all'} parameters, "
+               f"{args.seeds} seeds from {args.seed}, {spec.n_steps} + {spec.warm_steps} steps of dt {spec.dt:g} s, {spec.dtype}"
+               + (f"; sweeps {', '.join(args.sweeps or REPORT_SWEEP_FIGURES)}" if args.sweeps is not None else ""),
+               f"vehicle {args.vehicle} ({args.damper} dampers) at {args.speed_kmh:g} km/h, Gd(n0) {gd:.4g} m^3; folder {out}"]
+    return {"out": out, "gd": gd, "letter": letter, "car": car, "cars": cars, "spec": spec, "summary": summary}
+
+
+def run(args) -> int:
+    plan = prepare(args)
+    out, gd, letter, car, cars = (plan[k] for k in ("out", "gd", "letter", "car", "cars"))
+    from .._cache import enable_compilation_cache
+
+    enable_compilation_cache()
+    from pathlib import Path
+
+    from .._io import write_json
+    from ..analysis import sensitivity
+    from ..plots import plot_sensitivity
+
     speed = args.speed_kmh / 3.6
     kw = run_keywords(args)
     t0 = time.perf_counter()

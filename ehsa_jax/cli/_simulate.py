@@ -5,7 +5,8 @@ from __future__ import annotations
 import math
 import time
 
-from ._options import add_simulate_options, check_output, check_run, dtype, load_vehicle, roughness, with_option
+from ._options import add_simulate_options, check_corner, check_output, check_run, dtype, load_vehicle, roughness
+from ._options import memory_estimate, run_spec, with_option, write_output
 
 
 def add_parser(sub) -> None:
@@ -105,14 +106,31 @@ def run_simulation(vehicle, args, gd: float):
     )
 
 
-def run(args) -> int:
+def prepare(args) -> dict:
+    """Check the request before any work (options, their combinations, --json, the vehicle, the
+    run specification): ``json_path``, ``gd``, ``letter``, ``vehicle``, ``spec``, ``summary``."""
     json_path = check_output("--json", args.json)
     gd, letter = roughness(args)
     check_run(args)
+    args.corner = check_corner(args)
+    spec = run_spec(args, wk=args.wk, contact_loss=args.contact_loss, envelope=args.envelope, dtype=dtype(args))
+    vehicle = model_vehicle(args)
+    model = f"quarter car ({args.corner} corner)" if args.corner else "full car"
+    summary = [(f"simulate {args.seeds} seeds from {args.seed}: {spec.n_steps} measured steps after {spec.warm_steps} "
+                f"warm-up steps of dt {spec.dt:g} s, {spec.dtype}"),
+               f"vehicle {args.vehicle} ({model}, {args.damper} dampers) at {args.speed_kmh:g} km/h, Gd(n0) {gd:.4g} m^3",
+               f"JSON to {json_path}" if json_path else "no JSON"]
+    summary.append(memory_estimate("simulate", spec, vehicle, args.speed_kmh / 3.6, args.seeds))
+    return {"json_path": json_path, "gd": gd, "letter": letter, "vehicle": vehicle, "spec": spec, "summary": summary}
+
+
+def run(args) -> int:
+    plan = prepare(args)
+    json_path, gd, letter = plan["json_path"], plan["gd"], plan["letter"]
     from .._cache import enable_compilation_cache
 
     enable_compilation_cache()
-    vehicle = model_vehicle(args)
+    vehicle = plan["vehicle"]
     t0 = time.perf_counter()
     try:
         result = run_simulation(vehicle, args, gd)
@@ -134,7 +152,7 @@ def finish(doc: dict, json_path, format_doc, took: str) -> int:
 
     doc = json_safe(doc)
     if json_path is not None:
-        write_json(json_path, doc)
+        write_output("--json", json_path, lambda path: write_json(path, doc))
     print(format_doc(doc))
     print(f"\n({took}{'; JSON written to ' + str(json_path) if json_path else ''})")
     return 0

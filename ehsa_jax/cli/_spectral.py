@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 
-from ._options import CliError, add_simulate_options, check_output, check_run, roughness, with_option
+from ._options import CliError, add_simulate_options, check_corner, check_output, check_run, roughness, with_option
 from ._simulate import describe_model, describe_road, finish, metric_table, model_vehicle, record_inputs
 
 
@@ -43,10 +43,12 @@ def format_spectral(doc: dict) -> str:
     return "\n".join(lines)
 
 
-def run(args) -> int:
+def prepare(args) -> dict:
+    """Check the request before any work: ``json_path``, ``gd``, ``letter``, ``vehicle``, ``summary``."""
     json_path = check_output("--json", args.json)
     gd, letter = roughness(args)
     check_run(args)
+    args.corner = check_corner(args)
     if args.contact_loss:
         raise CliError("--contact-loss: the spectral engine is linear and cannot model a tyre that lifts off; use 'ehsa-jax simulate'")
     if args.damper != "linear":
@@ -54,11 +56,20 @@ def run(args) -> int:
             f"--damper {args.damper}: the {args.damper} damper is nonlinear; the spectral engine needs "
             "--damper linear (use 'ehsa-jax simulate' for nonlinear dampers)"
         )
+    vehicle = model_vehicle(args)
+    model = f"quarter car ({args.corner} corner)" if args.corner else "full car"
+    summary = [(f"spectral: exact stationary statistics, vehicle {args.vehicle} ({model}, linear dampers) at "
+                f"{args.speed_kmh:g} km/h, Gd(n0) {gd:.4g} m^3"), f"JSON to {json_path}" if json_path else "no JSON"]
+    return {"json_path": json_path, "gd": gd, "letter": letter, "vehicle": vehicle, "summary": summary}
+
+
+def run(args) -> int:
+    plan = prepare(args)
+    json_path, gd, letter, vehicle = plan["json_path"], plan["gd"], plan["letter"], plan["vehicle"]
     from .._cache import enable_compilation_cache
     from .._spectral import spectral
 
     enable_compilation_cache()
-    vehicle = model_vehicle(args)
     t0 = time.perf_counter()
     try:
         result = spectral(vehicle, speed=args.speed_kmh / 3.6, gd=gd, wk=args.wk, envelope=args.envelope,

@@ -9,7 +9,7 @@ from __future__ import annotations
 from .._constants import ISO_CLASSES
 from ._cutoff import add_speeds
 from ._options import add_study_options, check_out, check_study, gd_range, letters, load_vehicle, number_list
-from ._options import run_study
+from ._options import run_study, study_spec
 
 
 def add_parser(sub) -> None:
@@ -32,9 +32,25 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
+def prepare(args) -> dict:
+    """Check the request before any work: ``out``, ``gds``, ``car``, ``spec``, ``summary``."""
     out = check_out(args.out)
     check_study(args)
+    spec = study_spec(args)
+    if args.iso_classes is not None:
+        gds = [ISO_CLASSES[c][1] for c in args.iso_classes]
+    else:
+        gds = args.gd_range if args.gd_range is not None else args.roughness
+    car = load_vehicle(args.vehicle, damper=args.damper)
+    summary = [(f"sweep: {len(args.speeds_kmh)} speeds x {len(gds)} roughness values x {args.seeds} seeds from {args.seed}, "
+                f"each {spec.n_steps} + {spec.warm_steps} steps of dt {spec.dt:g} s, {spec.dtype}"),
+               f"vehicle {args.vehicle} ({args.damper} dampers); folder {out}"]
+    return {"out": out, "gds": gds, "car": car, "spec": spec, "summary": summary}
+
+
+def run(args) -> int:
+    plan = prepare(args)
+    out, gds, car = plan["out"], plan["gds"], plan["car"]
     from .._cache import enable_compilation_cache
 
     enable_compilation_cache()
@@ -43,11 +59,6 @@ def run(args) -> int:
     from .._format import format_pm
     from ..studies import sweep_study, write_sweep_outputs
 
-    if args.iso_classes is not None:
-        gds = [ISO_CLASSES[c][1] for c in args.iso_classes]
-    else:
-        gds = args.gd_range if args.gd_range is not None else args.roughness
-    car = load_vehicle(args.vehicle, damper=args.damper)
     res, elapsed = run_study(sweep_study, args, out, car, np.asarray(args.speeds_kmh) / 3.6, np.asarray(gds))
     if res is None:
         return 0

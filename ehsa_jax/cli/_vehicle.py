@@ -36,14 +36,12 @@ def describe_damper(d) -> str:
     return type(d).__name__
 
 
-def run(args) -> int:
+def prepare(args) -> dict:
+    """Check the vehicle (a preset, or a file with every damper it defines for both axles):
+    ``car``, ``data`` (the file's TOML), ``kinds``, ``default``, ``summary``; a preset: ``summary`` only."""
     name = args.vehicle
     if name in PRESETS:
-        from ..vehicle import preset_text
-
-        text = preset_text(name)
-        sys.stdout.write(text if text.endswith("\n") else text + "\n")
-        return 0
+        return {"summary": [f"print the TOML of the preset {name}"]}
     import tomllib
 
     car = load_vehicle(name, option=None)  # validates the file with its default damper
@@ -52,6 +50,19 @@ def run(args) -> int:
     for k in kinds:  # every damper the file defines for both axles must load too
         load_vehicle(name, damper=k if k in DAMPER_KINDS else None, option=None)
     default = data.get("damper", next(iter(data["front"]["damper"])))
+    return {"car": car, "data": data, "kinds": kinds, "default": default, "summary": [f"summarise the vehicle file {name}"]}
+
+
+def run(args) -> int:
+    name = args.vehicle
+    if name in PRESETS:
+        from ..vehicle import preset_text
+
+        text = preset_text(name)
+        sys.stdout.write(text if text.endswith("\n") else text + "\n")
+        return 0
+    plan = prepare(args)
+    car, data, kinds, default = plan["car"], plan["data"], plan["kinds"], plan["default"]
 
     def f(x):
         return f"{float(x):g}"

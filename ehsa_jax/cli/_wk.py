@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from .._constants import ONE_THIRD_OCTAVE_HZ, WK_KINDS
-from ._options import PLOT_SUFFIXES, check_output
+from ._options import PLOT_SUFFIXES, check_output, save_plot
 
 
 def add_parser(sub) -> None:
@@ -17,8 +17,15 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
+def prepare(args) -> dict:
+    """Check --plot before any work: ``plot_path``, ``summary``."""
     plot_path = check_output("--plot", args.plot, PLOT_SUFFIXES)
+    return {"plot_path": plot_path, "summary": ["print |Wk| of " + ", ".join(WK_KINDS)
+                                              + (f"; figure to {plot_path}" if plot_path else "")]}
+
+
+def run(args) -> int:
+    plot_path = prepare(args)["plot_path"]
     import numpy as np
 
     from ..comfort import wk_response
@@ -32,6 +39,6 @@ def run(args) -> int:
     if plot_path is not None:
         from ..plots import plot_wk
 
-        plot_wk(plot_path)
+        save_plot("--plot", plot_path, plot_wk)
         print(f"wrote {plot_path}")
     return 0

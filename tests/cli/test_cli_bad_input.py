@@ -5,9 +5,11 @@ before any simulation, so they run in-process through ``main``; one runs as a su
 (``python -m ehsa_jax.cli``) to see what a user sees.
 """
 
+import math
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -23,15 +25,30 @@ def _run(capsys, argv):
 
 
 
-@pytest.fixture(scope="module")
-def toml_files(tmp_path_factory):
-    d = tmp_path_factory.mktemp("toml")
+def make_files(d):
+    """The scratch files the BAD rows name as {d}/...: broken vehicle files, a file, a 1 kHz log."""
     good = ehsa_jax.preset_text("sunswift-vii")
     (d / "malformed.toml").write_text("name = 'x'\n[geometry\nl_front = 1.0\n")
     (d / "nomass.toml").write_text(good.replace("mass = 786.0", ""))
     (d / "negative.toml").write_text(good.replace("mass = 786.0", "mass = -786.0"))
     (d / "afile").write_text("")
+    # vehicle files (strict schema): the preset with one change each (file: replaced, by, encoding)
+    for name, (old, new, encoding) in {
+        "typo.toml": ("stroke_compression_limit = 0.05", "stroke_compresion_limit = 0.001", "utf-8"),
+        "perseed.toml": ("coefficient = 4550.0", "coefficient = [4550.0, 1.0]", "utf-8"),
+        "units.toml": ("mass = 786.0", 'mass = "786 kg"', "utf-8"),
+        "kind.toml": ("[rear.damper.linear]", "[rear.damper.lineer]", "utf-8"),
+        "latin1.toml": ("# Sunswift VII", "# Sunswift VII caf\xe9", "latin-1"),
+    }.items():
+        (d / name).write_bytes(good.replace(old, new, 1).encode(encoding))
+    rows = [f"{k / 1000:.3f},{2 * math.sin(k / 7):.4f},{2 * math.cos(k / 5):.4f},16.7" for k in range(2000)]
+    (d / "log.csv").write_text("t,stroke_FL [mm],stroke_FR [mm],speed\n" + "\n".join(rows) + "\n")
     return d
+
+
+@pytest.fixture(scope="module")
+def toml_files(tmp_path_factory):
+    return make_files(tmp_path_factory.mktemp("toml"))
 
 
 SIM = ["simulate", "--speed-kmh", "60", "--iso-class", "C", "--seeds", "2", "--duration", "1"]
@@ -39,6 +56,9 @@ ROAD = ["road", "--speed-kmh", "60", "--iso-class", "C", "--duration", "1", "--c
 SENS = ["sensitivity", "--speed-kmh", "60", "--iso-class", "B", "--out", "{d}/sens"]
 CAL = ["calibrate", "--speed-kmh", "55.44", "--value", "0.0301"]
 DES = ["design", "--speed-kmh", "60", "--iso-class", "B", "--out", "{d}/design"]
+LOG = ["analyse", "{d}/log.csv"]
+CUT = ["cutoff", "--out", "{d}/cut", "--speeds-kmh", "60"]
+SWEEP = ["sweep", "--out", "{d}/sweep", "--iso-classes", "A"]
 
 BAD = [
     # simulate
@@ -57,6 +77,14 @@ BAD = [
     (SIM + ["--vehicle", "{d}/malformed.toml"], ["--vehicle", "malformed TOML", "line 2"]),
     (SIM + ["--vehicle", "{d}/nomass.toml"], ["--vehicle", "body.mass"]),
     (SIM + ["--vehicle", "{d}/negative.toml"], ["--vehicle", "body_mass", "> 0", "-786"]),
+    # vehicle files (strict schema)
+    (SIM + ["--vehicle", "{d}/typo.toml"], ["--vehicle", "typo.toml", "[limits]", "'stroke_compresion_limit'",
+                                           "did you mean 'stroke_compression_limit'"]),
+    (SIM + ["--vehicle", "{d}/perseed.toml"], ["--vehicle", "[front.damper.linear] coefficient", "(N s/m)",
+                                              "a list of 2", "a single number"]),
+    (SIM + ["--vehicle", "{d}/units.toml"], ["--vehicle", "[body] mass", "(kg)", "'786 kg' (a string)", "without quotes"]),
+    (SIM + ["--vehicle", "{d}/kind.toml"], ["--vehicle", "[rear.damper]", "'lineer'", "did you mean 'linear'"]),
+    (SIM + ["--vehicle", "{d}/latin1.toml"], ["--vehicle", "latin1.toml", "not a UTF-8 text file", "0xe9"]),
     (SIM + ["--seeds", "0"], ["--seeds", "'0'", ">= 1"]),
     (SIM + ["--seeds", "2.5"], ["--seeds", "2.5", "integer"]),
     (SIM + ["--seed", "-1"], ["--seed", "-1"]),
@@ -69,6 +97,16 @@ BAD = [
     (SIM + ["--json", "{d}/no/such/dir/out.json"], ["--json", "does not exist"]),
     (SIM + ["--json", "{d}/afile/out.json"], ["--json", "not a directory"]),
     (SIM + ["--json", "{d}"], ["--json", "is a directory"]),
+    (SIM + ["--json", ""], ["--json", "empty file name"]),
+    (SIM + ["--seeds", "1000000000"], ["--seeds", "'1000000000'", "<= 16777216", "road seeds"]),
+    (SIM + ["--corner", "rear"], ["--corner rear", "only with --model quarter"]),
+    (SIM + ["--model", "quarter", "--corner", "middle"], ["--corner", "'middle'", "front"]),
+    (SIM + ["--speed-kmh", "inf"], ["--speed-kmh", "'inf'", "> 0 (km/h)"]),
+    (SIM + ["--duration", "1e999"], ["--duration", "'1e999'", "> 0 (s)"]),
+    # spectral
+    (["spectral", "--speed-kmh", "60", "--roughness", "16e-6", "--corner", "rear"], ["--corner rear", "--model quarter"]),
+    (["spectral", "--speed-kmh", "60", "--roughness", "16e-6", "--contact-loss"], ["--contact-loss", "linear"]),
+    (["spectral", "--speed-kmh", "60", "--roughness", "16e-6", "--damper", "table"], ["--damper table", "nonlinear"]),
     # road
     (["road", "--speed-kmh", "0", "--iso-class", "C", "--csv", "{d}/out.csv"], ["--speed-kmh", "'0'", "> 0"]),
     (["road", "--speed-kmh", "60", "--iso-class", "Z", "--csv", "{d}/out.csv"], ["--iso-class", "'Z'"]),
@@ -82,6 +120,22 @@ BAD = [
     (ROAD + ["--plot", "{d}/fig.jpgx"], ["--plot", ".png"]),
     (ROAD + ["--plot", "{d}/nodir/fig.png"], ["--plot", "does not exist"]),
     (["road", "--speed-kmh", "60", "--iso-class", "C", "--csv", "{d}/nodir/out.csv"], ["--csv", "does not exist"]),
+    (ROAD + ["--dt", "0.3"], ["--duration", "multiple of dt = 0.3 s", "1.0"]),
+    (ROAD + ["--seeds", "100000000"], ["--seeds", "'100000000'", "<= 16777216"]),
+    (ROAD[:-1] + ["{d}"], ["--csv", "is a directory"]),
+    # analyse
+    (LOG + ["--columns", "foo=stroke_FL"], ["--columns foo=stroke_FL", "no column 'foo'", "'t'", "'stroke_FL [mm]'"]),
+    (LOG + ["--columns", "stroke_FL"], ["--columns", "NAME=ROLE", "'stroke_FL'"]),
+    (LOG + ["--columns", "t=t", "T=t"], ["--columns", "'T' mapped twice"]),
+    (LOG + ["--rate-hz", "1"], ["--rate-hz 1", "sample rate (1000 Hz)", "alias"]),
+    (LOG + ["--rate-hz", "0"], ["--rate-hz", "'0'", "a number > 0 (Hz)"]),
+    (LOG + ["--seeds", "0"], ["--seeds", "'0'", "an integer >= 1", "road seeds"]),
+    (LOG + ["--seeds", "4"], ["--seeds 4", "only with --calibrate"]),
+    (LOG + ["--segment", "nan:1"], ["--segment", "T0 < T1", "'nan:1'"]),
+    (LOG + ["--segment", "1:2:3"], ["--segment", "T0:T1", "'1:2:3'"]),
+    (LOG + ["--json", "{d}/out.txt"], ["--json", ".json"]),
+    (["analyse", "/dev/zero"], ["'/dev/zero'", "not a regular file"]),
+    (["analyse", "{d}/missing.csv"], ["missing.csv", "cannot be read"]),
     # vehicle
     (["vehicle", "batmobile"], ["vehicle", "batmobile", "sunswift-vii"]),
     (["vehicle", "{d}/missing.toml"], ["vehicle", "missing.toml"]),
@@ -109,6 +163,23 @@ BAD = [
     (DES + ["--variables", "damping"], ["--variables", "'damping'", "external_resistance"]),
     (DES + ["--awz-limit", "0"], ["--awz-limit", "'0'", "> 0"]),
     (DES + ["--n-scan", "1"], ["--n-scan", "'1'", ">= 2"]),
+    (DES + ["--n-scan", "100000000"], ["--n-scan", "'100000000'", "<= 10000", "points of the scan"]),
+    (DES + ["--seeds", "1000000000"], ["--seeds", "'1000000000'", "<= 16777216"]),
+    (SENS + ["--sweep-seeds", "4"], ["--sweep-seeds 4", "only with --sweeps"]),
+    (SENS + ["--sweeps", "fig23", "fig23"], ["--sweeps", "list each figure once"]),
+    (DES + ["--ratio-range", "100:1000"], ["--ratio-range", "only with --variables transmission_ratio"]),
+    (CAL + ["--max-iter", "100000000"], ["--max-iter", "'100000000'", "<= 10000", "iterations"]),
+    # cutoff, sweep (checked before any chunk runs)
+    (CUT + ["--max-iter", "100000000"], ["--max-iter", "'100000000'", "<= 10000"]),
+    (CUT + ["--batch-size", "100000000"], ["--batch-size", "'100000000'", "<= 65536", "columns per batch"]),
+    (CUT + ["--process-count", "100000"], ["--process-count", "'100000'", "<= 4096"]),
+    (CUT + ["--process-index", "2", "--process-count", "2"], ["--process-index 2", "< --process-count"]),
+    (CUT + ["--chunk-seeds", "0"], ["--chunk-seeds", "'0'", ">= 1"]),
+    (CUT + ["--duration", "1.0005"], ["--duration", "multiple of dt"]),
+    (CUT + ["--gd-start", "1e-5,2e-5"], ["--gd-start", "one value or one per speed"]),
+    (SWEEP + ["--gd-range", "1e-6:1e-3:5"], ["--gd-range", "not allowed with", "--iso-classes"]),
+    (["sweep", "--out", "{d}/sweep", "--gd-range", "1e-6:1e-3:100000"], ["--gd-range", "<= 10000"]),
+    (["sweep", "--out", "{d}/sweep", "--roughness", "1e-5,1e-5"], ["--roughness", "distinct"]),
     (DES + ["--vehicle", "{d}/nomass.toml"], ["--vehicle", "body.mass"]),
     # wk and the top level
     (["wk", "--plot", "{d}/nodir/wk.png"], ["--plot", "does not exist"]),
@@ -159,3 +230,87 @@ def test_gradient_commands_bad_input_exit_2(argv, expected, tmp_path, capsys):
     for text in expected:
         assert text in lines[0], (text, lines[0])
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.xfail(strict=False, reason="RunSpec (ehsa_jax/solve/_spec.py) rounds warmup to the step silently; "
+                   "the rule belongs there, as the duration's: a whole number of steps dt")
+def test_warmup_not_a_whole_number_of_steps(toml_files, capsys):
+    """--warmup 0.0005 with dt 1e-3 must not silently become 0 s (checked before the run)."""
+    rc = main(SIM + ["--warmup", "0.0005"], execute=False)
+    err = capsys.readouterr().err
+    assert rc == 2 and "--warmup" in err and "0.0005" in err and "multiple of dt" in err, err
+
+
+def _check(capsys, argv):
+    rc = main(argv)
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_check_validates_and_runs_nothing(tmp_path, capsys):
+    """--check: the options, files and run specification are checked; nothing is computed or written."""
+    rc, out, err = _check(capsys, SIM + ["--check", "--json", str(tmp_path / "x.json")])
+    assert rc == 0 and err == "", err
+    assert "the options are valid; nothing was run (--check)" in out and "1000 measured steps" in out
+    assert "estimated memory" in out and "limit" in out
+    rc, out, err = _check(capsys, ROAD[:-1] + [str(tmp_path / "r.csv"), "--check"])
+    assert rc == 0 and "1001 samples" in out, (out, err)
+    rc, out, err = _check(capsys, SIM + ["--check", "--corner", "rear"])
+    assert rc == 2 and "--corner rear" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_every_command_has_a_check_stage(toml_files, capsys):
+    """Every command validates in ``prepare`` (``main(argv, execute=False)``) without running."""
+    d = str(toml_files)
+    before = sorted(p.name for p in toml_files.iterdir())
+    argvs = [SIM, ["spectral", "--speed-kmh", "60", "--roughness", "16e-6"], ROAD, ["vehicle", "sunswift-vii"],
+             ["vehicle", d + "/negative.toml"], ["wk"], LOG, CUT, SWEEP, SENS, CAL, DES, ["reproduce", "--out", "{d}/rep"]]
+    for argv in argvs:
+        argv = [a.replace("{d}", d) for a in argv]
+        rc = main(argv, execute=False)
+        out, err = capsys.readouterr()
+        assert rc == (2 if "negative.toml" in argv[-1] else 0), (argv, out, err)
+    assert sorted(p.name for p in toml_files.iterdir()) == before  # nothing written
+
+
+def test_write_failures_are_one_line(tmp_path, capsys, monkeypatch):
+    """A failed write (disk full, no permission, a directory) is one line naming the option, exit 2;
+    a device is written in place and a link through."""
+    from ehsa_jax._io import write_json
+    from ehsa_jax.cli._options import CliError, write_output
+
+    with pytest.raises(CliError, match=r"--json '/dev/full': cannot write it: No space left on device \(disk full\)"):
+        write_output("--json", "/dev/full", lambda p: write_json(p, {"a": 1}))
+    with pytest.raises(CliError, match="--json .*: cannot write it: is a directory"):
+        write_output("--json", tmp_path, lambda p: write_json(p, {"a": 1}))
+
+    def denied(*a, **k):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr("os.replace", denied)
+    with pytest.raises(CliError, match="cannot write it: Permission denied"):
+        write_output("--json", tmp_path / "x.json", lambda p: write_json(p, {"a": 1}))
+    monkeypatch.undo()
+    assert list(tmp_path.iterdir()) == []  # no temporary file left behind
+    (tmp_path / "target.json").write_text("old")
+    (tmp_path / "link.json").symlink_to("target.json")
+    write_output("--json", tmp_path / "link.json", lambda p: write_json(p, {"a": 1}))
+    assert (tmp_path / "link.json").is_symlink() and '"a": 1' in (tmp_path / "target.json").read_text()
+    write_output("--json", "/dev/null", lambda p: write_json(p, {"a": 1}))
+    assert not Path("/dev/null").is_file()
+
+
+def test_road_csv_to_a_full_disk_exits_2(tmp_path, capsys):
+    """The whole command: ``road --csv /dev/full`` (a device: accepted, written in place) fails
+    with one line and exit 2; a --plot through a link writes the link's target."""
+    rc, out, err = _check(capsys, ["road", "--speed-kmh", "60", "--iso-class", "A", "--seeds", "1", "--duration", "1",
+                                   "--csv", "/dev/full"])
+    lines = err.strip().splitlines()
+    assert rc == 2 and len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0] == "ehsa-jax road: error: --csv '/dev/full': cannot write it: No space left on device (disk full)"
+    (tmp_path / "fig.png").symlink_to("real.png")
+    rc, out, err = _check(capsys, ["road", "--speed-kmh", "60", "--iso-class", "A", "--seeds", "1", "--duration", "1",
+                                   "--csv", str(tmp_path / "r.csv"), "--plot", str(tmp_path / "fig.png")])
+    assert rc == 0, err
+    assert (tmp_path / "fig.png").is_symlink() and (tmp_path / "real.png").read_bytes()[:4] == b"\x89PNG"
