@@ -9,7 +9,7 @@ import time
 from .._constants import COMFORT_LIMIT_M_S2, DESIGN_VARIABLES, MAX_SCAN_POINTS, SUMMARY_POINTS, XI_RMS_MAX
 from ._options import GRADIENT_OPTION_NAMES, CliError, add_roughness, add_run_options, check_distinct, check_out
 from ._options import check_run, cli_inputs, dtype, lo_hi, load_vehicle, positive, roughness, run_keywords, run_spec
-from ._options import scan_count, with_option
+from ._options import save_plot, scan_count, with_option, write_output
 
 
 def add_parser(sub) -> None:
@@ -75,8 +75,6 @@ def run(args) -> int:
     from .._cache import enable_compilation_cache
 
     enable_compilation_cache()
-    from pathlib import Path
-
     from .._format import format_pm
     from .._io import write_json
     from ..analysis import optimise_ehsa
@@ -94,7 +92,8 @@ def run(args) -> int:
     elapsed = time.perf_counter() - t0
     out.mkdir(exist_ok=True)
     doc = dict(res.to_json(), cli=cli_inputs(args, gd, letter), seconds=elapsed)
-    written = [write_json(out / "design.json", doc), Path(plot_design(res, out / "design.png"))]
+    written = [write_output("--out", out / "design.json", lambda q: write_json(q, doc)),
+               save_plot("--out", out / "design.png", lambda f: plot_design(res, f))]
     print(f"EHSA design at {args.speed_kmh:g} km/h, Gd(n0) = {gd:.4g} m^3 (class {res.inputs['iso_class']}), vehicle "
           f"{args.vehicle} (generator dampers), {args.seeds} seeds x {args.duration:g} s, {elapsed:.1f} s")
     for k, v in res.optimum.items():

@@ -27,6 +27,7 @@ when it runs), so ``--help`` answers at once.
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import sys
 import warnings
@@ -149,7 +150,8 @@ def main(argv=None, *, execute: bool = True) -> int:
         if debug:
             raise
         where = f"{e.filename}: " if e.filename else ""
-        print(f"{prefix} {where}{_one_line(e.strerror or e)}", file=sys.stderr)
+        full = " (disk full)" if e.errno == errno.ENOSPC else ""
+        print(f"{prefix} {where}{_one_line(e.strerror or e)}{full}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)

@@ -9,7 +9,7 @@ from .._constants import DEFAULT_GRADIENT_METRICS, GRADIENT_MODES, REPORT_SWEEP_
 from .._metrics import METRIC_NAMES
 from ._options import GRADIENT_OPTION_NAMES, CliError, add_roughness, add_run_options, check_distinct
 from ._options import check_out, check_run, cli_inputs, dtype, load_vehicle, roughness, run_keywords, run_spec
-from ._options import seeds_count2, with_option
+from ._options import save_plot, seeds_count2, with_option
 
 
 def add_parser(sub) -> None:
@@ -92,8 +92,6 @@ def run(args) -> int:
     from .._cache import enable_compilation_cache
 
     enable_compilation_cache()
-    from pathlib import Path
-
     from .._io import write_json
     from ..analysis import sensitivity
     from ..plots import plot_sensitivity
@@ -112,7 +110,7 @@ def run(args) -> int:
     cols = list(rows[0]) if rows else []
     written = [write_json(out / "sensitivity.json", dict(res.to_json(), cli=cli_inputs(args, gd, letter))),
                write_full_csv(out / "sensitivity.csv", cols, [[r[c] for c in cols] for r in rows]),
-               Path(plot_sensitivity(res, out / "sensitivity.png"))]
+               save_plot("--out", out / "sensitivity.png", lambda f: plot_sensitivity(res, f))]
     inp = res.inputs
     print(f"sensitivity at {args.speed_kmh:g} km/h, Gd(n0) = {gd:.4g} m^3 (class {inp['iso_class']}), vehicle {args.vehicle} "
           f"({args.damper} dampers); {res.failed.size - int(res.failed.sum())} of {res.failed.size} seeds x "
