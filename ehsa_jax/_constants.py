@@ -97,3 +97,7 @@ runs them; the command's help lists them without importing the library)."""
 
 ROAD_MAX_SEEDS = 16
 """Most road profiles the ``reproduce`` road stage draws (its figure shows each)."""
+
+MAX_PROCESSES = 4096
+"""Most processes sharing one study folder (the command line's --process-count; its other counts
+are bounded by MAX_SEEDS, MAX_SCAN_POINTS, MAX_ITERATIONS, MAX_BATCH_SIZE below)."""
