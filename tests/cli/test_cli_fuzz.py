@@ -183,3 +183,17 @@ def test_grammar_covers_every_option():
         assert "--check" in options, command
         assert all(o.startswith("--") for o in options), (command, options)
         _base(sub)  # every required option has a good value
+
+
+def test_fuzz_top_level(scratch):
+    """The top level: no command, unknown commands, --version / --help in odd places."""
+    d, _ = scratch
+
+    @settings(derandomize=True, max_examples=30, deadline=1000, database=None)
+    @given(argv=st.lists(st.one_of(st.sampled_from(["--version", "--help", "-h", "--check", "frobnicate", "", "-", "--"]
+                                                   + COMMANDS), TEXT), max_size=4))
+    def check(argv):
+        rc, out, err, _ = _call(argv, d)
+        assert rc in (0, 2) and "Traceback" not in err, (argv, rc, err)
+
+    check()
