@@ -94,3 +94,35 @@ def test_help_imports_no_jax():
     doc = json.loads(proc.stderr.strip().splitlines()[-1])
     assert doc["codes"] == [0] * (len(NAMES) + 1), proc.stderr
     assert doc["heavy"] == [], doc["heavy"]
+
+
+def test_every_option_type_says_what_is_allowed():
+    """A bad value of any typed option is answered with the range and the unit (or what is
+    counted), e.g. "must be a number > 0 (Hz); got '0'", never "must be Hz" or "must be ; got"."""
+    import argparse
+    import re
+
+    from ehsa_jax.cli._options import integer, number, positive
+
+    checked = 0
+    for command, sub in _subcommands().items():
+        for action in sub._actions:
+            if action.type is None or not callable(action.type):
+                continue
+            try:
+                action.type("not-a-value")
+            except argparse.ArgumentTypeError as e:
+                msg = str(e)
+            else:
+                raise AssertionError((command, action.option_strings))
+            assert re.match(r"must (be|list) .*\(\S[^)]*\)", msg) or "ISO 8608 class letter" in msg, (command, msg)
+            assert msg.endswith("got 'not-a-value'"), (command, msg)
+            checked += 1
+    assert checked > 50
+    for bad in ("", " ", "(s)"):
+        with pytest.raises(ValueError, match="description"):
+            number(bad)
+    with pytest.raises(ValueError, match="unit"):
+        positive("")
+    with pytest.raises(ValueError, match="unit"):
+        integer(1, 10, "")
