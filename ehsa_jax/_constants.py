@@ -101,3 +101,59 @@ ROAD_MAX_SEEDS = 16
 MAX_PROCESSES = 4096
 """Most processes sharing one study folder (the command line's --process-count; its other counts
 are bounded by MAX_SEEDS, MAX_SCAN_POINTS, MAX_ITERATIONS, MAX_BATCH_SIZE below)."""
+
+# --------------------------------------------------------------------------------------
+# Upper bounds of the inputs (issue 16): every count and size a request can ask for is bounded,
+# so a mistyped value gets a clear error instead of an overflow, a hang or the OOM killer.
+# The memory a request needs is estimated too (``_limits``, limit ``MEMORY_LIMIT_ENV``).
+
+MAX_RUN_STEPS = 2**30
+"""Most time steps of one run (warm-up + measured, and the rear-wheel road history): step
+counters are 32-bit integers inside the compiled program (1.07e9 steps: 12.4 days at 1 ms)."""
+
+DT_MIN = 1e-6
+"""Smallest time step, s."""
+
+SPEED_MAX_M_S = 1000.0
+"""Largest vehicle speed, m/s (3600 km/h; no road vehicle comes near)."""
+
+WHEELBASE_MAX_M = 100.0
+"""Largest wheelbase of a road profile's rear-wheel delay, m."""
+
+MAX_SEEDS = 2**24
+"""Most road seeds one call may ask for (16.8 million; the memory estimate usually stops far
+fewer)."""
+
+MAX_BATCH_SIZE = 2**16
+"""Most columns per compiled batch."""
+
+MAX_WORKERS = 1024
+"""Most threads running batches."""
+
+MAX_SCAN_POINTS = 10_000
+"""Most points of a scan or sweep (``optimise_ehsa``'s ``n_scan``, ``one_at_a_time``'s factors)."""
+
+MAX_ITERATIONS = 10_000
+"""Most iterations of an iterative solver (``calibrate``'s ``max_iter``, BFGS ``max_steps``,
+barrier stages)."""
+
+MAX_FREQ_POINTS = 2**22
+"""Most frequency points of the spectral engine's grid (``n_freq``)."""
+
+MAX_BINS = 100_000
+"""Most histogram bins (``analyse``)."""
+
+MEMORY_LIMIT_ENV = "EHSA_JAX_MEMORY_LIMIT"
+"""Environment variable: the memory (bytes; suffixes k, M, G, T and KiB, MiB, GiB, TiB
+accepted) a request may need before it is refused. Default ``MEMORY_FRACTION`` of the
+physical memory (or of the cgroup limit, when lower)."""
+
+MEMORY_FRACTION = 0.75
+"""Default memory limit of a request: this fraction of the physical memory."""
+
+CALIBRATION_TARGETS = (
+    "power_mean_W", "power_rms_W", "power_electrical_W", "tyre_power_W", "damper_velocity_rms_m_s",
+    "stroke_rms_m", "stroke_max_m", "xi_rms", "xi_max", "awz_m_s2",
+)
+"""Metrics ``calibrate`` can match: positive and growing with the roughness Gd (``stroke_min_m``
+is negative; ``power_electrical_W`` needs generator dampers)."""

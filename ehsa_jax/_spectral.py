@@ -63,7 +63,8 @@ from jaxtyping import Array, ArrayLike, Complex, Float
 from ._metrics import SPECTRAL_METRICS as _SPECTRAL_METRICS
 from .comfort import WK_KINDS, wk_response
 from .road import DEFAULT_CUTOFF, shape_filter
-from ._validate import InputError, check_choice, check_int, check_nonnegative, check_positive, check_roughness
+from ._constants import MAX_FREQ_POINTS
+from ._validate import InputError, check_host_level, check_speed, check_choice, check_int, check_nonnegative, check_roughness
 from .vehicle import FullCar, PointMetrics, QuarterCar, check_vehicle, corner_model, linear_matrices
 
 __all__ = [
@@ -456,12 +457,17 @@ def spectral(
     Returns a ``SpectralResult`` with the metrics of ``SPECTRAL_METRICS`` (standard error 0).
     Raises InputError for bad input, a nonlinear damper or ``contact_loss=True``.
     """
+    check_host_level("spectral", vehicle, speed, gd, cutoff, instead="transform the pure function "
+                     "ej.spectral_metrics (jit-able and differentiable, no input checks) instead")
     check_choice("wk", wk, WK_KINDS)
     check_choice("dtype", dtype, ("float32", "float64"))
     check_nonnegative("cutoff", cutoff, "cycles/m")
-    n_freq = check_int("n_freq", n_freq, lo=16)
-    check_positive("speed", speed, "m/s")
+    n_freq = check_int("n_freq", n_freq, lo=16, hi=MAX_FREQ_POINTS)
+    check_speed("speed", speed, "m/s")
     check_roughness(gd)
+    for name, flag in (("envelope", envelope), ("contact_loss", contact_loss)):
+        if not isinstance(flag, (bool, np.bool_, int, np.integer)) or flag not in (0, 1):
+            raise InputError(f"{name} must be True or False; got {flag!r}")
     if np.ndim(speed) or np.ndim(gd):
         raise InputError(
             f"speed and gd must be scalars for spectral; got shapes {np.shape(speed)} and {np.shape(gd)} "
@@ -482,6 +488,13 @@ def spectral(
         out = _spectral_jit(vehicle, float(speed), float(gd), wk=wk, cutoff=float(cutoff), envelope=bool(envelope),
                  n_freq=n_freq, dtype=jdt)
         metrics = {k: np.asarray(out[k], dtype=float) for k in SPECTRAL_METRICS}
+    bad = [k for k, v in metrics.items() if not np.all(np.isfinite(v))]
+    if bad:
+        raise InputError(
+            f"speed = {float(speed):g} m/s, gd = {float(gd):g} m^3: the spectral statistics are not finite "
+            f"({', '.join(bad)}) in {dtype}; the inputs are outside the range the frequency grid resolves"
+            + ("" if dtype == "float64" else " (try dtype='float64')")
+        )
     corners = ("FL", "FR", "RL", "RR") if isinstance(vehicle, FullCar) else ("Q",)
     inputs = dict(
         engine="spectral", speed_m_s=float(speed), gd_m3=float(gd), wk=wk, cutoff_cycles_m=float(cutoff),

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 import warnings
 
 import numpy as np
@@ -25,16 +26,38 @@ def is_traced(value) -> bool:
     return any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves(value))
 
 
+def _is_real(x) -> bool:
+    """A real number that is not a bool (``True`` is an int to Python, not a number here)."""
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+
+
 def _values(value):
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    """``value`` as a float array, or None unless every element is a real number: strings,
+    bytes, bools, None and complex numbers are not (``np.asarray("0.03", float)`` would be)."""
+    if isinstance(value, (str, bytes, bool, np.bool_)) or value is None:
         return None
-    return arr
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nested lists
+        return None
+    if arr.dtype.kind == "O":
+        if not all(_is_real(x) for x in arr.flat):
+            return None
+    elif arr.dtype.kind not in "iuf":  # b (bool), c (complex), U/S (text), M/m (dates), V
+        return None
+    try:
+        return arr.astype(float)
+    except (TypeError, ValueError, OverflowError):
+        return None
 
 
 def _fmt(value) -> str:
-    arr = np.asarray(value)
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        return repr(value)
+    if arr.dtype.kind == "O" or arr.size == 0:
+        return repr(value)
     return repr(arr.item()) if arr.size == 1 else np.array2string(arr, threshold=8)
 
 
@@ -44,7 +67,8 @@ def check_finite(name: str, value):
         return value
     arr = _values(value)
     if arr is None:
-        raise InputError(f"{name} must be a number; got {value!r}")
+        got = f"{type(value).__name__} {value!r}" if isinstance(value, (str, bytes, bool, np.bool_)) else repr(value)
+        raise InputError(f"{name} must be a number; got {got[:200]}")
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{name} must be finite; got {_fmt(value)}")
     return value
@@ -55,7 +79,7 @@ def _check_bound(name: str, value, unit: str, ok, bound: str):
     if is_traced(value):
         return value
     check_finite(name, value)
-    if not np.all(ok(np.asarray(value, dtype=float))):
+    if not np.all(ok(_values(value))):
         raise InputError(f"{name} must be {bound}{(' ' + unit) if unit else ''}; got {_fmt(value)}")
     return value
 
@@ -77,16 +101,59 @@ def check_range(name: str, value, lo: float, hi: float, unit: str = ""):
 
 def check_choice(name: str, value, choices):
     """``value`` if it is one of ``choices``, else InputError."""
-    if value not in choices:
+    try:
+        ok = not isinstance(value, np.ndarray) and bool(value in choices)
+    except (TypeError, ValueError):  # array-likes compare elementwise
+        ok = False
+    if not ok:
         raise InputError(f"{name} must be one of {', '.join(map(str, choices))}; got {value!r}")
     return value
 
 
-def check_int(name: str, value, lo: int = 1):
-    """``value`` as an int if it is a whole number >= lo, else InputError."""
-    if isinstance(value, bool) or not float(value).is_integer() or int(value) < lo:
+def _whole(value) -> int | None:
+    """``value`` as an int if it is one whole number (an int, an integral float, a 0-d integer
+    or integral float array), else None (bools, strings, arrays, NaN, inf)."""
+    if isinstance(value, (bool, np.bool_, str, bytes)) or value is None:
+        return None
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        return None
+    if arr.ndim != 0:
+        return None
+    if arr.dtype.kind in "iu":
+        return int(arr)
+    if arr.dtype.kind == "f" and math.isfinite(float(arr)) and float(arr).is_integer():
+        return int(float(arr))
+    return None
+
+
+def check_int(name: str, value, lo: int = 1, hi: int | None = None):
+    """``value`` as an int if it is a whole number in [lo, hi] (hi None: no upper bound), else
+    InputError. Strings, bools and arrays are not whole numbers."""
+    bound = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+    n = _whole(value)
+    if n is None:
+        raise InputError(f"{name} must be an integer {bound}; got {value!r}"[:300])
+    if n < lo:
         raise InputError(f"{name} must be an integer >= {lo}; got {value!r}")
-    return int(value)
+    if hi is not None and n > hi:
+        raise InputError(f"{name} must be an integer <= {hi}; got {value!r}")
+    return n
+
+
+def check_host_level(entry: str, *values, instead: str = "") -> None:
+    """InputError when any of ``values`` is a JAX tracer: ``entry`` is a host-level entry point
+    (it checks its inputs, sizes buffers, compiles and runs programs), which ``jax.jit``,
+    ``jax.grad`` and ``jax.vmap`` cannot trace. ``instead`` names what to transform."""
+    if is_traced(values):
+        raise InputError(
+            f"{entry} is a host-level entry point (it validates its inputs, compiles and runs its own "
+            f"programs on concrete values) and cannot be traced by jax.jit, jax.grad or jax.vmap"
+            + (f"; {instead}" if instead else "")
+        )
 
 
 def check_roughness(gd):
@@ -108,3 +175,11 @@ def rk4_stable_dt(max_abs_eig: float) -> float:
     axis; we keep a margin and require |lambda| dt <= 2.5.
     """
     return 2.5 / max_abs_eig if max_abs_eig > 0 else math.inf
+
+
+def check_speed(name: str, value, unit: str = "m/s"):
+    """A vehicle speed (any shape): finite, > 0 and at most ``SPEED_MAX_M_S`` (m/s), else InputError."""
+    from ._constants import SPEED_MAX_M_S
+
+    check_positive(name, value, unit)
+    return _check_bound(name, value, unit, lambda x: x <= SPEED_MAX_M_S, f"<= {SPEED_MAX_M_S:g}")

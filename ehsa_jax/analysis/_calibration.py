@@ -9,13 +9,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .._constants import CALIBRATION_TARGETS, MAX_ITERATIONS
 from .._stats import mean_sem
-from .._validate import InputError, check_choice, check_int, check_positive, check_roughness
+from .._validate import InputError, check_choice, check_int, check_positive, check_range, check_roughness
+from ..dampers import GeneratorDamper
 from ..road import classify
 from ..solve import RunSpec
 from ..vehicle import FullCar, QuarterCar
 from ._parameters import DEFAULT_METRICS, METRICS, metric_points, output_points
-from ._problem import analysis_spec, elasticity, evaluate
+from ._problem import analysis_spec, check_point, elasticity, evaluate
 
 
 @dataclasses.dataclass
@@ -46,6 +48,12 @@ class CalibrationResult:
         return dataclasses.asdict(self)
 
 
+def _harvests(vehicle) -> bool:
+    """Whether any damper delivers electrical power (a generator damper)."""
+    dampers = [getattr(vehicle, n, None) for n in ("damper_front", "damper_rear", "damper")]
+    return any(isinstance(d, GeneratorDamper) for d in dampers)
+
+
 def calibrate(
     vehicle: FullCar | QuarterCar,
     speed: float,
@@ -66,16 +74,25 @@ def calibrate(
     the metric's unit) at ``speed`` (m/s): Newton's method on ln Gd with the exact AD slope
     d ln(metric)/d ln(Gd) of the seed-averaged metric (forward mode, one tangent), on common
     road seeds so the root is that of a smooth deterministic function. Stops when the relative
-    mismatch is below ``tol``. The report's section 8.3: RMS front damper velocity 0.0301 m/s
+    mismatch is below ``tol``. ``metric`` one of ``CALIBRATION_TARGETS`` (positive and growing
+    with Gd; ``power_electrical_W`` with generator dampers only). The report's section 8.3: RMS front damper velocity 0.0301 m/s
     at 55.44 km/h. ``spec`` (a ``solve.RunSpec``) and/or its fields as keywords (``duration``
     default 50 s).
     """
+    check_point("calibrate", vehicle, speed, None, seeds, seed)
     run = analysis_spec(spec, duration, 50.0, **kw)
     check_choice("metric", metric, METRICS)
+    if metric not in CALIBRATION_TARGETS:
+        raise InputError(f"metric {metric!r} cannot be calibrated: it is not a positive quantity growing with the "
+                         f"roughness (stroke_min_m is negative); use one of {', '.join(CALIBRATION_TARGETS)}")
+    if metric == "power_electrical_W" and not _harvests(vehicle):
+        raise InputError("metric 'power_electrical_W' cannot be calibrated with passive dampers (it is 0 for every "
+                         "roughness): use generator dampers (damper 'ehsa') or another metric")
     check_choice("point", point, metric_points(vehicle, metric))
     check_positive("target", target)
     check_roughness(gd0)
-    max_iter = check_int("max_iter", max_iter)
+    check_range("tol", tol, 1e-12, 0.5)
+    max_iter = check_int("max_iter", max_iter, hi=MAX_ITERATIONS)
     outputs = (metric, point)
     others = tuple(o for o in output_points(vehicle, DEFAULT_METRICS + ("power_rms_W",)) if o != outputs)
     outs = (outputs,) + others

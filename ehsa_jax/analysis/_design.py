@@ -35,14 +35,16 @@ import optimistix as optx
 
 from .._simulate import simulate
 from .._stats import mean_sem
-from .._validate import InputError, check_choice, check_int, check_positive, check_roughness
+from .._constants import MAX_ITERATIONS, MAX_SCAN_POINTS
+from .._limits import seed_count
+from .._validate import InputError, check_choice, check_finite, check_int, check_positive, check_range
 from ..comfort import COMFORT_LIMIT_M_S2, wk_filter
 from ..dampers import GeneratorDamper
 from ..road import classify
 from ..solve import RunSpec, check_dt, run_spec
 from ..vehicle import FullCar, corner_model
 from ._parameters import leaf_names, reduce_outputs
-from ._problem import column_metrics, set_up
+from ._problem import check_point, column_metrics, set_up
 
 VARIABLES = ("external_resistance", "transmission_ratio")
 XI_RMS_MAX = 1.0 / 3.0
@@ -154,7 +156,25 @@ def optimise_ehsa(
     ``spec`` (a ``solve.RunSpec``) and/or its fields as keywords (dt, warmup, wk, cutoff,
     chunk, ...) set the simulator's run (``duration`` and ``dtype`` as given here).
     """
+    check_point("optimise_ehsa", vehicle, speed, gd, seeds, seed)
+    check_choice("dtype", dtype, ("float32", "float64"))
     spec = run_spec(spec, duration=duration, dtype=dtype, **kw)
+    if isinstance(variables, str):
+        variables = (variables,)
+    if isinstance(awz_points, str):
+        awz_points = (awz_points,)
+    n_scan = check_int("n_scan", n_scan, lo=2, hi=MAX_SCAN_POINTS)
+    max_steps = check_int("max_steps", max_steps, hi=MAX_ITERATIONS)
+    check_range("rtol", rtol, 1e-15, 0.1)
+    barrier = np.atleast_1d(np.asarray(check_positive("barrier", barrier), float)).ravel().tolist()
+    if seed_count(seeds, seed) < 2:
+        raise InputError(f"seeds must be a count >= 2 or a list of at least 2 integer ids >= 0; got {seeds!r}")
+    if not 1 <= len(barrier) <= 100:
+        raise InputError(f"barrier must be 1 to 100 positive weights; got {len(barrier)}")
+    for name, box in (("resistance_range", resistance_range), ("ratio_range", ratio_range)):
+        check_finite(name, box)
+        if np.shape(box) != (2,):
+            raise InputError(f"{name} must be (lo, hi); got {box!r}")
     if not isinstance(vehicle, FullCar) or not all(isinstance(d, GeneratorDamper) for d in (vehicle.damper_front, vehicle.damper_rear)):
         raise InputError("vehicle must be a FullCar with generator dampers (damper 'ehsa')")
     if not variables:
@@ -169,9 +189,6 @@ def optimise_ehsa(
         check_choice("awz_points", p, ("CoG", "front", "rear"))
     constraints = tuple(("awz_m_s2", p) for p in awz_points) + (("xi_rms", "front"), ("xi_rms", "rear"))
     check_positive("xi_rms_max", xi_rms_max)
-    check_roughness(gd)
-    check_positive("speed", speed, "m/s")
-    n_scan = check_int("n_scan", n_scan, lo=2)
     _check_box_dt(vehicle, variables, resistance_range, ratio_range, spec.dt, spec.wk)
 
     # 1. resistance scan (nominal transmission ratio): the figure and a feasible start

@@ -28,17 +28,19 @@ import dataclasses
 import io
 import math
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from scipy.signal import savgol_filter
 
-from .._constants import FULL_CORNERS, GRAVITY, WK_KINDS
+from .._constants import FULL_CORNERS, GRAVITY, MAX_BINS, WK_KINDS
 from .._io import write_csv
-from .._validate import InputError, check_choice, check_positive
+from .._limits import check_memory, check_steps
+from .._validate import InputError, check_choice, check_finite, check_int, check_positive
 from ..comfort import awz_from_signal
-from ..vehicle import FullCar
+from ..vehicle import FullCar, check_vehicle
 
 _UNITS = {
     "t": {"s": 1.0, "ms": 1e-3},
@@ -70,9 +72,12 @@ def read_log(path: str | Path, columns: dict[str, str] | None = None) -> Log:
     line and column."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark is not part of the header
     except OSError as e:
         raise InputError(f"log file {str(path)!r} cannot be read: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise InputError(f"log file {str(path)!r} is not UTF-8 text (byte {e.start}: {e.object[e.start:e.start + 1]!r}); "
+                         "save it as UTF-8 CSV") from None
     return parse_log(text, columns, source=str(path))
 
 
@@ -80,6 +85,9 @@ def parse_log(text: str, columns: dict[str, str] | None = None, source: str = "l
     """Parse the text of a CSV log (format in the module docstring) into a ``Log`` in SI units
     (t in s, stroke in m, accelerations in m/s^2, speed in m/s); ``columns`` maps other column
     names to roles; ``source`` names the log in error messages."""
+    if not isinstance(text, str):
+        raise InputError(f"{source}: the log text must be a str; got {type(text).__name__}")
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark read as text
     lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise InputError(f"{source}: empty file (no header line)")
@@ -147,16 +155,67 @@ def resample(log: Log, rate_hz: float | None = None, segment: tuple[float, float
     """Uniform grid (linear interpolation) at ``rate_hz`` (default: 1 / median interval) over
     ``segment`` (t0, t1) s. Returns (t, data, dt, gaps) with gaps the intervals longer than 5
     median intervals (s)."""
+    _check_log(log)
     dts = np.diff(log.t)
-    dt = 1.0 / rate_hz if rate_hz else float(np.median(dts))
-    t0, t1 = (log.t[0], log.t[-1]) if segment is None else segment
+    if rate_hz is not None:
+        check_positive("rate_hz", rate_hz, "Hz")
+    dt = 1.0 / float(rate_hz) if rate_hz is not None else float(np.median(dts))
+    if segment is None:
+        t0, t1 = log.t[0], log.t[-1]
+    else:
+        check_finite("segment", segment)
+        if np.shape(segment) != (2,):
+            raise InputError(f"segment must be (t0, t1) in s; got {segment!r}")
+        t0, t1 = (float(x) for x in segment)
     if not (log.t[0] <= t0 < t1 <= log.t[-1]):
         raise InputError(f"segment must satisfy {log.t[0]:g} <= t0 < t1 <= {log.t[-1]:g} s; got {t0:g}:{t1:g}")
+    n = (t1 - t0) / dt + 1
+    check_steps(f"rate_hz = {1.0 / dt:g} Hz", n, f"the resampled segment ({t1 - t0:g} s at {1.0 / dt:g} Hz)",
+                "lower rate_hz or shorten the segment")
+    check_memory(f"resampling {t1 - t0:g} s of log at {1.0 / dt:g} Hz", {
+        "resampled series": (n * (len(log.data) + 1) * 8.0 * SERIES_COPIES, f"rate_hz = {1.0 / dt:g} Hz")},
+        "lower rate_hz or shorten the segment")
+    median = float(np.median(dts))
+    if dt > 1.5 * median:
+        warnings.warn(
+            f"resampling at {1.0 / dt:g} Hz, below the log's {1.0 / median:g} Hz: linear interpolation does not "
+            f"filter, so content above {0.5 / dt:g} Hz aliases and derivatives (damper velocity) are smoothed "
+            "away; leave rate_hz at the log's rate for the analysis", stacklevel=2)
     t = np.arange(t0, t1 + 0.5 * dt, dt)
     t = t[t <= t1]
     data = {k: np.interp(t, log.t, v) for k, v in log.data.items()}
     gaps = [(float(log.t[i]), float(log.t[i + 1])) for i in np.flatnonzero(dts > 5 * np.median(dts))]
     return t, data, dt, gaps
+
+
+SERIES_COPIES = 10
+"""Float64 arrays per resampled column while a log is analysed: the interpolated column, the
+differentiator's output and work arrays, force and power, the Wk filter's (measured 8.1)."""
+
+
+def _check_log(log) -> None:
+    """InputError unless ``log`` is a ``Log`` with strictly increasing finite times and finite
+    data columns of the same length (a ``Log`` built by hand is not checked by ``parse_log``)."""
+    if not isinstance(log, Log):
+        raise InputError(f"log must be a Log (read_log / parse_log); got {type(log).__name__}")
+    name = log.source or "log"
+    check_finite(f"{name}: time t", log.t)
+    t = np.asarray(log.t, dtype=float)
+    if t.ndim != 1 or t.size < 8:
+        raise InputError(f"{name}: time t must be 1-D with at least 8 samples; got shape {t.shape}")
+    if np.any(np.diff(t) <= 0):
+        raise InputError(f"{name}: time t must be strictly increasing")
+    for role, x in log.data.items():
+        if role not in ROLES:
+            raise InputError(f"{name}: unknown column role {role!r}; allowed {', '.join(ROLES)}")
+        arr = np.asarray(x) if np.ndim(x) else None
+        if arr is None or arr.shape != t.shape:
+            raise InputError(f"{name}: column {role} must have one value per time sample ({t.size}); "
+                             f"got shape {np.shape(x)}")
+        if np.issubdtype(arr.dtype, np.number) and not np.all(np.isfinite(arr)):
+            bad = int(np.flatnonzero(~np.isfinite(arr))[0])
+            raise InputError(f"{name}: column {role} is not finite at t = {t[bad]:g} s (sample {bad}): {arr[bad]!r}")
+        check_finite(f"{name}: column {role}", arr)
 
 
 def savgol_derivative(x: np.ndarray, dt: float, window_s: float = 0.012, order: int = 3) -> np.ndarray:
@@ -171,7 +230,11 @@ def savgol_derivative(x: np.ndarray, dt: float, window_s: float = 0.012, order: 
     half = max(order // 2 + 1, int(round(window_s / dt / 2)))
     if x.size < 2 * half + 1:
         raise InputError(f"record too short for the differentiator: {x.size} samples < {2 * half + 1}")
-    y = savgol_filter(x, 2 * half + 1, order, deriv=1, delta=dt, mode="interp")
+    with np.errstate(over="ignore", invalid="ignore"):
+        try:
+            y = savgol_filter(x, 2 * half + 1, order, deriv=1, delta=dt, mode="interp")
+        except ValueError:  # the end fits overflowed (numpy's polyfit checks for inf)
+            y = np.full_like(np.asarray(x, dtype=float), np.nan)
     y[:half] = y[half]
     y[-half:] = y[-half - 1]
     return y
@@ -211,8 +274,13 @@ def analyse(
     window, s; ``bins``: histogram bins. Summary units: m/s, N, W, m, m/s^2, km/h for
     ``speed_mean_kmh`` (named in the keys).
     """
+    _check_log(log)
+    if not isinstance(vehicle, FullCar):
+        raise InputError(f"vehicle must be a FullCar (the log has four corners); got {type(vehicle).__name__}")
+    check_vehicle(vehicle)
     check_choice("stroke_at", stroke_at, ("damper", "wheel"))
     check_positive("window_s", window_s, "s")
+    bins = check_int("bins", bins, hi=MAX_BINS)
     t, data, dt, gaps = resample(log, rate_hz, segment)
     series, out = {}, {"source": log.source, "segment_s": [float(t[0]), float(t[-1])], "dt_s": dt,
                        "rate_hz": 1.0 / dt, "gaps_s": gaps, "corners": {}}
@@ -231,6 +299,11 @@ def analyse(
         fd = np.asarray(damper.force(vd))
         p = fd * vd
         series.update({f"vd_{c}": vd, f"fd_{c}": fd, f"power_{c}": p})
+        for what, x, unit in (("damper velocity", vd, "m/s"), ("damper force", fd, "N")):
+            if not np.all(np.isfinite(x)):
+                raise InputError(f"{log.source or 'log'}: the {what} at {c} is not finite ({np.sum(~np.isfinite(x))} of "
+                                 f"{x.size} samples, {unit}): check the stroke_{c} column and the vehicle's "
+                                 f"{'front' if front else 'rear'} damper")
         hv, ev = np.histogram(vd, bins=bins)
         hf, ef = np.histogram(fd, bins=bins)
         out["corners"][c] = {

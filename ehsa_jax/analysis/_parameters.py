@@ -7,7 +7,7 @@ import jax
 import jax.numpy as jnp
 
 from .._metrics import PER_CORNER
-from .._validate import check_choice
+from .._validate import InputError, check_choice
 from ..vehicle import FullCar, QuarterCar
 
 ROAD_PARAMETERS = ("speed", "gd")
@@ -47,7 +47,15 @@ def metric_points(vehicle: FullCar | QuarterCar, metric: str) -> tuple[str, ...]
 
 
 def output_points(vehicle, metrics) -> tuple[tuple[str, str], ...]:
-    """(metric, point) outputs of ``metrics`` (names of ``METRICS``) on ``vehicle``."""
+    """(metric, point) outputs of ``metrics`` (names of ``METRICS``, or one name) on ``vehicle``."""
+    if isinstance(metrics, str):
+        metrics = (metrics,)
+    try:
+        metrics = tuple(metrics)
+    except TypeError:
+        raise InputError(f"metrics must be metric names, some of {', '.join(METRICS)}; got {metrics!r}") from None
+    if not metrics:
+        raise InputError(f"metrics must name at least one of {', '.join(METRICS)}")
     for m in metrics:
         check_choice("metric", m, METRICS)
     return tuple((m, p) for m in metrics for p in metric_points(vehicle, m))

@@ -31,7 +31,7 @@ from ..road import classify
 from ..solve import RunSpec
 from ..vehicle import FullCar, QuarterCar
 from ._parameters import DEFAULT_METRICS, leaf_names, output_points, parameter_names
-from ._problem import MODES, analysis_spec, elasticity, evaluate
+from ._problem import MODES, analysis_spec, check_point, elasticity, evaluate
 
 FORWARD_MAX_PARAMETERS = 1.3
 """Forward mode when parameters <= this x outputs: measured costs per tangent and per output
@@ -166,11 +166,16 @@ def sensitivity(
     Memory is bounded by one chunk of steps whatever the duration (the chunks are
     checkpointed and recomputed in the backward pass).
     """
+    check_point("sensitivity", vehicle, speed, gd, seeds, seed)
     run = analysis_spec(spec, duration, 50.0, **kw)
     names = parameter_names(vehicle, run.envelope)
     if parameters is not None:
+        if isinstance(parameters, str):
+            parameters = (parameters,)
         for p in parameters:
             check_choice("parameter", p, names)
+        if not parameters:
+            raise InputError(f"parameters must name at least one of {', '.join(names)}")
         names = tuple(parameters)
     outputs = output_points(vehicle, metrics)
     check_choice("mode", mode, MODES)

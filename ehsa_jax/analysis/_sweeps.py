@@ -10,11 +10,12 @@ import numpy as np
 
 from .._simulate import simulate
 from .._stats import ratio_mean_sem
-from .._validate import InputError, check_choice
+from .._constants import MAX_SCAN_POINTS
+from .._validate import InputError, check_choice, check_finite
 from ..solve import RunSpec
 from ..vehicle import FullCar, QuarterCar
 from ._parameters import DEFAULT_METRICS, output_points, parameter_names, reduce_outputs, with_factor
-from ._problem import analysis_spec, elasticity
+from ._problem import analysis_spec, check_point, elasticity
 from ._sensitivity import sensitivity
 
 
@@ -92,11 +93,14 @@ def one_at_a_time(
     ``speed`` m/s, ``gd`` m^3; ``spec`` (a ``solve.RunSpec``) and/or its fields as keywords
     (``duration`` default 50 s), as ``simulate`` takes them.
     """
+    check_point("one_at_a_time", vehicle, speed, gd, seeds, seed)
     run = analysis_spec(spec, duration, 50.0, **kw)
     check_choice("parameter", parameter, parameter_names(vehicle, run.envelope))
-    f = np.asarray(factors, dtype=float)
+    f = np.asarray(check_finite("factors", factors), dtype=float)
     if f.ndim != 1 or f.size < 2 or np.any(f <= 0) or not np.any(np.isclose(f, 1.0)):
-        raise InputError(f"factors must be positive, at least 2, and include 1.0; got {list(factors)}")
+        raise InputError(f"factors must be positive, at least 2, and include 1.0; got {list(np.atleast_1d(f))}"[:300])
+    if f.size > MAX_SCAN_POINTS:
+        raise InputError(f"factors must be at most {MAX_SCAN_POINTS} points; got {f.size}")
     outputs = output_points(vehicle, metrics)
     sp, g = np.full(f.size, float(speed)), np.full(f.size, float(gd))
     if parameter == "speed":

@@ -8,8 +8,10 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
+from .._validate import InputError, check_finite, check_host_level, check_nonnegative, check_positive
 from ._filters import DiscreteWk, wk_discrete
 from ._weighting import check_kind, wk_response
 
@@ -29,11 +31,21 @@ DEFAULT_SKIP_S = 3.0
 """Default initial transient (s) discarded by :func:`awz_from_signal`."""
 
 
+def _is_inf(x) -> bool:
+    try:
+        return bool(np.isposinf(x))
+    except TypeError:
+        return False
+
+
 def comfort_rating(awz_m_s2: float) -> str:
     """ISO 2631-1 comfort reaction(s) for a_wz (m/s^2); overlapping bands joined by " / "."""
+    check_host_level("comfort_rating", awz_m_s2, instead="it returns text: apply it to the computed a_wz")
+    if np.ndim(awz_m_s2) != 0:
+        raise InputError(f"a_wz must be one number (m/s^2); got shape {np.shape(awz_m_s2)}")
+    if not _is_inf(awz_m_s2):  # +inf is "extremely uncomfortable"
+        check_nonnegative("a_wz", awz_m_s2, "m/s^2")
     x = float(awz_m_s2)
-    if math.isnan(x) or x < 0.0:
-        raise ValueError(f"a_wz must be a non-negative number (m/s^2), got {awz_m_s2!r}")
     return " / ".join(lab for lo, hi, lab in COMFORT_RATINGS if lo <= x < hi)
 
 
@@ -76,13 +88,13 @@ def weight_signal(a: Float[ArrayLike, "*batch n_t"], dt: float, kind: str = "iso
     starts in the steady state for a constant input a[0]. Float dtype follows a.
     """
     check_kind(kind)
+    check_finite("a", a)
+    check_positive("dt", dt, "s")
     a = jnp.asarray(a)
     if not jnp.issubdtype(a.dtype, jnp.floating):
         a = a.astype(float)
     if a.ndim < 1 or a.shape[-1] < 1:
-        raise ValueError("a must have a non-empty time axis (last)")
-    if not dt > 0:
-        raise ValueError(f"dt must be positive, got {dt!r}")
+        raise InputError("a must have a non-empty time axis (last)")
     return _foh_filter(wk_discrete(kind, float(dt), a.dtype), a)
 
 
@@ -93,8 +105,9 @@ def awz_from_signal(
 
     ``a``: acceleration record in m/s^2 (time last), ``dt``: sample interval in s. Default skip_s = 3 s, 5.3 time constants (0.563 s) of the 0.4 Hz Butterworth high pass.
     """
+    check_nonnegative("skip_s", skip_s, "s")
     aw = weight_signal(a, dt, kind)
     k = int(round(skip_s / dt))
     if skip_s < 0 or k >= aw.shape[-1]:
-        raise ValueError(f"skip_s={skip_s!r} must be >= 0 and shorter than the record ({aw.shape[-1] * dt} s)")
+        raise InputError(f"skip_s={skip_s!r} must be >= 0 and shorter than the record ({aw.shape[-1] * dt} s)")
     return jnp.sqrt(jnp.mean(aw[..., k:] ** 2, axis=-1))

@@ -16,7 +16,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Complex, Float
 
 from .._constants import WK_KINDS
-from .._validate import check_choice
+from .._validate import check_choice, check_finite
 
 _TWO_PI = 2.0 * math.pi
 
@@ -107,6 +107,7 @@ def wk_response(kind: str, f_hz: Float[ArrayLike, "*f"]) -> Complex[Array, "*f"]
     iso2631 is evaluated as the product of its Annex A factors; eq16/eq17 by Horner's rule.
     """
     check_kind(kind)
+    check_finite("f_hz", f_hz)
     f = jnp.asarray(f_hz)
     if not jnp.issubdtype(f.dtype, jnp.floating):
         f = f.astype(float)

@@ -30,8 +30,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float, Int
 
-from .._constants import DEFAULT_CUTOFF
-from .._validate import check_nonnegative, check_positive
+from .._constants import DEFAULT_CUTOFF, DT_MIN, WHEELBASE_MAX_M
+from .._limits import HISTORY_VALUES, check_memory, check_steps, history_steps, seed_count
+from .._validate import InputError, check_finite, check_host_level, check_nonnegative, check_positive, check_range, check_speed
 from ._envelope import contact_patch_mean
 from ._iso8608 import shape_filter
 from ._noise import STREAM_BACKWARD, STREAM_FORWARD, STREAM_INIT, normals, seed_keys
@@ -176,6 +177,20 @@ def envelope_steps(contact_length_m, speed_min_m_s, dt) -> int:
     return int(math.ceil(cl / (float(speed_min_m_s) * dt))) + 1
 
 
+PROFILE_VALUES = 8
+"""Floats per seed and sample of ``profile`` at the peak: the front and rear outputs of two tracks
+and the fused noise, profile and bridge samples behind them (measured 6.5: 167 MB for 16 seeds x
+200 001 samples in float64)."""
+
+
+def _values_ok(x) -> bool:
+    try:
+        np.shape(x)
+        return True
+    except (TypeError, ValueError):
+        return False
+
+
 def profile(
     seeds: Int[ArrayLike, " n"],
     speed: float,
@@ -196,16 +211,46 @@ def profile(
     ``cutoff`` the shape-filter cut-off in cycles/m, ``contact_length`` in m (0: point contact;
     > 0: the profile is averaged over the contact patch).
     """
-    check_positive("speed", speed)
-    check_nonnegative("gd", gd)
-    check_positive("duration", duration)
-    check_positive("dt", dt)
-    check_nonnegative("wheelbase", wheelbase, "m")
+    check_host_level("profile", seeds, speed, gd, duration, dt, wheelbase, cutoff, contact_length,
+                     instead="transform Road.init / Road.advance (pure) instead")
+    for name, x in (("speed", speed), ("gd", gd), ("duration", duration), ("dt", dt), ("wheelbase", wheelbase),
+                    ("cutoff", cutoff), ("contact_length", contact_length)):
+        if _values_ok(x) and np.ndim(x) != 0:
+            raise InputError(f"{name} must be one number; got shape {np.shape(x)}")
+    check_speed("speed", speed, "m/s")
+    check_nonnegative("gd", gd, "m^3")
+    check_positive("duration", duration, "s")
+    check_positive("dt", dt, "s")
+    if dt < DT_MIN:
+        raise InputError(f"dt must be >= {DT_MIN:g} s; got {dt!r}")
+    check_range("wheelbase", wheelbase, 0.0, WHEELBASE_MAX_M, "m")
+    check_positive("cutoff", cutoff, "cycles/m")
     check_nonnegative("contact_length", contact_length, "m")
-    seeds = np.atleast_1d(np.asarray(seeds))
-    n_steps = int(round(duration / dt))
+    n = seed_count(seeds) if _values_ok(seeds) and np.ndim(seeds) else 1  # ids, not a count
+    speed, gd, duration, dt = float(speed), float(gd), float(duration), float(dt)
+    wheelbase, cutoff, contact_length = float(wheelbase), float(cutoff), float(contact_length)
+    check_steps(f"duration = {duration:g} s", duration / dt, f"duration / dt (dt = {dt:g} s)",
+                "use a shorter duration or a larger dt")
+    n_steps = round(duration / dt)
+    if n_steps < 1 or not math.isclose(n_steps * dt, duration, rel_tol=1e-9, abs_tol=1e-12):
+        raise InputError(f"duration must be a positive multiple of dt = {dt:g} s; got {duration!r}")
+    env_f = contact_length / speed / dt + 1 if contact_length > 0 else 0.0
+    hist_f = history_steps(wheelbase / speed, dt, 0) + env_f
+    check_steps(f"speed = {speed:.3g} m/s", hist_f,
+                f"the rear-wheel road history wheelbase / speed / dt = {wheelbase:g} m / {speed:.3g} m/s / {dt:g} s"
+                + (" plus the contact window" if env_f else ""), "raise the speed or shorten the wheelbase")
     env = envelope_steps(contact_length, speed, dt)
     hist = history_length(wheelbase / speed, dt, env)
+    item = jnp.dtype(dtype).itemsize
+    check_memory(f"profile of {n} seed{'s' if n != 1 else ''} x {n_steps + 1} samples", {
+        "road profiles": (float(n) * (n_steps + 1) * item * PROFILE_VALUES, f"duration = {duration:g} s"),
+        "road history": (float(n) * hist * item * HISTORY_VALUES, f"speed = {speed:.3g} m/s"),
+        "seed ids": (float(n) * 16, "seeds"),
+    }, "use fewer seeds, a shorter duration or a larger dt")
+    seeds = np.atleast_1d(np.asarray(check_finite("seeds", seeds)))
+    if seeds.ndim != 1 or seeds.size == 0 or np.any(seeds != np.round(seeds)):
+        raise InputError(f"seeds must be integer road seed ids, shape (n,); got {seeds!r}"[:300])
+    seeds = seeds.astype(np.int64)
     keys = seed_keys(seeds)
     with jax.enable_x64(jnp.dtype(dtype) == jnp.float64):
 

@@ -6,7 +6,10 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from .._constants import COMFORT_LIMIT_M_S2, DEFAULT_CUTOFF, WK_KINDS
+import numpy as np
+
+from .._constants import COMFORT_LIMIT_M_S2, DEFAULT_CUTOFF, DT_MIN, MAX_BATCH_SIZE, MAX_RUN_STEPS, MAX_WORKERS, WK_KINDS
+from .._limits import check_steps
 from .._validate import InputError, check_choice, check_int, check_nonnegative, check_positive
 
 DTYPES = ("float32", "float64")
@@ -56,12 +59,22 @@ class RunSpec:
             object.__setattr__(self, name, float(getattr(self, name)))
         check_nonnegative("warmup", self.warmup, "s")
         object.__setattr__(self, "warmup", float(self.warmup))
-        object.__setattr__(self, "batch_size", check_int("batch_size", self.batch_size))
-        object.__setattr__(self, "chunk_steps", check_int("chunk_steps", self.chunk_steps))
+        if self.dt < DT_MIN:
+            raise InputError(f"dt must be >= {DT_MIN:g} s; got {self.dt!r}")
+        object.__setattr__(self, "batch_size", check_int("batch_size", self.batch_size, hi=MAX_BATCH_SIZE))
+        object.__setattr__(self, "chunk_steps", check_int("chunk_steps", self.chunk_steps, hi=MAX_RUN_STEPS))
         if self.workers is not None:
-            object.__setattr__(self, "workers", check_int("workers", self.workers))
+            object.__setattr__(self, "workers", check_int("workers", self.workers, hi=MAX_WORKERS))
         for name in ("contact_loss", "envelope"):
-            object.__setattr__(self, name, bool(getattr(self, name)))
+            value = getattr(self, name)
+            if not isinstance(value, (bool, np.bool_, int, np.integer)) or value not in (0, 1):
+                raise InputError(f"{name} must be True or False; got {value!r}")
+            object.__setattr__(self, name, bool(value))
+        hint = "use a shorter duration or warm-up, or a larger dt"
+        check_steps(f"duration = {self.duration:g} s", self.duration / self.dt, f"duration / dt (dt = {self.dt:g} s)", hint)
+        check_steps(f"warmup = {self.warmup:g} s", self.warmup / self.dt, f"warmup / dt (dt = {self.dt:g} s)", hint)
+        check_steps(f"duration = {self.duration:g} s", (self.duration + self.warmup) / self.dt,
+                    f"(duration + warmup) / dt (warmup = {self.warmup:g} s, dt = {self.dt:g} s)", hint)
         n = round(self.duration / self.dt)
         if n < 1 or not math.isclose(n * self.dt, self.duration, rel_tol=1e-9, abs_tol=1e-12):
             raise InputError(f"duration must be a positive multiple of dt = {self.dt:g} s; got {self.duration!r}")

@@ -6,12 +6,15 @@ Axle quantities are per wheel; springs and dampers are given at the spring and t
 
 from __future__ import annotations
 
+import dataclasses
+
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from ..dampers import AbstractDamper
-from .._validate import InputError, check_choice, check_nonnegative, check_positive
+from .._validate import InputError, check_choice, check_nonnegative, check_positive, is_traced
 
 
 class FullCar(eqx.Module):
@@ -129,10 +132,57 @@ _POSITIVE = {
 }
 
 
+_TABLE_LEAVES = ("velocity", "force_values", "knots", "kinks")
+"""Damper leaves that are tables (1-D, one entry per table point); every other leaf is a number."""
+
+
+def _shape(x):
+    try:
+        return np.shape(x)
+    except (TypeError, ValueError):  # ragged nested lists
+        return None
+
+
+def _check_shapes(vehicle) -> None:
+    """InputError naming the first leaf of the wrong shape: every parameter of one vehicle is a
+    number (shape ()), damper tables are 1-D and equal in length."""
+    for f in dataclasses.fields(vehicle):
+        x = getattr(vehicle, f.name)
+        if isinstance(x, AbstractDamper):
+            tables = {}
+            for g in dataclasses.fields(x):
+                if g.metadata.get("static", False):
+                    continue
+                y = getattr(x, g.name)
+                shape = _shape(y)
+                if g.name in _TABLE_LEAVES:
+                    if shape is None or len(shape) != 1:
+                        raise InputError(f"vehicle.{f.name}.{g.name} must be a 1-D table; got shape {shape}")
+                    tables[g.name] = shape
+                elif shape != ():
+                    raise InputError(f"vehicle.{f.name}.{g.name} must be a number (shape ()); got shape {shape}: "
+                                     "one vehicle has one value per parameter (pass a list of vehicles for parameter sets)")
+            pairs = [("velocity", "force_values"), ("knots", "kinks")]
+            for a, b in pairs:
+                if a in tables and b in tables and tables[a] != tables[b]:
+                    raise InputError(f"vehicle.{f.name}.{a} and .{b} must have equal lengths; got shapes "
+                                     f"{tables[a]} and {tables[b]}")
+        elif f.metadata.get("static", False):
+            continue
+        else:
+            shape = _shape(x)
+            if shape != ():
+                raise InputError(f"vehicle.{f.name} must be a number (shape ()); got shape {shape}: one vehicle has "
+                                 "one value per parameter (pass a list of vehicles for parameter sets)")
+
+
 def check_vehicle(vehicle: Vehicle) -> Vehicle:
-    """Raise InputError naming the first parameter outside its allowed range."""
+    """Raise InputError naming the first parameter outside its allowed range or of the wrong
+    shape (one vehicle: a number per parameter, 1-D damper tables)."""
     if not isinstance(vehicle, (FullCar, QuarterCar)):
         raise InputError(f"vehicle must be a FullCar or QuarterCar; got {type(vehicle).__name__}")
+    if not is_traced(vehicle):
+        _check_shapes(vehicle)
     for name in _POSITIVE[type(vehicle)]:
         check_positive(f"vehicle.{name}", getattr(vehicle, name))
     check_nonnegative("vehicle.contact_length", vehicle.contact_length, "m")
