@@ -43,7 +43,8 @@ from .comfort import DiscreteWk, wk_discrete
 from .road import Road, envelope_steps, history_length, seed_keys
 from .solve import AbstractIntegration, Diffeqsolve, GridInput, MonitoredRK4, RunSpec, StepArgs, batch_slices
 from .solve import batch_width, check_dt, max_abs_eigenvalue, run_batches, run_spec, seed_ids, shard
-from ._validate import InputError, check_positive, check_roughness
+from ._limits import check_run, seed_count
+from ._validate import InputError, check_host_level, check_roughness, check_speed
 from .vehicle import CornerModel, FullCar, PointMetrics, QuarterCar, RideState, check_vehicle, corner_model
 from .vehicle import equilibrium, ride_accelerations, ride_forces
 
@@ -554,11 +555,14 @@ def simulate(
     Returns a ``SimResult``. The same seed gives the same road and result whatever the
     batch, chunk and number of seeds.
     """
+    check_host_level("simulate", vehicle, speed, gd, seeds, seed, spec, keywords, instead=TRACE_INSTEAD)
     spec = run_spec(spec, **keywords)
-    speed = np.asarray(check_positive("speed", speed, "m/s"), dtype=float)
+    speed = np.asarray(check_speed("speed", speed, "m/s"), dtype=float)
     gd = np.asarray(check_roughness(gd), dtype=float)
-    ids = seed_ids(seeds, seed)
+    n_seeds = seed_count(seeds, seed)
     vehicle, p = _stack_vehicles(vehicle, speed, gd)
+    _check_request(vehicle, p, speed, n_seeds, spec, record)
+    ids = seed_ids(seeds, seed)
     cols = _columns(vehicle, p, speed, gd, ids, spec.envelope)
     with jax.enable_x64(spec.dtype == "float64"):
         jdt = jnp.float64 if spec.dtype == "float64" else jnp.float32
@@ -568,6 +572,23 @@ def simulate(
         outs, recs = _run_all(vehicle, p, cols, spec, wkf, jdt, env, cfg)
         metrics, failed, viol, tviol = _finish(outs, cfg, spec.awz_limit)
     return _result(vehicle, p, cols, ids, speed, gd, spec, cfg, corners, (metrics, failed, viol, tviol), recs)
+
+
+TRACE_INSTEAD = ("for derivatives use ej.sensitivity (AD elasticities over road seeds), or transform the pure "
+                 "functions ej.spectral_metrics (exact, linear cars) or ehsa_jax._simulate.run_columns "
+                 "(one batch of Monte-Carlo columns)")
+"""What to transform instead of a host-level entry point (the message of ``check_host_level``)."""
+
+
+def _check_request(vehicle, p, speed, n_seeds: int, spec: RunSpec, record: bool) -> None:
+    """Refuse a run whose road history or memory would be too large (``_limits.check_run``),
+    before the seed ids, columns or buffers are allocated."""
+    full = isinstance(vehicle, FullCar)
+    wheelbase = float(np.max(np.asarray(vehicle.l_front, float) + np.asarray(vehicle.l_rear, float))) if full else 0.0
+    u_min = float(np.min(speed))
+    env = float(np.max(np.asarray(vehicle.contact_length, float))) / u_min / spec.dt + 1 if spec.envelope else 0
+    check_run("simulate", spec, n_seeds=n_seeds, n_sets=p or 1, n_points=4 if full else 1,
+              delay_max_s=wheelbase / u_min, envelope_steps=env, record=record, speed_min=u_min)
 
 
 def _run_all(vehicle, p, cols: _Columns, spec: RunSpec, wkf, jdt, env, cfg):

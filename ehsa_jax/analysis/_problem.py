@@ -14,7 +14,8 @@ from jaxtyping import Array
 
 from .._simulate import Settings, run_columns
 from .._stats import ratio_mean_sem
-from .._validate import InputError, check_choice, check_positive, check_roughness
+from .._limits import check_run, seed_count
+from .._validate import InputError, check_choice, check_host_level, check_roughness, check_speed
 from ..comfort import wk_discrete
 from ..road import Road, envelope_steps, history_length, seed_keys
 from ..solve import AbstractIntegration, CheckpointedScan, RunSpec, check_dt, run_batches, run_spec, seed_ids
@@ -22,6 +23,26 @@ from ..vehicle import FullCar, check_vehicle, corner_model
 from ._parameters import leaf_names, reduce_outputs
 
 MODES = ("auto", "reverse", "forward")
+
+
+TRACE_INSTEAD = ("its derivatives come from AD inside it (ej.sensitivity); to transform the simulator yourself use "
+                 "the pure functions ej.spectral_metrics or ehsa_jax._simulate.run_columns")
+
+
+def check_point(entry: str, vehicle, speed, gd, seeds=None, seed=0) -> None:
+    """The shared checks of an analysis entry point at one operating point, before anything is
+    built: not under a JAX transformation, a valid vehicle, a scalar speed (m/s, <= the speed
+    bound) and roughness (m^3; None: not checked here), and a bounded number of seeds."""
+    check_host_level(entry, vehicle, speed, gd, seeds, seed, instead=TRACE_INSTEAD)
+    check_vehicle(vehicle)
+    check_speed("speed", speed, "m/s")
+    if gd is not None:
+        check_roughness(gd)
+    if np.ndim(speed) or np.ndim(gd if gd is not None else 0.0):
+        raise InputError(f"speed and gd must be scalars here (one operating point); got shapes {np.shape(speed)} "
+                         f"and {np.shape(gd)}")
+    if seeds is not None:
+        seed_count(seeds, seed)
 
 
 def analysis_spec(spec: RunSpec | None, duration: float | None, default_duration: float, **keywords) -> RunSpec:
@@ -70,13 +91,17 @@ class Setup:
                        cutoff=jnp.asarray(self.spec.road_cutoff, jdt), wk=self.wk, cfg=self.cfg, env=self.env)
 
 
-def set_up(vehicle, speed, gd, *, seeds, seed, spec: RunSpec, integration: AbstractIntegration = CheckpointedScan()) -> Setup:
-    """Check the inputs of a differentiated run at one operating point."""
-    check_vehicle(vehicle)
-    check_positive("speed", speed, "m/s")
-    check_roughness(gd)
-    if np.ndim(speed) or np.ndim(gd):
-        raise InputError("speed and gd must be scalars here (one operating point)")
+def set_up(vehicle, speed, gd, *, seeds, seed, spec: RunSpec, integration: AbstractIntegration = CheckpointedScan(),
+           tangents: int = 0, reverse: bool = True, entry: str = "the differentiated run") -> Setup:
+    """Check the inputs of a differentiated run at one operating point, and its memory
+    (``tangents`` forward tangents, ``reverse``: the chunk checkpoints of a reverse pass)."""
+    check_point(entry, vehicle, speed, gd)
+    n_seeds = seed_count(seeds, seed)
+    wheelbase = float(np.asarray(vehicle.wheelbase))
+    env_f = float(np.asarray(vehicle.contact_length)) / float(speed) / spec.dt + 1 if spec.envelope else 0
+    check_run(entry, spec, n_seeds=n_seeds, n_sets=1, n_points=4 if isinstance(vehicle, FullCar) else 1,
+              delay_max_s=1.05 * wheelbase / float(speed), envelope_steps=env_f, checkpoints=reverse,
+              tangents=tangents, speed_min=float(speed))
     ids = seed_ids(seeds, seed, minimum=2)
     if ids.ndim != 1:
         raise InputError(f"seeds must be a count >= 2 or a list of at least 2 integer ids >= 0; got {seeds!r}")
@@ -157,7 +182,8 @@ def jacobian(problem: Problem, names: tuple[str, ...], outputs: tuple, mode: str
 def evaluate(vehicle, speed, gd, names, outputs, mode, *, seeds, seed, spec: RunSpec):
     """(seed ids, values (O, N), derivatives (O, P, N), failures (N,)) over all seeds, in batches."""
     check_choice("mode", mode, MODES)
-    setup = set_up(vehicle, speed, gd, seeds=seeds, seed=seed, spec=spec)
+    setup = set_up(vehicle, speed, gd, seeds=seeds, seed=seed, spec=spec, tangents=len(names) if mode == "forward" else 0,
+                   reverse=mode != "forward")
     ids = setup.ids
     n = ids.size
     width = min(spec.batch_size, n)
