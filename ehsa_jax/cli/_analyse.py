@@ -9,7 +9,8 @@ import re
 from pathlib import Path
 
 from .._constants import DAMPER_KINDS
-from ._options import PLOT_SUFFIXES, CliError, check_output, load_vehicle, positive, save_plot, seeds_count, write_output
+from ._options import PLOT_SUFFIXES, CliError, check_output, load_vehicle, positive, save_plot, seeds_count, with_option
+from ._options import write_output
 
 
 def add_parser(sub) -> None:
@@ -132,7 +133,10 @@ def run(args) -> int:
     from .._io import write_json
     from ..analysis import analyse
 
-    a = analyse(log, car, segment=segment, rate_hz=args.rate_hz, stroke_at=args.stroke_at)
+    try:
+        a = analyse(log, car, segment=segment, rate_hz=args.rate_hz, stroke_at=args.stroke_at)
+    except ValueError as e:
+        raise with_option(e) from None
     s = a.summary
     print(f"{args.log}: {s['segment_s'][0]:g}-{s['segment_s'][1]:g} s at {s['rate_hz']:.4g} Hz"
           + (f", {len(s['gaps_s'])} gap(s) interpolated" if s["gaps_s"] else ""))

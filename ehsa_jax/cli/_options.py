@@ -423,6 +423,7 @@ OPTION_NAMES = {
     "speed": "--speed-kmh", "wk": "--wk", "roughness": "--roughness", "gd": "--roughness",
     "vehicle": "--vehicle", "corner": "--corner", "damper": "--damper", "dtype": "--float64",
     "batch_size": "--batch-size", "awz_limit": "--awz-limit", "contact_loss": "--contact-loss", "envelope": "--envelope",
+    "wheelbase": "--wheelbase", "rate_hz": "--rate-hz", "segment": "--segment", "stroke_at": "--stroke-at",
 }
 """The library's messages start with the parameter's name; the options that set it."""
 
