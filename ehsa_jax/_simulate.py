@@ -25,6 +25,8 @@ Metrics (per corner unless stated), over the measured window after ``warmup``:
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import dataclasses
 import os
 import threading
@@ -567,11 +569,41 @@ def simulate(
     with jax.enable_x64(spec.dtype == "float64"):
         jdt = jnp.float64 if spec.dtype == "float64" else jnp.float32
         wkf, corners = _set_up(vehicle, p, spec, jdt)
-        env = envelope_steps(cols.contact, float(np.min(cols.speed)), spec.dt) if spec.envelope else 0
-        cfg = Settings.of(spec, history_length(float(np.max(cols.delay)), spec.dt, env), record=record)
+        env, history = _road_window(cols, spec)
+        cfg = Settings.of(spec, history, record=record)
         outs, recs = _run_all(vehicle, p, cols, spec, wkf, jdt, env, cfg)
         metrics, failed, viol, tviol = _finish(outs, cfg, spec.awz_limit)
     return _result(vehicle, p, cols, ids, speed, gd, spec, cfg, corners, (metrics, failed, viol, tviol), recs)
+
+
+_SPEED_FLOOR: contextvars.ContextVar = contextvars.ContextVar("ehsa_jax_speed_floor", default=None)
+
+
+@contextlib.contextmanager
+def speed_floor(speed_m_s: float):
+    """Within this context ``simulate`` sizes the road's history and contact window (static
+    shapes) for speeds down to ``speed_m_s`` (m/s) too, not only for the lowest speed among the
+    call's columns. A study passes its lowest speed, so that its calls compile one program and a
+    column's contact-patch average (``envelope=True``: a difference of cumulative sums over the
+    window's history, whose rounding depends on its length) does not depend on the other
+    columns of the call."""
+    token = _SPEED_FLOOR.set(float(speed_m_s))
+    try:
+        yield
+    finally:
+        _SPEED_FLOOR.reset(token)
+
+
+def _road_window(cols: _Columns, spec: RunSpec) -> tuple[int, int]:
+    """(contact-window steps, road history steps) of a run: static shapes, from the run's
+    lowest speed (or the ``speed_floor`` in force, when lower) and longest rear delay."""
+    floor = _SPEED_FLOOR.get()
+    u_min = float(np.min(cols.speed)) if floor is None else min(float(np.min(cols.speed)), floor)
+    delay = float(np.max(cols.delay))
+    if floor is not None:
+        delay = max(delay, float(np.max(cols.delay * cols.speed)) / u_min)  # wheelbase / lowest speed
+    env = envelope_steps(cols.contact, u_min, spec.dt) if spec.envelope else 0
+    return env, history_length(delay, spec.dt, env)
 
 
 TRACE_INSTEAD = ("for derivatives use ej.sensitivity (AD elasticities over road seeds), or transform the pure "

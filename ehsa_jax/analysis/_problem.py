@@ -18,7 +18,7 @@ from .._limits import check_run, seed_count
 from .._validate import InputError, check_choice, check_host_level, check_roughness, check_speed
 from ..comfort import wk_discrete
 from ..road import Road, envelope_steps, history_length, seed_keys
-from ..solve import AbstractIntegration, CheckpointedScan, RunSpec, check_dt, run_batches, run_spec, seed_ids
+from ..solve import AbstractIntegration, CheckpointedScan, RunSpec, check_dt, lane_width, run_batches, run_spec, seed_ids
 from ..vehicle import FullCar, check_vehicle, corner_model
 from ._parameters import leaf_names, reduce_outputs
 
@@ -186,7 +186,7 @@ def evaluate(vehicle, speed, gd, names, outputs, mode, *, seeds, seed, spec: Run
                    reverse=mode != "forward")
     ids = setup.ids
     n = ids.size
-    width = min(spec.batch_size, n)
+    width = lane_width(min(spec.batch_size, n))  # whole lanes: a seed's numbers do not depend on the batch
     starts = list(range(0, n, width))
     with jax.enable_x64(spec.dtype == "float64"):
         batches = [setup.problem(vehicle, speed, gd, ids[np.arange(s, s + width).clip(max=n - 1)]) for s in starts]

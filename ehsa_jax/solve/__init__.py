@@ -1,9 +1,11 @@
 """Time integration: the RK4 solvers, the integration strategies, the run specification and
 the layout of a run in batches."""
 
+from ._batching import LANES as LANES
 from ._batching import batch_slices as batch_slices
 from ._batching import batch_width as batch_width
 from ._batching import check_dt as check_dt
+from ._batching import lane_width as lane_width
 from ._batching import max_abs_eigenvalue as max_abs_eigenvalue
 from ._batching import run_batches as run_batches
 from ._batching import seed_ids as seed_ids

@@ -1,9 +1,27 @@
 """Columns, batches and devices: how a Monte-Carlo run is laid out.
 
 A run's columns are (parameter sets x road seeds), set-major. They are cut into compiled
-batches of a fixed width (the last one padded); XLA:CPU runs one batch on one core, so the
-batches run on a pool of threads, and with several devices the column axis of a batch is
-sharded over them. The step is checked against the stiffest mode of the linearised car.
+batches of a fixed width (the last one padded with copies of its last column); XLA:CPU runs one
+batch on one core, so the batches run on a pool of threads, and with several devices the column
+axis of a batch is sharded over them. The step is checked against the stiffest mode of the
+linearised car.
+
+**One lane width.** Every compiled batch holds a whole number of ``LANES`` columns per device
+(``batch_width``; padded with copies of a real column, dropped afterwards), so that a column's
+result is the same bit for bit whatever the batch size, the other columns of its batch, its
+position in the batch and the number of batches, threads or devices (float32 and float64).
+Without it (measured on an AVX2 CPU, jax 0.10, 1 s runs of the table car): a batch of ONE
+column compiles to a different program (XLA drops the size-1 axis; the road's stationary-past
+recursion a z + s e then rounds differently, 4.7e-10 m after 256 steps), and its metrics
+differed from those of the same seed in any wider batch by 5.4e-7 relative in float32 (8.9e-7
+at XLA's optimisation level 0) and 8.8e-16 in float64, which the cut-off search turned into
+cut-offs 1 % apart; in float64 a batch of 5 columns computed its fifth column (the remainder
+after a 4-wide vector) 1.5e-15 apart from the same seed in the first four. Widths that are
+whole multiples of the vector gave bitwise identical columns (8, 16, 24, 40, 48, 80, 128).
+The padding costs little where XLA vectorises (optimisation level 2, the default; 100 s float32
+runs, 2 busy cores: 1 seed 1.25 -> 1.18 s, 3 seeds 0.71 -> 1.12 s) and up to the padding
+factor at level 0, which vectorises nothing (20 s runs: 1 seed 0.30 -> 1.09 s, 3 seeds 0.50 ->
+1.13 s).
 """
 
 from __future__ import annotations
@@ -105,11 +123,24 @@ def seed_mesh():
     return jax.make_mesh((len(devices),), ("seeds",), axis_types=(jax.sharding.AxisType.Auto,))
 
 
+LANES = 8
+"""Columns per device in a compiled batch come in whole multiples of this (see the module
+docstring): XLA:CPU's vectors are 256 bits by default (``--xla_cpu_prefer_vector_width=256``,
+also on AVX-512 CPUs): 8 float32 or 4 float64. (A wider preferred vector would need 16.)"""
+
+
+def lane_width(n: int) -> int:
+    """``n`` columns rounded up to whole lanes (a multiple of ``LANES``, at least one lane)."""
+    return max(1, -(-int(n) // LANES)) * LANES
+
+
 def batch_width(n_cols: int, batch_size: int) -> int:
-    """Columns per compiled batch: ``batch_size`` per device, at most the run's columns
-    (rounded up to a multiple of the device count)."""
+    """Columns per compiled batch: ``batch_size`` per device, at most the run's columns per
+    device, rounded up to whole lanes (``lane_width``), times the device count. The same
+    ``batch_size`` and column count give the same width; every width computes a column
+    identically."""
     d = len(jax.local_devices())
-    return min(batch_size * d, -(-n_cols // d) * d)
+    return lane_width(min(batch_size, -(-n_cols // d))) * d
 
 
 def shard(tree, width: int):

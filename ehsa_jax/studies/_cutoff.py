@@ -73,7 +73,7 @@ from .._quotes import report_table10
 from .._stats import mean_sem, wilson_interval
 from .._validate import InputError, check_int, check_positive
 from ..road import REPORT_PSD_FACTOR, classify
-from ..solve import RunSpec, run_spec
+from ..solve import RunSpec, batch_width, run_spec
 from ..vehicle import check_vehicle
 from ._margin import MARGIN_TERMS, axle_means, margins
 from ._scheduler import check_process, n_devices, seed_ids, simulate_columns, study_speeds
@@ -243,7 +243,7 @@ def cutoff_study(
 
     n_dev = n_devices()
     chunk_cols = n_speeds * chunk_seeds
-    width = min(spec.batch_size * n_dev, -(-chunk_cols // n_dev) * n_dev)  # columns per compiled batch
+    width = batch_width(chunk_cols, spec.batch_size)  # columns per compiled batch, whole lanes per device
     batched = spec.replace(batch_size=width // n_dev)
     n_workers = max(1, spec.workers or max(1, (os.cpu_count() or 1) // n_dev))
     unit = n_workers * width  # one batch per worker: calls are filled to a multiple of this
@@ -309,7 +309,8 @@ def cutoff_study(
                 break
             xs = np.asarray(proposals)
             metrics, violation, failed = simulate_columns(
-                vehicle, [c.speed for c in active], np.exp(xs), [c.seed for c in active], batched, width
+                vehicle, [c.speed for c in active], np.exp(xs), [c.seed for c in active], batched, width,
+                speed_min=float(np.min(speeds)),
             )
             n_calls += 1
             n_batches = -(-len(active) // width)

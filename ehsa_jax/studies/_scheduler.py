@@ -48,20 +48,26 @@ def n_devices() -> int:
     return len(jax.local_devices())
 
 
-def simulate_columns(vehicle, speed, gd, seeds, spec, width: int):
+def simulate_columns(vehicle, speed, gd, seeds, spec, width: int, speed_min: float | None = None):
     """One ``simulate`` call for columns (speed_i m/s, gd_i m^3, seed_i) under the run
-    specification ``spec`` (a ``RunSpec``), padded to a multiple of ``width`` columns (the
-    batch width: nothing recompiles as the number of active columns changes).
+    specification ``spec`` (a ``RunSpec``), padded to a multiple of ``width`` columns with
+    copies of the first (the batch width: nothing recompiles as the number of active columns
+    changes). ``speed_min`` (m/s): the study's lowest speed, which sizes the road's history and
+    contact window whatever speeds this call holds (``_simulate.speed_floor``). A column's
+    result depends on that column alone, bit for bit (``solve.batch_width``: whole lanes).
 
     Returns per-column numpy metrics (n, ...), violation names (n,) and failed flags (n,).
     """
-    from .._simulate import simulate
+    from .._simulate import simulate, speed_floor
 
     speed, gd, seeds = (np.asarray(a) for a in (speed, gd, seeds))
     n = speed.size
     n_pad = -(-n // width) * width
     idx = np.concatenate([np.arange(n), np.zeros(n_pad - n, dtype=int)])
-    r = simulate(vehicle, speed=speed[idx].astype(float), gd=gd[idx].astype(float), seeds=seeds[idx].reshape(-1, 1), spec=spec)
+    floor = speed_floor(float(np.min(speed)) if speed_min is None else speed_min)
+    with floor:
+        r = simulate(vehicle, speed=speed[idx].astype(float), gd=gd[idx].astype(float), seeds=seeds[idx].reshape(-1, 1),
+                     spec=spec)
     metrics = {k: v[:n, 0] for k, v in r.metrics.items()}
     return metrics, r.violation[:n, 0], r.failed[:n, 0]
 

@@ -2,9 +2,15 @@
 ``chunks/chunk_NNNNN.npz`` file per finished chunk of seeds, each written atomically.
 
 A re-run with the same arguments loads the finished chunks and computes the others; a folder
-of another study, a chunk file of another study, a chunk file copied under another chunk's
-name, a corrupt or incomplete chunk file raise ``StudyError`` naming the file (nothing is ever
-mixed or silently recomputed over).
+of another study, a ``study.json`` that is not a study file (not UTF-8, not JSON, not an object
+with an ``args`` object), a chunk file written under other arguments (each chunk file holds the
+arguments it was computed with; the message names the differing setting), a chunk file copied
+under another chunk's name, a corrupt or incomplete chunk file raise ``StudyError`` naming the
+file (nothing is ever mixed or silently recomputed over).
+
+The batch size, the number of workers and of devices are not arguments: a column's numbers do
+not depend on them, bit for bit (``solve.batch_width``), so a folder may be resumed or shared
+with any of them.
 """
 
 from __future__ import annotations
@@ -47,25 +53,74 @@ def vehicle_signature(vehicle) -> dict:
     }
 
 
+CHUNK_STEPS_DEFAULT = 1000
+"""``RunSpec.chunk_steps``'s default: recorded in the arguments only when another is used."""
+
+
 def run_args(spec) -> dict:
     """The run settings of a ``RunSpec`` as a study records them (the keys of study folders
-    written before ``RunSpec``, so that those folders still resume)."""
-    return dict(duration=spec.duration, dt=spec.dt, warmup=spec.warmup, wk=spec.wk, cutoff=spec.road_cutoff,
-                contact_loss=spec.contact_loss, envelope=spec.envelope, awz_limit=spec.awz_limit, dtype=spec.dtype)
+    written before ``RunSpec``, so that those folders still resume). ``chunk_steps`` (time
+    steps per compiled chunk: the metric integrals are summed per chunk, so it changes results
+    at rounding level) is recorded when it is not the default; ``batch_size`` and ``workers``
+    change nothing and are not recorded."""
+    out = dict(duration=spec.duration, dt=spec.dt, warmup=spec.warmup, wk=spec.wk, cutoff=spec.road_cutoff,
+               contact_loss=spec.contact_loss, envelope=spec.envelope, awz_limit=spec.awz_limit, dtype=spec.dtype)
+    if spec.chunk_steps != CHUNK_STEPS_DEFAULT:
+        out["chunk_steps"] = spec.chunk_steps
+    return out
 
 
-def _differences(old: dict, new: dict) -> str:
-    keys = sorted(set(old) | set(new))
-    diff = [k for k in keys if old.get(k) != new.get(k)]
+_MISSING = object()
+
+
+def _changed(a, b, key: str = "") -> list:
+    """Dotted keys where the JSON values a and b differ (into nested objects), with the values."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for k in sorted(set(a) | set(b), key=str):
+            out += _changed(a.get(k, _MISSING), b.get(k, _MISSING), f"{key}.{k}" if key else str(k))
+        return out
+    return [] if a == b else [(key, a, b)]
+
+
+def _differences(old: dict, new: dict, where=("in the folder", "now")) -> str:
+    """The settings that differ between two argument dicts, for a message: ``key: old <where[0]>,
+    new <where[1]>`` (the first four, into nested objects)."""
+    diff = _changed(old, new)
     parts = []
-    for k in diff[:4]:
-        a, b = old.get(k), new.get(k)
-        if isinstance(a, dict) or isinstance(b, dict):
-            parts.append(f"{k} differs")
-        else:
-            sa, sb = json.dumps(a), json.dumps(b)
-            parts.append(f"{k}: {sa[:40]} in the folder, {sb[:40]} now")
+    for k, a, b in diff[:4]:
+        sa, sb = ("absent" if x is _MISSING else json.dumps(x)[:40] for x in (a, b))
+        parts.append(f"{k}: {sa} {where[0]}, {sb} {where[1]}")
     return "; ".join(parts) + (f"; and {len(diff) - 4} more" if len(diff) > 4 else "")
+
+
+_JSON_TYPES = {dict: "an object", list: "an array", str: "a string", int: "a number", float: "a number",
+               bool: "a boolean", type(None): "null"}
+
+
+def _read_study_file(meta: Path) -> dict:
+    """The arguments stored in ``study.json`` (StudyError naming the file unless it is UTF-8
+    JSON: an object with an ``args`` object)."""
+    hint = "use another --out folder (or delete the folder to start again)"
+    try:
+        text = meta.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise StudyError(f"{meta}: not a study file (not UTF-8 text: byte {e.start}); {hint}") from None
+    except OSError as e:
+        raise StudyError(f"{meta}: unreadable study file ({e}); {hint}") from None
+    try:
+        doc = json.loads(text)
+    except ValueError as e:
+        raise StudyError(f"{meta}: unreadable study file (not JSON: {e}); {hint}") from None
+    if not isinstance(doc, dict):
+        raise StudyError(f"{meta}: not a study file (the document is {_JSON_TYPES.get(type(doc), type(doc).__name__)}, "
+                         f"not an object with 'args'); {hint}")
+    if "args" not in doc:
+        raise StudyError(f"{meta}: not a study file (no 'args' key; keys {sorted(doc)[:6]}); {hint}")
+    if not isinstance(doc["args"], dict):
+        raise StudyError(f"{meta}: not a study file ('args' is {_JSON_TYPES.get(type(doc['args']), 'not an object')}, "
+                         f"not an object); {hint}")
+    return doc["args"]
 
 
 class StudyFolder:
@@ -92,13 +147,10 @@ class StudyFolder:
         self.root.mkdir(parents=True, exist_ok=True)
         self.chunks.mkdir(exist_ok=True)
         meta = self.root / "study.json"
-        if meta.exists():
-            try:
-                old = json.loads(meta.read_text())
-            except (OSError, ValueError) as e:
-                raise StudyError(f"{meta}: unreadable study file ({e}); use another --out folder") from None
-            if old.get("args") != self.args:
-                diff = _differences(old.get("args", {}), self.args)
+        if meta.exists() or meta.is_symlink():
+            old = _read_study_file(meta)
+            if old != self.args:
+                diff = _differences(old, self.args)
                 raise StudyError(
                     f"{str(self.root)!r} holds a study with other arguments ({diff}); "
                     "use another --out folder or the same arguments to resume"
@@ -115,8 +167,10 @@ class StudyFolder:
         return self.chunks / f"chunk_{c:05d}.npz"
 
     def load(self, c: int, seeds) -> dict | None:
-        """The arrays of finished chunk ``c`` (None when it is not there), checked: this study's
-        hash, the chunk's own ``seeds`` (ids), the template's keys and shapes, finite values."""
+        """The arrays of finished chunk ``c`` (None when it is not there), checked: the arguments
+        it was computed with (those of ``study.json``; the differing settings named otherwise)
+        and their hash, the chunk's own ``seeds`` (ids), the template's keys and shapes, finite
+        values."""
         p = self.path(c)
         if not p.exists():
             return None
@@ -127,6 +181,19 @@ class StudyFolder:
             raise StudyError(f"{p}: unreadable (corrupt) chunk file ({e}); delete it to recompute that chunk") from None
         if "args_hash" not in data:
             raise StudyError(f"{p}: not a chunk file of this package (no arguments hash); delete it")
+        if "args_json" in data:  # the arguments it was computed with (older chunk files: the hash only)
+            stored = data.pop("args_json")
+            try:
+                args = json.loads(stored.tobytes().decode("utf-8")) if stored.ndim == 1 and stored.dtype == np.uint8 else None
+            except ValueError:  # UnicodeDecodeError included
+                args = None
+            if not isinstance(args, dict):
+                raise StudyError(f"{p}: unreadable stored arguments (not a JSON object); delete it to recompute "
+                                 "that chunk")
+            if args != self.args:
+                diff = _differences(args, self.args, ("in the chunk", "in study.json"))
+                raise StudyError(f"{p}: computed under other arguments than the study's ({diff}); "
+                                 "delete it to recompute that chunk")
         if str(data.pop("args_hash")) != self.hash:
             raise StudyError(f"{p} belongs to another study (arguments hash differs); use another --out folder")
         seeds = np.asarray(seeds)
@@ -157,9 +224,10 @@ class StudyFolder:
                                  "required; delete it to recompute that chunk")
 
     def save(self, c: int, data: dict) -> None:
-        """Write chunk ``c`` atomically, tagged with the arguments hash."""
+        """Write chunk ``c`` atomically, with the arguments it was computed with and their hash."""
         buf = io.BytesIO()
-        np.savez(buf, args_hash=np.asarray(self.hash), **data)
+        np.savez(buf, args_hash=np.asarray(self.hash), args_json=np.frombuffer(json.dumps(self.args, sort_keys=True).encode(), np.uint8),
+                 **data)
         atomic_write_bytes(self.path(c), buf.getvalue())
 
 

@@ -72,7 +72,7 @@ def sweep_study(
             sp = np.repeat(S.ravel(), n)
             gg = np.repeat(G.ravel(), n)
             ss = np.tile(chunk_ids, S.size)
-            metrics, violation, failed = simulate_columns(vehicle, sp, gg, ss, spec, 1)
+            metrics, violation, failed = simulate_columns(vehicle, sp, gg, ss, spec, 1, speed_min=float(np.min(speeds)))
             terms = margins(metrics, vehicle, spec.awz_limit)
             rs = lambda x: x.reshape(shape + (n,) + x.shape[1:])  # noqa: E731
             data = dict(

@@ -1,5 +1,5 @@
 """Session-scoped fixtures of the study tests: each xdist worker builds them at most once,
-and every in-process run compiles one program (batches of ``WIDTH`` columns)."""
+and every in-process run compiles one program (batches of 16 columns: ``WIDTH`` in whole lanes)."""
 
 import fcntl
 import json

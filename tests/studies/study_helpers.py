@@ -13,7 +13,7 @@ from ehsa_jax import studies
 
 SPEEDS = np.array([20.0, 60.0, 140.0]) / 3.6
 SMALL = dict(duration=5.0, dtype="float64", progress=False, batch_size=12)
-WIDTH = 12  # every in-process run uses batches of 12 columns (3 speeds x 4 seeds): one compilation
+WIDTH = 12  # calls padded to 12 columns (3 speeds x 4 seeds), run in batches of 16 (whole lanes): one compilation
 REPO = Path(__file__).resolve().parents[2]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -59,12 +59,9 @@ def result(proc):
 
 
 def same(a, b):
-    """Identical searches (every simulated Gd, count, status, binding); metrics to rounding
-    (simulate's numbers agree to ~1e-15 relative across batch layouts, not bit for bit)."""
+    """Identical searches and results, bit for bit (every simulated Gd, count, status, binding,
+    metric): a column's numbers do not depend on the batch layout (``solve.LANES``)."""
     assert a.keys() == b.keys()
     for k in a:
         x, y = np.asarray(a[k], dtype=float), np.asarray(b[k], dtype=float)
-        if k in ("n_sims", "status", "binding", "non_monotone", "seeds"):
-            np.testing.assert_array_equal(x, y, err_msg=k)
-        else:
-            np.testing.assert_allclose(x, y, rtol=1e-12, atol=0, err_msg=k)
+        np.testing.assert_array_equal(x, y, err_msg=k)

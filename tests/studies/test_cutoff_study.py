@@ -106,8 +106,8 @@ def test_run_spec_and_old_keywords_give_one_study(table_car, study):
     res, _ = study
     spec = ej.solve.RunSpec(duration=5.0, dtype="float64", batch_size=12)
     again = studies.cutoff_study(table_car, SPEEDS, seeds=4, chunk_seeds=4, spec=spec, progress=False)
-    # the same searches (other batch layouts: metrics agree to rounding, not bit for bit)
+    # the same searches, bit for bit (a seed's numbers do not depend on the batch layout)
     np.testing.assert_array_equal(again.n_sims, res.n_sims[:, :4])
-    np.testing.assert_allclose(again.gd_cutoff, res.gd_cutoff[:, :4], rtol=1e-12)
+    np.testing.assert_array_equal(again.gd_cutoff, res.gd_cutoff[:, :4])
     with pytest.raises(ej.InputError, match="unknown run setting"):
         studies.cutoff_study(table_car, SPEEDS, seeds=4, durattion=5.0)

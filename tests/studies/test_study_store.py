@@ -118,3 +118,61 @@ def test_progress_bar():
     bar.update(4)
     bar.close()
     assert quiet.getvalue() == ""
+
+
+def test_chunk_computed_under_other_arguments_is_refused(table_car, study, tmp_path):
+    """Each chunk file holds the arguments it was computed with: a chunk of a study with another
+    dt (its own hash with it) is refused naming the chunk and the setting; a chunk file without
+    them (written before they were stored) is still used."""
+    _, out = study
+    dst = _copy(out, tmp_path)
+    path = dst / "chunks" / "chunk_00001.npz"
+    keep = path.read_bytes()
+    args = json.loads((dst / "study.json").read_text())["args"]
+    other = StudyFolder(tmp_path / "unused", dict(args, dt=0.002))
+
+    def retag(d):
+        d["args_json"] = np.frombuffer(json.dumps(other.args).encode(), np.uint8)
+        d["args_hash"] = np.asarray(other.hash)
+
+    _rewrite(path, retag)
+    with pytest.raises(studies.StudyError, match=r"chunk_00001\.npz: computed under other arguments .*"
+                                                 r"dt: 0\.002 in the chunk, 0\.001 in study\.json"):
+        _run(table_car, dst)
+    _rewrite(path, lambda d: d.__setitem__("args_json", np.frombuffer(b"[1, 2]", np.uint8)))
+    with pytest.raises(studies.StudyError, match=r"chunk_00001\.npz: unreadable stored arguments"):
+        _run(table_car, dst)
+    path.write_bytes(keep)
+    _rewrite(path, lambda d: d.pop("args_json"))  # an older chunk file: checked by its hash
+    assert _run(table_car, dst).run["chunks_computed"] == 0
+
+
+def test_nested_argument_differences_are_named():
+    from ehsa_jax.studies._store import _differences
+
+    old = dict(dt=0.001, search=dict(tol=0.01, close=0.9), vehicle=dict(parameters={"['k']": 1.0}))
+    new = dict(dt=0.001, search=dict(tol=0.02, close=0.9), vehicle=dict(parameters={"['k']": 2.0}), extra=1)
+    text = _differences(old, new)
+    assert "search.tol: 0.01 in the folder, 0.02 now" in text and "vehicle.parameters.['k']: 1.0" in text
+    assert "extra: absent in the folder, 1 now" in text and "dt" not in text
+
+
+@pytest.mark.parametrize(
+    "content, expected",
+    [
+        (b"[1, 2, 3]", "the document is an array"),
+        (b'"args"', "the document is a string"),
+        (b"null", "the document is null"),
+        (b'{"study_version": 1}', "no 'args' key"),
+        (b'{"args": [1, 2]}', "'args' is an array"),
+        (b'{"args": {"tol": 0.01}', "not JSON"),
+        (b"\xff\xfe{}", "not UTF-8"),
+    ],
+)
+def test_study_file_of_the_wrong_shape_is_refused(table_car, tmp_path, content, expected):
+    """A study.json that is not a study file gives a StudyError (an InputError) naming it."""
+    (tmp_path / "chunks").mkdir()
+    (tmp_path / "study.json").write_bytes(content)
+    with pytest.raises(studies.StudyError, match=r"study\.json: .*" + expected.replace("(", r"\(")):
+        _run(table_car, tmp_path)
+    assert issubclass(studies.StudyError, ej.InputError)
