@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1] / "ehsa_jax"
 
 # The pipeline, bottom to top: a module may import its own layer and the layers below.
 LAYERS = (
-    ("_constants", "_metrics", "_validate", "_io", "_stats", "_cache", "_format", "_quotes"),
+    ("_constants", "_metrics", "_validate", "_limits", "_io", "_stats", "_cache", "_format", "_quotes"),
     ("road",),
     ("dampers", "_tyre"),
     ("vehicle",),
