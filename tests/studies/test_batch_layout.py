@@ -38,3 +38,16 @@ def test_cutoffs_are_bitwise_the_same_in_every_layout(dtype):
         for k in ref.data:
             np.testing.assert_array_equal(other.data[k], ref.data[k], err_msg=f"{name}: {k}")
     assert other.run["batch_width"] == LANES and other.run["workers"] == 2  # chunks of 4 columns: one lane
+
+
+def test_contact_window_is_sized_by_the_study_not_the_call():
+    """With the enveloping filter the road's window history is sized by the lowest speed: a
+    study passes its own (``speed_min``), so a column does not depend on the speeds beside it
+    (without it: 3e-5 relative apart in float32)."""
+    car = quarter(damper=ej.sunswift_vii("table").damper_front)
+    spec = ej.solve.run_spec(duration=0.5, warmup=0.1, dtype="float32", envelope=True)
+    u = np.array([60.0, 10.0]) / 3.6
+    alone, _, _ = studies.simulate_columns(car, u[:1], [5e-5], [0], spec, LANES, speed_min=u[1])
+    beside, _, _ = studies.simulate_columns(car, u, [5e-5, 5e-5], [0, 0], spec, LANES, speed_min=u[1])
+    for k in alone:
+        np.testing.assert_array_equal(alone[k][0], beside[k][0], err_msg=k)
