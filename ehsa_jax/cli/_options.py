@@ -460,7 +460,7 @@ def add_study_options(p, *, seeds_default: int) -> None:
     add_tyre(p)
     p.add_argument("--float64", action="store_true", help="integrate in double precision (default off: float32)")
     p.add_argument("--chunk-seeds", metavar="N", type=chunk_count, default=32, help="seeds per chunk file; the unit of resume (default 32)")
-    p.add_argument("--batch-size", metavar="N", type=batch_count, default=128, help="columns per compiled batch, rounded up to a multiple of 16 (default 128; per-seed results are bitwise identical for every value)")
+    p.add_argument("--batch-size", metavar="N", type=batch_count, default=128, help="columns per compiled batch, rounded up to a multiple of 8 (default 128; per-seed results are bitwise identical for every value)")
     p.add_argument("--process-index", metavar="I", type=process_index, default=0,
                    help="this process's index, 0 .. --process-count - 1, when several hosts share --out (default 0)")
     p.add_argument("--process-count", metavar="N", type=process_count, default=1,
