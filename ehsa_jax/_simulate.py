@@ -554,8 +554,11 @@ def simulate(
       older names ``cutoff=`` and ``chunk=`` too), which change those of ``spec``.
     - ``record``: keep time histories.
 
-    Returns a ``SimResult``. The same seed gives the same road and result whatever the
-    batch, chunk and number of seeds.
+    Returns a ``SimResult``. The same seed gives the same road and, bit for bit, the same
+    result whatever the batch size, the other seeds and parameter sets of the run, the workers
+    and the devices (batches are whole lanes, ``solve.LANES``); ``chunk_steps`` changes results
+    at rounding level (the metric integrals are summed per chunk), and with ``envelope=True``
+    so does the lowest speed of the run (it sizes the contact window's history).
     """
     check_host_level("simulate", vehicle, speed, gd, seeds, seed, spec, keywords, instead=TRACE_INSTEAD)
     spec = run_spec(spec, **keywords)

@@ -36,8 +36,10 @@ All active columns of all speeds and seeds are simulated in ONE ``simulate`` cal
 iteration (P parameter sets, one seed row each), padded to whole batches so that nothing
 recompiles; columns of the next chunks join the call as others converge, so the calls stay
 full. The next point of a column depends on that column's own history (and the calibration,
-a function of chunk 0) only, so every seed's result is the same whatever the batch size, the
-number of devices, the order the columns run in, or an interruption and resume. If m were
+a function of chunk 0) only, and a column's numbers do not depend on the other columns of its
+batch (whole lanes, ``solve.LANES``; the road window sized by the study's lowest speed), so
+every seed's result is the same, bit for bit, whatever the batch size, the workers, the number
+of devices, the order the columns run in, or an interruption and resume. If m were
 not monotone in Gd, the bracket keeps the smallest broken Gd and the largest safe Gd below it
 (counted in ``non_monotone``).
 
@@ -206,7 +208,8 @@ def cutoff_study(
     ``spec``: the run (``solve.RunSpec``: duration, dt, warmup (s), wk, road_cutoff (the shape
     filter's cut-off, cycles/m), contact_loss, envelope, awz_limit (m/s^2), dtype, batch_size,
     workers), with any of its fields also accepted as keywords (``duration=5.0``, ...);
-    batch_size and workers do not change results.
+    batch_size and workers do not change results, bit for bit (``solve.LANES``); nor does
+    chunk_seeds, unless the calibration uses chunk 0 (at least 4 of its seeds converged).
 
     Returns a ``CutoffResult`` (for a partial process, only its chunks plus the finished
     chunks found in ``out``; ``complete`` tells whether every chunk is there).
