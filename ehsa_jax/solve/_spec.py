@@ -75,6 +75,9 @@ class RunSpec:
         check_steps(f"warmup = {self.warmup:g} s", self.warmup / self.dt, f"warmup / dt (dt = {self.dt:g} s)", hint)
         check_steps(f"duration = {self.duration:g} s", (self.duration + self.warmup) / self.dt,
                     f"(duration + warmup) / dt (warmup = {self.warmup:g} s, dt = {self.dt:g} s)", hint)
+        if self.warmup > 0 and round(self.warmup / self.dt) == 0:
+            raise InputError(f"warmup = {self.warmup:g} s is at most half a step dt = {self.dt:g} s: it would be 0 "
+                             "steps; give 0 or at least one step")
         n = round(self.duration / self.dt)
         if n < 1 or not math.isclose(n * self.dt, self.duration, rel_tol=1e-9, abs_tol=1e-12):
             raise InputError(f"duration must be a positive multiple of dt = {self.dt:g} s; got {self.duration!r}")
