@@ -77,7 +77,7 @@ BAD = [
     (ej.simulate, (Q, U, GD), dict(duration=1e9), ["duration = 1e+09 s", "1e+12 time steps", "2^30"]),
     (ej.simulate, (Q, U, GD), dict(warmup=1e9), ["warmup = 1e+09 s", "2^30"]),
     (ej.simulate, (Q, U, GD), dict(duration=1e305, dt=1e-6), ["duration", "too many time steps"]),
-    (ej.simulate, (Q, U, GD), dict(warmup=0.0005), ["warmup = 0.0005 s", "at most half a step", "0 steps"]),
+    (ej.simulate, (Q, U, GD), dict(warmup=0.0005), ["warmup must be a non-negative multiple of dt", "0.0005"]),
     (ej.simulate, (CAR, 1e-6 / 3.6, GD), dict(duration=1.0), ["speed = 2.78e-07 m/s", "road history", "2^30"]),
     (ej.simulate, (CAR, 1e300, GD), {}, ["speed", "<= 1000", "m/s"]),
     (ej.simulate, (Q, U, GD), dict(seeds=10**9), ["seeds", f"<= {MAX_SEEDS}"]),

@@ -26,7 +26,7 @@ class RunSpec:
 
     - ``duration``: measured time per run, s (a whole number of steps ``dt``);
     - ``dt``: time step, s (the road grid; RK4 stability is checked against the car);
-    - ``warmup``: simulated but not measured before the window, s;
+    - ``warmup``: simulated but not measured before the window, s (a whole number of steps ``dt``);
     - ``wk``: ISO 2631 weighting for a_wz, one of ``WK_KINDS``;
     - ``road_cutoff``: lower cut-off of the road shape filter, cycles/m;
     - ``contact_loss``: the tyre cannot pull (lift-off); ``envelope``: average the profile over
@@ -75,12 +75,13 @@ class RunSpec:
         check_steps(f"warmup = {self.warmup:g} s", self.warmup / self.dt, f"warmup / dt (dt = {self.dt:g} s)", hint)
         check_steps(f"duration = {self.duration:g} s", (self.duration + self.warmup) / self.dt,
                     f"(duration + warmup) / dt (warmup = {self.warmup:g} s, dt = {self.dt:g} s)", hint)
-        if self.warmup > 0 and round(self.warmup / self.dt) == 0:
-            raise InputError(f"warmup = {self.warmup:g} s is at most half a step dt = {self.dt:g} s: it would be 0 "
-                             "steps; give 0 or at least one step")
         n = round(self.duration / self.dt)
         if n < 1 or not math.isclose(n * self.dt, self.duration, rel_tol=1e-9, abs_tol=1e-12):
             raise InputError(f"duration must be a positive multiple of dt = {self.dt:g} s; got {self.duration!r}")
+        w = round(self.warmup / self.dt)
+        if not math.isclose(w * self.dt, self.warmup, rel_tol=1e-9, abs_tol=1e-12):
+            raise InputError(f"warmup must be a non-negative multiple of dt = {self.dt:g} s (a whole number of steps); "
+                             f"got {self.warmup!r}")
 
     @property
     def n_steps(self) -> int:
