@@ -44,7 +44,7 @@ from ._metrics import METRIC_NAMES, PER_CORNER
 from .comfort import DiscreteWk, wk_discrete
 from .road import Road, envelope_steps, history_length, seed_keys
 from .solve import AbstractIntegration, Diffeqsolve, GridInput, MonitoredRK4, RunSpec, StepArgs, batch_slices
-from .solve import batch_width, check_dt, max_abs_eigenvalue, run_batches, run_spec, seed_ids, shard
+from .solve import batch_width, check_dt, max_abs_eigenvalue, run_batches, run_spec, seed_ids, seed_mesh, shard
 from ._limits import check_run, seed_count
 from ._validate import InputError, check_host_level, check_roughness, check_speed
 from .vehicle import CornerModel, FullCar, PointMetrics, QuarterCar, RideState, check_vehicle, corner_model
@@ -72,18 +72,37 @@ class Settings(eqx.Module):
     def of(cls, spec: RunSpec, history: int, integration: AbstractIntegration = Diffeqsolve(),
            record: bool = False) -> "Settings":
         """The compiled settings of a run of ``spec`` keeping ``history`` road steps."""
-        return cls(dt=spec.dt, chunk=min(spec.chunk_steps, spec.n_steps + spec.warm_steps),
-                   warm_steps=spec.warm_steps, n_steps=spec.n_steps, history=history,
-                   contact_loss=spec.contact_loss, record=bool(record), integration=integration)
+        total = spec.n_steps + spec.warm_steps
+        n_chunks = -(-total // spec.chunk_steps)
+        return cls(dt=spec.dt, chunk=-(-total // n_chunks), warm_steps=spec.warm_steps, n_steps=spec.n_steps,
+                   history=history, contact_loss=spec.contact_loss, record=bool(record), integration=integration)
 
     @property
     def n_chunks(self) -> int:
-        """Whole chunks of the run (warm-up + measured steps)."""
-        return (self.warm_steps + self.n_steps) // self.chunk
+        """Chunks of the run (warm-up + measured steps), all of ``chunk`` steps: the chunk is
+        the run cut into equal parts of at most ``RunSpec.chunk_steps`` steps; the last one
+        runs past the end by fewer steps than there are chunks, not measured (one chunk
+        program in the compiled run, not a second one for a remainder)."""
+        return -(-(self.warm_steps + self.n_steps) // self.chunk)
 
-    @property
-    def remainder(self) -> int:
-        return (self.warm_steps + self.n_steps) % self.chunk
+
+    def at_run_time(self, chunk_steps: int) -> tuple["Settings", "RunSteps"]:
+        """These settings with the step counts taken out of the program (a forward run without
+        records): the settings of a program that serves every duration and warm-up (chunks of
+        ``chunk_steps``, fewer when the whole run is shorter: the next power of two), and the
+        counts it is given at run time. Not for reverse-mode AD (the chunk loop has a run-time
+        trip count)."""
+        total = self.warm_steps + self.n_steps
+        chunk = min(chunk_steps, 1 << max(total - 1, 1).bit_length())
+        steps = RunSteps(np.asarray(self.warm_steps, np.int32), np.asarray(self.n_steps, np.int32))
+        return dataclasses.replace(self, chunk=chunk, warm_steps=0, n_steps=0), steps
+
+
+class RunSteps(eqx.Module):
+    """The step counts of a run given at run time (int32 scalars): warm-up and measured steps."""
+
+    warm: Array
+    measured: Array
 
 
 def _make_evaluate(dt: float, contact_loss: bool):
@@ -129,8 +148,11 @@ def _monitor(t, ride: RideState, x, f, args: StepArgs):
             stroke=jnp.any((f["stroke"] > lim_c) | (f["stroke"] < -lim_e), axis=0),
         ),
     }
-    # only the measured window counts: steps before ``start`` (the warm-up) are masked
+    # only the measured window counts: steps before ``start`` (the warm-up) and from ``stop``
+    # on (the end of the last chunk, past the run) are masked
     m = t >= args.start
+    if args.stop is not None:
+        m = m & (t < args.stop)
     return {
         "sum": jax.tree.map(lambda x: jnp.where(m, x, 0.0), out["sum"]),
         "max": jax.tree.map(lambda x: jnp.where(m, x, -jnp.inf), out["max"]),
@@ -176,14 +198,15 @@ def _empty_acc(evaluate, ride, x, args) -> dict:
     return MonitoredRK4.empty(shapes)
 
 
-def _chunk(carry, k0, length, model, wk, road, cfg: Settings):
-    """Integrate ``length`` steps from step k0; fold the chunk into the running statistics."""
+def _chunk(carry, k0, length, model, wk, road, cfg: Settings, warm, total):
+    """Integrate ``length`` steps from step k0; fold the chunk into the running statistics
+    (``warm``: warm-up steps, ``total``: steps of the run; statics or run-time scalars)."""
     (ride, x), rs, stats = carry
     n = x.shape[-1]
     dtype = x.dtype
     rs, front, rear = road.advance(rs, k0, length, cfg.dt)
     zg = jnp.stack([(rear if r else front)[tr] for tr, r in zip(model.tracks, model.rear)])
-    args = StepArgs(model, wk, GridInput(zg), jnp.asarray(cfg.warm_steps - k0, dtype))
+    args = StepArgs(model, wk, GridInput(zg), jnp.asarray(warm - k0, dtype), jnp.asarray(total - k0, dtype))
     evaluate = _make_evaluate(cfg.dt, cfg.contact_loss)
     solver = MonitoredRK4(evaluate, _update_wk, _monitor)
     recorder = _make_recorder(evaluate) if cfg.record else None
@@ -191,7 +214,7 @@ def _chunk(carry, k0, length, model, wk, road, cfg: Settings):
                                                           args, recorder)
     y1 = (ride1, x1)
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v.reshape(-1, n)), axis=0) for v in jax.tree.leaves(y1)]), axis=0)
-    stats = _merge(stats, acc, jnp.asarray(k0 - cfg.warm_steps, dtype), finite & ok)
+    stats = _merge(stats, acc, jnp.asarray(k0 - warm, dtype), finite & ok)
     return (y1, rs, stats), rec
 
 
@@ -211,15 +234,19 @@ def initial_state(model: CornerModel, wk: DiscreteWk, road: Road, history: int, 
     return (ride, jnp.zeros((wk.n_states, model.n_body, n), dtype)), rs
 
 
-def run_columns(model: CornerModel, wk: DiscreteWk, road: Road, cfg: Settings):
+def run_columns(model: CornerModel, wk: DiscreteWk, road: Road, cfg: Settings, steps: RunSteps | None = None):
     """Simulate one batch of columns; pure, jit-able and differentiable.
+
+    ``steps`` (forward runs only, see ``Settings.at_run_time``): the step counts given at run
+    time, so that one compiled program serves every duration; None: ``cfg``'s (static; what
+    the derivatives and records need).
 
     Returns ``(metrics, stats, record)``: ``metrics[name]`` of shape (points, n) (see the
     module docstring; a_wz points CoG then corners), the raw statistics (extrema, first
     violation steps, ``finite`` flags) and the time histories when ``cfg.record``.
     Each chunk is integrated by ``cfg.integration`` (``solve.Diffeqsolve`` for the forward
-    run, ``solve.CheckpointedScan`` for reverse-mode gradients: values from ``diffeqsolve``,
-    derivatives through a per-step checkpointed ``lax.scan``, 5-10x cheaper in reverse mode;
+    run, ``solve.CheckpointedScan`` for gradients: values and derivatives through a per-step
+    checkpointed ``lax.scan``, 5-10x cheaper in reverse mode;
     ``solve.ForwardMode``: ``diffrax.ForwardMode``). The chunks are checkpointed: memory is
     bounded by one chunk. Table dampers are evaluated in hinge form
     (``CornerModel.for_integration``: constants computed once, outside the step loops).
@@ -233,26 +260,33 @@ def run_columns(model: CornerModel, wk: DiscreteWk, road: Road, cfg: Settings):
     # (scan already prevents CSE between iterations: no optimisation barrier, which made the
     # forward run ~25 % slower)
     stepped = model.for_integration()  # per-run damper constants computed once, outside the loops
-    step = jax.checkpoint(lambda carry, i: _chunk(carry, i * cfg.chunk, cfg.chunk, stepped, wk, road, cfg), prevent_cse=False)
+    if steps is not None:  # forward only: a run-time number of chunks
+        if cfg.record:
+            raise ValueError("records need the step counts in the settings (steps=None)")
+        warm, total = steps.warm, steps.warm + steps.measured
+        n_chunks = (total + cfg.chunk - 1) // cfg.chunk
+
+        def body(i, carry):
+            return _chunk(carry, i * cfg.chunk, cfg.chunk, stepped, wk, road, cfg, warm, total)[0]
+
+        stats = jax.lax.fori_loop(0, n_chunks, body, (y, rs, stats))[2]
+        return _metrics(model, stats, steps.measured), stats, None
+    warm, total = cfg.warm_steps, cfg.warm_steps + cfg.n_steps
+    step = jax.checkpoint(lambda carry, i: _chunk(carry, i * cfg.chunk, cfg.chunk, stepped, wk, road, cfg, warm, total),
+                          prevent_cse=False)
     carry, rec = jax.lax.scan(step, (y, rs, stats), jnp.arange(cfg.n_chunks))
-    recs = [] if rec is None else [jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:]), rec)]
-    if cfg.remainder:
-        k0 = cfg.n_chunks * cfg.chunk
-        carry, rec = _chunk(carry, jnp.asarray(k0), cfg.remainder, stepped, wk, road, cfg)
-        if rec is not None:
-            recs.append(rec)
     stats = carry[2]
     record = None
-    if recs:  # keep the measured window
-        record = jax.tree.map(lambda *xs: jnp.concatenate(xs, axis=0)[cfg.warm_steps :], *recs)
-    return _metrics(model, stats, cfg), stats, record
+    if rec is not None:  # keep the measured window
+        record = jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:])[warm:total], rec)
+    return _metrics(model, stats, cfg.n_steps), stats, record
 
 
-def _metrics(model: CornerModel, stats: _Stats, cfg: Settings) -> dict:
-    """Per-point metrics (points, n) from the accumulated statistics (sums are in steps), in
-    the order of the metric table ``_metrics.METRICS``."""
+def _metrics(model: CornerModel, stats: _Stats, n_steps) -> dict:
+    """Per-point metrics (points, n) from the accumulated statistics (sums over ``n_steps``
+    measured steps), in the order of the metric table ``_metrics.METRICS``."""
     n = stats.finite.shape[-1]
-    a = jax.tree.map(lambda v: v / cfg.n_steps, stats.acc["sum"])
+    a = jax.tree.map(lambda v: v / jnp.asarray(n_steps, v.dtype), stats.acc["sum"])
     # corner a_wz^2 from the weighted (heave, pitch, roll) second moments
     kin = jnp.broadcast_to(model.kinematics, model.kinematics.shape[:2] + (n,))
     aw_corner = jnp.einsum("cin,ijn,cjn->cn", kin, a["aw"], kin)
@@ -301,7 +335,7 @@ def _exported_run(batch):
     Every process runs the exported program, so the results are the same whether it was loaded
     or traced. None (trace as before) when the cache is off, on several devices,
     with ``record=True``, or when anything fails (a corrupt or stale file included)."""
-    if batch[-1].record or export_cache_dir() is None or len(jax.local_devices()) != 1:
+    if batch[3].record or export_cache_dir() is None or len(jax.local_devices()) != 1:
         return None
     try:
         arrays, static = eqx.partition(batch, eqx.is_array)
@@ -488,7 +522,12 @@ def _batch(vehicle, p, cols: _Columns, take, spec: RunSpec, wkf, jdt, env, cfg, 
         keys=seed_keys(cols.seed[take]),
         envelope_steps_max=env,
     )
-    return shard((_corner_model(veh, jdt), wkf, road), width) + (cfg,)
+    # the step counts at run time: one program for every duration and warm-up; static with
+    # records (their shapes) and on several devices (the partitioned program with a run-time
+    # loop rounds a few results differently, 1e-16, from the one-device program; with static
+    # counts both are bitwise equal to each other and to the run-time counts on one device)
+    static = cfg.record or seed_mesh() is not None
+    return shard((_corner_model(veh, jdt), wkf, road), width) + ((cfg,) if static else cfg.at_run_time(spec.chunk_steps))
 
 
 _corner_model = eqx.filter_jit(corner_model)

@@ -28,3 +28,48 @@ import jax  # noqa: E402
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_compilation_cache_dir", os.environ["EHSA_JAX_CACHE_DIR"])
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+
+import pytest  # noqa: E402
+
+# Scheduling over the xdist workers (``--dist loadgroup --no-loadscope-reorder``, the README's
+# command): every test module is one group (its module-scoped fixtures are computed once), each
+# notebook its own; the groups are handed out longest first (measured seconds on 2 cores,
+# `--durations`), the rest after them in collection order, so that no long module starts last.
+LONGEST_FIRST = (
+    "tests/report/test_reproduce_stages.py",
+    "tests/test_simulate.py",
+    "tests/test_spectral.py",
+    "tests/analysis/test_sensitivity_ad.py",
+    "notebook:03_gradients_vs_sweeps",
+    "tests/cli/test_cli_calibrate_design.py",
+    "tests/analysis/test_design_optimum.py",
+    "notebook:02_monte_carlo_and_cutoff",
+    "notebook:05_ehsa_design",
+    "tests/analysis/test_logged.py",
+    "tests/solve/test_integration_strategies.py",
+    "tests/studies/test_study_processes.py",
+    "tests/cli/test_cli_sensitivity.py",
+    "tests/vehicle/test_random_vehicles.py",
+    "tests/studies/test_batch_layout.py",
+    "notebook:04_calibration_and_logged_data",
+    "notebook:01_quickstart",
+    "tests/studies/test_cutoff_study.py",
+    "tests/cli/test_cli_fuzz.py",
+    "tests/solve/test_sharding.py",
+    "tests/studies/test_study_commands.py",
+)
+
+
+def _group(item) -> str:
+    if item.originalname == "test_notebook_executes":
+        return "notebook:" + item.callspec.id
+    return item.nodeid.split("::", 1)[0]
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    for item in items:
+        if not item.get_closest_marker("xdist_group"):
+            item.add_marker(pytest.mark.xdist_group(_group(item)))
+    order = {id(item): k for k, item in enumerate(items)}
+    items.sort(key=lambda item: (rank.get(_group(item), len(rank)), order[id(item)]))

@@ -7,10 +7,12 @@ and the first measured step), and returns the state after ``length`` unit steps:
 
 - ``Diffeqsolve()``: ``diffrax.diffeqsolve`` with ``RecursiveCheckpointAdjoint`` (the
   fastest forward run; what ``simulate`` uses);
-- ``CheckpointedScan()``: values from ``diffeqsolve``, derivatives (``jax.jvp`` and, by
-  transposition, reverse mode) from the same solver steps in a ``lax.scan`` with one
-  checkpoint per step, 5-10x cheaper in reverse mode than differentiating diffeqsolve's loop
-  (``benchmarks/bench_gradients.py``);
+- ``CheckpointedScan()``: the same solver steps in a ``lax.scan`` with one checkpoint per
+  step, for values and derivatives (``jax.jvp`` and reverse mode), 5-10x cheaper in reverse
+  mode than differentiating diffeqsolve's loop (``benchmarks/bench_gradients.py``), and about
+  half the tracing and a quarter less compiling than pairing a diffeqsolve forward pass with
+  the scan's tangents (one loop in the program instead of two; the values agree with
+  ``Diffeqsolve`` to rounding, ``tests/solve/test_integration_strategies.py``);
 - ``ForwardMode()``: ``diffeqsolve`` with ``diffrax.ForwardMode`` (for ``jax.jvp`` / ``jacfwd``).
 
 The Wk states of the chunk state are one stacked array; ``CheckpointedScan`` steps them as a
@@ -65,12 +67,14 @@ class StepInput(eqx.Module):
 
 class StepArgs(eqx.Module):
     """The ``args`` of the ride vector field: corner model, discrete Wk filters, the road input
-    (``GridInput`` or ``StepInput``) and the first measured step of the chunk (warm-up mask)."""
+    (``GridInput`` or ``StepInput``), the first measured step of the chunk (warm-up mask) and
+    the first step past the run (None: the chunk ends inside it), both in chunk steps."""
 
     model: eqx.Module
     wk: eqx.Module
     road: GridInput | StepInput
     start: Array
+    stop: Array | None = None
 
 
 class AbstractIntegration(eqx.Module):
@@ -116,27 +120,15 @@ class ForwardMode(AbstractIntegration):
 
 @typing.final
 class CheckpointedScan(AbstractIntegration):
-    """Values from ``diffeqsolve``'s loop, derivatives from the same solver steps in a
-    checkpointed ``lax.scan`` (``jax.custom_jvp``; reverse mode by transposing the JVP). Under
-    the chunk checkpoint of ``run_columns`` the forward pass then runs ``diffeqsolve`` and the
-    backward pass recomputes the chunk in the scan. A recorded run (time histories) integrates
-    with ``diffeqsolve`` as ``Diffeqsolve`` does."""
+    """The solver steps in a ``lax.scan`` with one checkpoint per step (``_scan_steps``), for
+    values and derivatives: under the chunk checkpoint of ``run_columns`` the forward pass runs
+    the scan and the backward pass recomputes one chunk. A recorded run (time histories)
+    integrates with ``diffeqsolve`` as ``Diffeqsolve`` does."""
 
     def integrate(self, solver, length, y0, args, recorder=None):
         if recorder is not None:
             return Diffeqsolve().integrate(solver, length, y0, args, recorder)
-        return _integrate(solver, length, y0, args), jnp.asarray(True), None
-
-
-@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1))
-def _integrate(solver, length: int, y0, args):
-    return _solve(solver, length, y0, args, diffrax.RecursiveCheckpointAdjoint(checkpoints=length))[0]
-
-
-@_integrate.defjvp
-def _integrate_jvp(solver, length, primals, tangents):
-    _, dout = jax.jvp(functools.partial(_scan_steps, solver, length), primals, tangents)
-    return _integrate(solver, length, *primals), dout
+        return _scan_steps(solver, length, y0, args), jnp.asarray(True), None
 
 
 def _scan_steps(solver, length: int, y0, args: StepArgs):

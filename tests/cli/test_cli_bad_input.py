@@ -235,8 +235,6 @@ def test_gradient_commands_bad_input_exit_2(argv, expected, tmp_path, capsys):
     assert not (tmp_path / "x").exists()
 
 
-@pytest.mark.xfail(strict=False, reason="RunSpec (ehsa_jax/solve/_spec.py) rounds warmup to the step silently; "
-                   "the rule belongs there, as the duration's: a whole number of steps dt")
 def test_warmup_not_a_whole_number_of_steps(toml_files, capsys):
     """--warmup 0.0005 with dt 1e-3 must not silently become 0 s (checked before the run)."""
     rc = main(SIM + ["--warmup", "0.0005"], execute=False)

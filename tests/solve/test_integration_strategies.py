@@ -52,7 +52,7 @@ def test_gradients_match_central_differences_with_common_random_numbers():
 
 def test_derivative_routes_agree():
     """Three routes to the same derivative of the full table-damper run (float64): tangents
-    through the checkpointed scan (``CheckpointedScan``, values from diffeqsolve), through diffeqsolve
+    through the checkpointed scan (``CheckpointedScan``, its values checked against diffeqsolve's), through diffeqsolve
     with ``diffrax.ForwardMode``, and the reverse pass (the dot-product test <u, J v> = <J^T u, v>)."""
     import dataclasses
 
