@@ -43,7 +43,7 @@ from ._constants import CONSTRAINTS
 from ._metrics import METRIC_NAMES, PER_CORNER
 from .comfort import DiscreteWk, wk_discrete
 from .road import Road, envelope_steps, history_length, seed_keys
-from .solve import AbstractIntegration, Diffeqsolve, GridInput, MonitoredRK4, RunSpec, StepArgs, batch_slices
+from .solve import AbstractIntegration, Diffeqsolve, GridInput, RunSpec, StepArgs, batch_slices
 from .solve import batch_width, check_dt, max_abs_eigenvalue, run_batches, run_spec, seed_ids, seed_mesh, shard
 from ._limits import check_run, seed_count
 from ._validate import InputError, check_host_level, check_roughness, check_speed
@@ -195,6 +195,8 @@ def _merge(stats: _Stats, acc: dict, offset, finite) -> _Stats:
 def _empty_acc(evaluate, ride, x, args) -> dict:
     """The run statistics' initial accumulator (shapes from one monitor evaluation)."""
     shapes = jax.eval_shape(lambda: _monitor(0.0, ride, x, evaluate(0.0, ride, args)[1], args))
+    from .solve import MonitoredRK4  # (diffrax: imported when a run is traced)
+
     return MonitoredRK4.empty(shapes)
 
 
@@ -208,6 +210,8 @@ def _chunk(carry, k0, length, model, wk, road, cfg: Settings, warm, total):
     zg = jnp.stack([(rear if r else front)[tr] for tr, r in zip(model.tracks, model.rear)])
     args = StepArgs(model, wk, GridInput(zg), jnp.asarray(warm - k0, dtype), jnp.asarray(total - k0, dtype))
     evaluate = _make_evaluate(cfg.dt, cfg.contact_loss)
+    from .solve import MonitoredRK4
+
     solver = MonitoredRK4(evaluate, _update_wk, _monitor)
     recorder = _make_recorder(evaluate) if cfg.record else None
     (ride1, x1, acc), ok, rec = cfg.integration.integrate(solver, length, (ride, x, _empty_acc(evaluate, ride, x, args)),

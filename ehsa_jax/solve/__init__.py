@@ -1,5 +1,10 @@
 """Time integration: the RK4 solvers, the integration strategies, the run specification and
-the layout of a run in batches."""
+the layout of a run in batches.
+
+The RK4 solvers (``RK4``, ``MonitoredRK4``: diffrax solvers) are imported when first used, so
+that a run from an exported program (``_cache``) does not import diffrax."""
+
+import typing
 
 from ._batching import LANES as LANES
 from ._batching import batch_slices as batch_slices
@@ -18,7 +23,17 @@ from ._integration import ForwardMode as ForwardMode
 from ._integration import GridInput as GridInput
 from ._integration import StepArgs as StepArgs
 from ._integration import StepInput as StepInput
-from ._rk4 import RK4 as RK4
-from ._rk4 import MonitoredRK4 as MonitoredRK4
 from ._spec import RunSpec as RunSpec
 from ._spec import run_spec as run_spec
+
+if typing.TYPE_CHECKING:
+    from ._rk4 import RK4 as RK4
+    from ._rk4 import MonitoredRK4 as MonitoredRK4
+
+
+def __getattr__(name: str):
+    if name in ("RK4", "MonitoredRK4"):
+        from . import _rk4
+
+        return getattr(_rk4, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

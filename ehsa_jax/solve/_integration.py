@@ -28,7 +28,6 @@ import functools
 import typing
 from collections.abc import Callable
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -88,6 +87,8 @@ class AbstractIntegration(eqx.Module):
 
 def _solve(solver, length: int, y0, args, adjoint, recorder=None):
     """``length`` unit steps of ``solver`` from y0 with ``diffrax.diffeqsolve``."""
+    import diffrax  # here: a run from an exported program needs no diffrax
+
     if recorder is None:
         saveat = diffrax.SaveAt(t1=True)
     else:
@@ -107,6 +108,8 @@ class Diffeqsolve(AbstractIntegration):
     the chunk): the forward Monte-Carlo run."""
 
     def integrate(self, solver, length, y0, args, recorder=None):
+        import diffrax
+
         return _solve(solver, length, y0, args, diffrax.RecursiveCheckpointAdjoint(checkpoints=length), recorder)
 
 
@@ -115,6 +118,8 @@ class ForwardMode(AbstractIntegration):
     """``diffrax.diffeqsolve`` with ``diffrax.ForwardMode``: for ``jax.jvp`` / ``jacfwd``."""
 
     def integrate(self, solver, length, y0, args, recorder=None):
+        import diffrax
+
         return _solve(solver, length, y0, args, diffrax.ForwardMode(), recorder)
 
 

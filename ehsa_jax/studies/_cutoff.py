@@ -78,6 +78,7 @@ from ..road import REPORT_PSD_FACTOR, classify
 from ..solve import RunSpec, batch_width, run_spec
 from ..vehicle import check_vehicle
 from ._margin import MARGIN_TERMS, axle_means, margins
+from .._limits import seed_count
 from ._scheduler import check_process, n_devices, seed_ids, simulate_columns, study_speeds
 from ._search import CLOSE, GD_MAX_M3, GD_MIN_M3, MAX_STEP, SLOPE0, SLOPE_RANGE, START_GD_M3, START_SPEED_M_S
 from ._search import STATUS, bracket, next_log_gd, root_estimate
@@ -217,6 +218,7 @@ def cutoff_study(
     check_vehicle(vehicle)
     spec = run_spec(spec, **run_keywords)
     speeds = study_speeds(np.asarray(REPORT_SPEEDS_KMH) / 3.6 if speeds is None else speeds)
+    seed_count(seeds, seed)  # bounded before the ids are allocated
     ids = seed_ids(seeds, seed)
     tol = float(tol)
     if not (math.isfinite(tol) and 1e-6 <= tol <= 1.0):

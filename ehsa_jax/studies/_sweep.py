@@ -19,6 +19,7 @@ from ..road import N0, classify
 from ..solve import RunSpec, run_spec
 from ..vehicle import check_vehicle
 from ._margin import MARGIN_TERMS, axle_means, margins
+from .._limits import seed_count
 from ._scheduler import check_process, n_devices, seed_ids, simulate_columns, study_speeds
 from ._store import merge_chunks, resume, run_args, vehicle_signature
 
@@ -53,6 +54,7 @@ def sweep_study(
     gds = np.atleast_1d(np.asarray(check_positive("gd", gds, "m^3"), dtype=float))
     if gds.ndim != 1 or len(set(gds.tolist())) != gds.size:
         raise InputError(f"roughness values must be a list of distinct values (m^3); got {gds.tolist()}")
+    seed_count(seeds, seed)  # bounded before the ids are allocated
     ids = seed_ids(seeds, seed)
     chunk_seeds = check_int("chunk_seeds", chunk_seeds)
     process_index, process_count = check_process(process_index, process_count)

@@ -300,6 +300,16 @@ def test_write_failures_are_one_line(tmp_path, capsys, monkeypatch):
     assert (tmp_path / "link.json").is_symlink() and '"a": 1' in (tmp_path / "target.json").read_text()
     write_output("--json", "/dev/null", lambda p: write_json(p, {"a": 1}))
     assert not Path("/dev/null").is_file()
+    # a new file gets the mode open() would give it (0666 less the umask), an existing one keeps its own
+    mask = os.umask(0o027)
+    try:
+        write_output("--json", tmp_path / "new.json", lambda p: write_json(p, {"a": 1}))
+    finally:
+        os.umask(mask)
+    assert (tmp_path / "new.json").stat().st_mode & 0o777 == 0o640
+    (tmp_path / "target.json").chmod(0o604)
+    write_output("--json", tmp_path / "target.json", lambda p: write_json(p, {"a": 2}))
+    assert (tmp_path / "target.json").stat().st_mode & 0o777 == 0o604
 
 
 def test_road_csv_to_a_full_disk_exits_2(tmp_path, capsys):
