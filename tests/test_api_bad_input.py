@@ -247,7 +247,7 @@ def test_every_step_count_is_bounded():
 
 
 _MEASURE = r"""
-import json, resource
+import json
 import ehsa_jax as ej
 from ehsa_jax import _limits
 from ehsa_jax.solve import RunSpec
@@ -255,9 +255,14 @@ car = ej.sunswift_vii("linear")
 spec = RunSpec(duration=1.0, warmup=0.0, dtype="float32", batch_size=64, workers=1, chunk_steps=1000)
 speed, seeds = 0.025, 64                              # rear delay 125 s: 125 000 steps of road history
 ej.simulate(car, 16.7, 64e-6, seeds=2, spec=spec.replace(duration=0.002, chunk_steps=2))  # imports, tracing
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+def status(key):  # kB -> bytes
+    with open("/proc/self/status") as fh:
+        return next(int(ln.split()[1]) * 1024 for ln in fh if ln.startswith(key + ":"))
+with open("/proc/self/clear_refs", "w") as fh:  # reset the peak (VmHWM) to the current RSS
+    fh.write("5")
+base = status("VmRSS")
 ej.simulate(car, speed, 64e-6, seeds=seeds, spec=spec)
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+peak = status("VmHWM")
 estimate = _limits.check_run("simulate", spec, n_seeds=seeds, n_sets=1, n_points=4,
                              delay_max_s=float(car.l_front + car.l_rear) / speed, in_flight=1)
 print(json.dumps(dict(growth=peak - base, estimate=estimate, base=base)))
@@ -266,7 +271,8 @@ print(json.dumps(dict(growth=peak - base, estimate=estimate, base=base)))
 
 def test_memory_estimate_matches_a_real_run_within_a_factor_2():
     """One real run dominated by its road history (125 000 steps x 64 seeds, ~320 MB): the
-    guard's estimate against the growth of the process's peak RSS over the run (after a tiny
+    guard's estimate against the growth of the process's peak RSS over the run (the peak reset
+    to the current RSS before it, /proc/self/clear_refs, so an earlier peak cannot hide it; after a tiny
     run that imports and traces; compiling this one's shapes included). Measured when written:
     estimate 322 MB, growth 315 MB, XLA's temporary buffers 257 MB. (Seeds-dominated, 200 000
     seeds x 10 steps: estimate 429 MB, growth 496 MB.)"""
