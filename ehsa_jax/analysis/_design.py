@@ -249,15 +249,15 @@ def optimise_ehsa(
         solver = optx.BFGS(rtol=rtol, atol=rtol)
 
         @eqx.filter_jit
-        def solve(w0, problem, mu):
+        def solve(w0, problem, mu):  # the solution and its seed-mean outputs, in one program
             sol = optx.minimise(objective, solver, w0, args=(problem, mu), max_steps=max_steps, throw=False)
-            return sol.value, sol.stats["num_steps"], sol.result == optx.RESULTS.successful
+            return sol.value, sol.stats["num_steps"], sol.result == optx.RESULTS.successful, means(sol.value, problem)
 
         w = jnp.asarray(np.log((start_d - lo_d) / (hi_d - start_d)), jdt)  # inverse sigmoid
         history = []
         for mu in barrier:
-            w_new, steps, ok = solve(w, problem, jnp.asarray(mu, jdt))
-            y = np.asarray(means(w_new, problem))
+            w_new, steps, ok, y = solve(w, problem, jnp.asarray(mu, jdt))
+            y = np.asarray(y)
             if np.all(np.isfinite(y)) and np.all(y[4:] < limits):
                 w = w_new
             history.append({"barrier": float(mu), "steps": int(steps), "converged": bool(ok),
