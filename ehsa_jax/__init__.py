@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 __version__ = "0.1.0"
 
 _EXPORTS = {
+    "._control_variate": ("ControlVariateEstimate", "EquivalentLinear", "FixedLinear", "cv_mean_sem"),
     "._simulate": ("SimResult", "simulate"),
     "._spectral": ("SpectralResult", "spectral", "spectral_metrics"),
     "._validate": ("InputError",),
@@ -32,6 +33,10 @@ _EXPORTS = {
 """Where each top-level name lives: {module: names}."""
 
 if TYPE_CHECKING:  # the same names for type checkers and IDEs (imported lazily at run time)
+    from ._control_variate import ControlVariateEstimate as ControlVariateEstimate
+    from ._control_variate import EquivalentLinear as EquivalentLinear
+    from ._control_variate import FixedLinear as FixedLinear
+    from ._control_variate import cv_mean_sem as cv_mean_sem
     from ._simulate import SimResult as SimResult
     from ._simulate import simulate as simulate
     from ._spectral import SpectralResult as SpectralResult

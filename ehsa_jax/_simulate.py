@@ -40,6 +40,8 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ._cache import export_cache_dir, exported_key, load_exported, load_value, save_exported, save_value
 from ._constants import CONSTRAINTS
+from ._control_variate import AbstractControlVariate, ControlVariateEstimate, as_control_variate
+from ._control_variate import run_with_control_variate
 from ._metrics import METRIC_NAMES, PER_CORNER
 from .comfort import DiscreteWk, wk_discrete
 from .road import Road, envelope_steps, history_length, seed_keys
@@ -391,6 +393,10 @@ class SimResult(PointMetrics):
     violation_time_s: np.ndarray
     inputs: dict
     record: dict | None = None
+    control_variate: ControlVariateEstimate | None = None
+    """With ``simulate(..., control_variate=...)``: per metric the plain and the control-variate
+    means and standard errors and the variance reduction (``metrics`` stay the nonlinear car's
+    per-seed values, ``mean``/``sem`` the plain estimates)."""
 
     def mean(self, name: str) -> np.ndarray:
         """Mean over the seeds that did not fail, shape batch_shape + (points,)."""
@@ -426,6 +432,7 @@ class SimResult(PointMetrics):
             violation_time_s=self.violation_time_s[i],
             inputs=self.inputs,
             record=None if self.record is None else {k: v[i] for k, v in self.record.items()},
+            control_variate=None if self.control_variate is None else self.control_variate[i],
         )
 
     def to_json(self) -> dict:
@@ -437,6 +444,7 @@ class SimResult(PointMetrics):
             "n_seeds": int(self.failed.size),
             "n_failed": int(np.sum(self.failed)),
             "first_violation_counts": viol,
+            **({} if self.control_variate is None else {"control_variate": self.control_variate.summary()}),
         }
 
 
@@ -580,6 +588,7 @@ def simulate(
     seed: int = 0,
     spec: RunSpec | None = None,
     record: bool = False,
+    control_variate: bool | AbstractControlVariate | None = None,
     **keywords,
 ) -> SimResult:
     """Simulate a vehicle over ISO 8608 roads for many road seeds at once.
@@ -596,6 +605,11 @@ def simulate(
       workers); its fields may also be given as keywords (``duration=``, ``dt=``, ...; the
       older names ``cutoff=`` and ``chunk=`` too), which change those of ``spec``.
     - ``record``: keep time histories.
+    - ``control_variate``: None / False (default): plain Monte Carlo; True
+      (``EquivalentLinear()``: a pilot run gives c_eq = E[F v] / E[v^2] per axle) or a strategy
+      of ``ehsa_jax._control_variate``: the linear companion car is run beside the car on the
+      same seeds and ``result.control_variate`` holds, per metric, the plain and the
+      control-variate mean and sem and the variance reduction (docs/control_variate.md).
 
     Returns a ``SimResult``. The same seed gives the same road and, bit for bit, the same
     result whatever the batch size, the other seeds and parameter sets of the run, the workers
@@ -608,6 +622,13 @@ def simulate(
     speed = np.asarray(check_speed("speed", speed, "m/s"), dtype=float)
     gd = np.asarray(check_roughness(gd), dtype=float)
     n_seeds = seed_count(seeds, seed)
+    strategy = as_control_variate(control_variate)
+    if strategy is not None:
+        if record:
+            raise InputError("control_variate with record=True is not supported; record a plain run")
+        res, est = run_with_control_variate(strategy, lambda v, u, g, s, sp: simulate(v, u, g, seeds=s, spec=sp),
+                                            vehicle, speed, gd, seed_ids(seeds, seed), spec)
+        return dataclasses.replace(res, control_variate=est)
     vehicle, p = _stack_vehicles(vehicle, speed, gd)
     _check_request(vehicle, p, speed, n_seeds, spec, record)
     ids = seed_ids(seeds, seed)

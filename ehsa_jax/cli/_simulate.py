@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import argparse
 import math
 import time
 
 from ._options import add_simulate_options, check_corner, check_output, check_run, dtype, load_vehicle, roughness
-from ._options import memory_estimate, run_spec, with_option, write_output
+from ._options import CliError, memory_estimate, run_spec, with_option, write_output
 
 
 def add_parser(sub) -> None:
@@ -18,6 +19,11 @@ def add_parser(sub) -> None:
         "Example: ehsa-jax simulate --iso-class A --speed-kmh 60 --seeds 64",
     )
     add_simulate_options(p)
+    p.add_argument("--control-variate", action=argparse.BooleanOptionalAction, default=False,
+                   help="also estimate every metric with the exact linear car as control variate (a pilot run of 8 "
+                   "seeds gives c_eq = E[F v]/E[v^2] per axle; the companion runs on the same seeds): prints the plain "
+                   "and the control-variate mean +- sem and the variance reduction (default off; with --contact-loss "
+                   "the companion runs in a second call without it; not for ehsa generator dampers)")
     p.set_defaults(func=run)
 
 
@@ -88,6 +94,8 @@ def format_simulation(doc: dict) -> str:
         m = metrics["awz_m_s2"][p]["mean"]
         rating = comfort_rating(m) if m is not None and math.isfinite(m) else "n/a (every seed failed)"
         lines.append(f"  {p:<4} a_wz = {format_pm(m, metrics['awz_m_s2'][p]['sem'])} m/s^2: {rating}")
+    if doc.get("control_variate"):
+        lines += format_control_variate(doc["control_variate"])
     counts = doc["first_violation_counts"]
     lines += ["", f"failed seeds (non-finite state): {doc['n_failed']} of {doc['n_seeds']}",
               "first constraint violated: " + ", ".join(f"{k} {v}" for k, v in counts.items())
@@ -102,8 +110,58 @@ def run_simulation(vehicle, args, gd: float):
     return simulate(
         vehicle, speed=args.speed_kmh / 3.6, gd=gd, seeds=args.seeds, seed=args.seed, duration=args.duration,
         dt=args.dt, warmup=args.warmup, wk=args.wk, contact_loss=args.contact_loss, envelope=args.envelope,
-        dtype=dtype(args),
+        dtype=dtype(args), control_variate=bool(getattr(args, "control_variate", False)),
     )
+
+
+def check_control_variate(args, vehicle) -> None:
+    """--control-variate: refused with generator dampers and fewer than 3 seeds."""
+    if not getattr(args, "control_variate", False):
+        return
+    if args.seeds < 3:
+        raise CliError(f"--control-variate needs --seeds >= 3 (a regression on the seeds); got {args.seeds}")
+    from .._control_variate import check_companion_possible
+    from .._validate import InputError
+
+    try:
+        check_companion_possible(vehicle)
+    except InputError as e:
+        raise CliError(f"--control-variate: {e}".replace("control_variate: ", "").replace(
+            "(use control_variate=None)", "(drop --control-variate)")) from None
+
+
+def format_control_variate(cv: dict) -> list[str]:
+    """The lines of the control-variate table of ``ehsa-jax simulate --control-variate``."""
+    from .._format import format_pm
+
+    head = ["metric", "point", "plain mean ± sem", "control variate mean ± sem", "variance / plain", "rho", "method"]
+    rows = []
+    for name, per in cv["metrics"].items():
+        method = per["method"]
+        for point, e in per.items():
+            if point == "method":
+                continue
+            if method == "plain":
+                rows.append([name, point, format_pm(e["plain_mean"], e["plain_sem"]), "", "", "",
+                             "plain MC (no exact companion mean)"])
+                continue
+            red = e["reduction"]
+            ratio = ("0 (exact)" if red is None or not math.isfinite(red) else f"1/{red:.3g}" if red >= 1
+                     else f"{1 / red:.3g} (worse)")
+            rho = "" if e["rho"] is None or not math.isfinite(e["rho"]) else f"{e['rho']:.4f}"
+            rows.append([name, point, format_pm(e["plain_mean"], e["plain_sem"]), format_pm(e["mean"], e["sem"]),
+                         ratio, rho, method])
+    widths = [max(len(r[i]) for r in rows + [head]) for i in range(len(head))]
+
+    def line(r):
+        return "  ".join(c.ljust(w) if i < 2 or i == 6 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths)))
+
+    coeff = cv.get("coefficients")
+    where = ", ".join(f"{k.replace('damper_', '')} {v:.5g} N s/m" for k, v in coeff.items()) \
+        if coeff else "none (the car's own linear dampers)"
+    return ["", "control variate (linear companion on the same seeds; RMS metrics: sqrt of the mean square, "
+            "delta-method sem)", f"companion: {cv.get('companion')}; c_eq {where}", "", line(head),
+            "  ".join("-" * w for w in widths), *[line(r) for r in rows]]
 
 
 def prepare(args) -> dict:
@@ -120,6 +178,9 @@ def prepare(args) -> dict:
                 f"warm-up steps of dt {spec.dt:g} s, {spec.dtype}"),
                f"vehicle {args.vehicle} ({model}, {args.damper} dampers) at {args.speed_kmh:g} km/h, Gd(n0) {gd:.4g} m^3",
                f"JSON to {json_path}" if json_path else "no JSON"]
+    check_control_variate(args, vehicle)
+    if getattr(args, "control_variate", False):
+        summary.append("control variate: a pilot of 8 seeds, then the car and its linear companion on the same seeds")
     summary.append(memory_estimate("simulate", spec, vehicle, args.speed_kmh / 3.6, args.seeds))
     return {"json_path": json_path, "gd": gd, "letter": letter, "vehicle": vehicle, "spec": spec, "summary": summary}
 

@@ -1,0 +1,409 @@
+"""Control-variate Monte Carlo with the exact linear car as companion (issue 17).
+
+A linear "companion" car driven by the same road noise as the nonlinear car gives, per seed,
+a metric x strongly correlated with the nonlinear car's y, and the spectral engine gives its
+exact mean mu = E[x]. The control-variate estimate of E[y] over n seeds is
+
+    m_cv = mean(y) - beta (mean(x) - mu),   beta = S_xy / S_xx  (least squares, same seeds),
+
+the least-squares line of y on x evaluated at x = mu (Glasserman, *Monte Carlo Methods in
+Financial Engineering*, 2004, section 4.1). Its standard error is the regression one,
+
+    sem^2 = s^2 (1 / n + (mean(x) - mu)^2 / S_xx),   s^2 = sum(residual^2) / (n - 2),
+
+the n - 2 small-sample correction for the two fitted constants (mean and beta); intervals use
+Student's t with n - 2 degrees of freedom (``interval``). Fitting beta on the same seeds biases
+m_cv by O(1/n) only; the coverage test (tests/test_control_variate.py) measures it.
+
+Which metrics (``_metrics.METRICS``):
+
+* kind "mean" with an exact value (power_mean_W, power_electrical_W, tyre_power_W): y and x
+  are the per-seed time means;
+* kind "rms" with an exact value (power_rms_W, damper_velocity_rms_m_s, stroke_rms_m, xi_rms,
+  awz_m_s2): the estimator works on the mean squares (y = rms^2 per seed, mu = exact rms^2),
+  whose expectation the time average is unbiased for, and the RMS is sqrt(m_cv) with the
+  delta-method error sem / (2 sqrt(m_cv)). The plain estimate beside it is the same quantity,
+  sqrt(mean(rms^2)) (not the mean of the per-seed RMS, which ``SimResult.mean`` gives);
+* no exact companion mean (extrema xi_max, stroke_min_m, stroke_max_m; first-crossing times):
+  plain Monte Carlo, labelled "plain" in the output.
+
+The companion (``AbstractControlVariate``): the nonlinear car with each table damper replaced
+by a straight line through the origin, c_eq v, on the table's own velocity points (so the two
+cars share one pytree structure and run as two parameter sets of one ``simulate`` call, on the
+same seed ids, hence the same road noise). ``EquivalentLinear`` takes c_eq = E[F v] / E[v^2]
+per axle from a pilot run on seeds disjoint from the estimate's (so the companion is a fixed
+car given the pilot and its exact mean is exactly E[x]); ``FixedLinear`` takes given
+coefficients (e.g. the report's 4550 / 6960 N s/m). A car whose dampers are all linear is its
+own companion: the estimate is the exact spectral value, sem 0, from a single run.
+
+Contact loss (``RunSpec.contact_loss`` is run-wide): the companion keeps its linear tyre, so it
+runs in a second ``simulate`` call with ``contact_loss=False`` on the same seed ids (a seed's
+road noise does not depend on the call); a per-column flag would put both in one batch again.
+Not supported (InputError): generator dampers (their companion is not built here).
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+import typing
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._metrics import METRICS
+from ._spectral import spectral_metrics
+from ._validate import InputError, check_int
+from .dampers import AbstractDamper, LinearDamper, TableDamper
+from .vehicle import QuarterCar
+
+__all__ = ["AbstractControlVariate", "ControlVariateEstimate", "EquivalentLinear", "FixedLinear", "as_control_variate",
+           "cv_mean_sem", "interval"]
+
+MEAN_METRICS = tuple(m.name for m in METRICS if m.spectral and m.kind == "mean")
+RMS_METRICS = tuple(m.name for m in METRICS if m.spectral and m.kind == "rms")
+PLAIN_METRICS = tuple(m.name for m in METRICS if not m.spectral)
+
+
+# --------------------------------------------------------------------------------------
+# The estimator (pure, jit-able)
+
+
+def cv_mean_sem(y, x, mu, ok=None) -> dict:
+    """The control-variate mean of y with control x of known mean mu: pure and jit-able.
+
+    ``y``, ``x``: per-seed values, seeds on the last axis (..., n); ``mu``: the exact mean of
+    x (...); ``ok``: seeds to use (bool, broadcastable to y; None: every seed with finite y and
+    x). Returns a dict of arrays (...): ``mean`` (m_cv), ``sem`` (regression standard error
+    with n - 2 degrees of freedom, see the module docstring), ``beta``, ``rho`` (the per-seed
+    correlation of y and x), ``plain_mean`` and ``plain_sem`` (mean(y) and s_y / sqrt(n)),
+    ``n`` (seeds used) and ``dof`` (n - 2). Fewer than 3 seeds: sem NaN. When x equals y and
+    mu is exact (a linear car, its own companion) the mean is mu and the sem 0.
+    """
+    y, x = jnp.asarray(y), jnp.asarray(x)
+    y, x = jnp.broadcast_arrays(y, x)
+    fin = jnp.isfinite(y) & jnp.isfinite(x)
+    ok = fin if ok is None else fin & jnp.broadcast_to(jnp.asarray(ok, bool), y.shape)
+    w = ok.astype(y.dtype)
+    y0, x0 = jnp.where(ok, y, 0.0), jnp.where(ok, x, 0.0)
+    n = w.sum(-1)
+    nn = jnp.maximum(n, 1.0)
+    ybar, xbar = (w * y0).sum(-1) / nn, (w * x0).sum(-1) / nn
+    dy, dx = w * (y0 - ybar[..., None]), w * (x0 - xbar[..., None])
+    sxx, syy, sxy = (dx * dx).sum(-1), (dy * dy).sum(-1), (dx * dy).sum(-1)
+    pos = sxx > 0
+    beta = jnp.where(pos, sxy / jnp.where(pos, sxx, 1.0), 0.0)
+    mean = ybar - beta * (xbar - mu)
+    resid = dy - beta[..., None] * dx
+    s2 = jnp.maximum((resid * resid).sum(-1), 0.0) / jnp.maximum(n - 2.0, 1.0)
+    lever = jnp.where(pos, (xbar - mu) ** 2 / jnp.where(pos, sxx, 1.0), 0.0)
+    sem = jnp.where(n > 2, jnp.sqrt(s2 * (1.0 / nn + lever)), jnp.nan)
+    plain_sem = jnp.where(n > 1, jnp.sqrt(syy / jnp.maximum(n - 1.0, 1.0) / nn), jnp.nan)
+    den = jnp.sqrt(sxx * syy)
+    rho = jnp.where(den > 0, sxy / jnp.where(den > 0, den, 1.0), jnp.where((syy == 0) & (sxx == 0), 1.0, 0.0))
+    return dict(mean=mean, sem=sem, beta=beta, rho=rho, plain_mean=ybar, plain_sem=plain_sem, n=n, dof=n - 2.0)
+
+
+def interval(mean, sem, dof, level: float = 0.95):
+    """(lo, hi): the two-sided Student-t interval of ``level`` with ``dof`` degrees of freedom
+    (host level, SciPy)."""
+    from scipy import stats
+
+    half = stats.t.ppf(0.5 + level / 2, np.maximum(np.asarray(dof, float), 1.0)) * np.asarray(sem, float)
+    return np.asarray(mean) - half, np.asarray(mean) + half
+
+
+_cv_jit = jax.jit(cv_mean_sem)
+
+
+def _cv(y, x, mu, ok) -> dict:
+    """``cv_mean_sem`` in float64 on the host."""
+    with jax.enable_x64(True):
+        return {k: np.asarray(v, float) for k, v in _cv_jit(y, x, mu, ok).items()}
+
+
+def _rms_of(est: dict) -> dict:
+    """An estimate of a mean square turned into one of the RMS (delta method)."""
+    out = dict(est)
+    for m, s in (("mean", "sem"), ("plain_mean", "plain_sem")):
+        root = np.sqrt(np.maximum(est[m], 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[s] = np.where(root > 0, est[s] / (2.0 * root), 0.0 * est[s])
+        out[m] = root
+    return out
+
+
+def estimate_metrics(y: dict, x: dict | None, exact: dict | None, failed) -> dict:
+    """Per metric, the control-variate (or plain) estimate over the seeds.
+
+    ``y``, ``x``: ``{name: (..., n_seeds, points)}`` of the nonlinear car and its companion
+    (x None: the car is linear and is its own companion: x = y); ``exact``: ``{name: (...,
+    points)}`` the companion's exact means (spectral metric names); ``failed`` (..., n_seeds).
+    Returns ``{name: {"method", "mean", "sem", "plain_mean", "plain_sem", "beta", "rho",
+    "reduction", "n", "dof"}}`` with arrays (..., points) on the host (the mean-square scale
+    for "rms" metrics turned into RMS by the delta method).
+    """
+    ok = ~np.asarray(failed, bool)[..., None, :]
+    out = {}
+    for name, yv in y.items():
+        yv = np.moveaxis(np.asarray(yv, float), -1, -2)  # (..., points, n)
+        if name in PLAIN_METRICS or exact is None or name not in exact:
+            est = _cv(yv, yv, np.zeros(yv.shape[:-1]), ok)
+            est.update(mean=est["plain_mean"], sem=est["plain_sem"], beta=np.zeros_like(est["mean"]),
+                       rho=np.full_like(est["mean"], np.nan))
+            method = "plain"
+        else:
+            xv = yv if x is None else np.moveaxis(np.asarray(x[name], float), -1, -2)
+            mu = np.asarray(exact[name], float)
+            sq = name in RMS_METRICS
+            if sq:
+                yv, xv, mu = yv**2, xv**2, mu**2
+            est = _cv(yv, xv, mu, ok)
+            if x is None:  # a linear car: the estimate is the exact value (yv == xv: beta 1)
+                est.update(mean=mu, sem=np.zeros_like(mu), beta=np.ones_like(mu), rho=np.ones_like(mu))
+            if sq:
+                est = _rms_of(est)
+            method = "exact (linear car)" if x is None else "control variate"
+        with np.errstate(divide="ignore", invalid="ignore"):
+            red = np.where(est["sem"] > 0, (est["plain_sem"] / est["sem"]) ** 2, np.inf)
+        out[name] = dict(est, method=method, reduction=np.where(method == "plain", 1.0, red))
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# The companion
+
+
+_DAMPERS = ("damper_front", "damper_rear", "damper")
+
+
+def _dampers(car) -> dict[str, AbstractDamper]:
+    return {n: getattr(car, n) for n in _DAMPERS if hasattr(car, n)}
+
+
+def is_linear_car(car) -> bool:
+    """All dampers of ``car`` are linear (the car is its own exact companion)."""
+    return all(d.is_linear for d in _dampers(car).values())
+
+
+def check_companion_possible(car) -> None:
+    """InputError when no companion can be built for ``car`` (a damper other than table or
+    linear)."""
+    for name, d in _dampers(car).items():
+        if not isinstance(d, (TableDamper, LinearDamper)):
+            raise InputError(f"control_variate: vehicle.{name} is a {type(d).__name__}; the linear companion is "
+                             "built for table and linear dampers only (use control_variate=None)")
+
+
+def companion(car, coefficients: dict[str, float]):
+    """(simulated, exact): the linear companion of ``car`` with ``coefficients`` {damper
+    field: c_eq N s/m}: ``simulated`` has each table damper replaced by the line c_eq v on the
+    table's velocity points (the pytree structure and leaf shapes of ``car``, so the two stack
+    as parameter sets of one ``simulate`` call); ``exact`` has ``LinearDamper(c_eq)`` (what the
+    spectral engine takes). Linear dampers are kept."""
+    sim, exact = {}, {}
+    for name, d in _dampers(car).items():
+        if isinstance(d, TableDamper):
+            c = float(coefficients[name])
+            v = np.asarray(d.velocity, float)
+            sim[name] = TableDamper(v, c * v)
+            exact[name] = LinearDamper(c)
+        else:
+            sim[name] = exact[name] = d
+    return dataclasses.replace(car, **sim), dataclasses.replace(car, **exact)
+
+
+def equivalent_coefficients(car, power_mean, vd_rms, failed) -> dict[str, float]:
+    """c_eq = E[F v] / E[v^2] per axle (N s/m) from a run of ``car``: ``power_mean`` and
+    ``vd_rms`` (n_seeds, corners) are its per-seed mean damper power and RMS damper velocity
+    (ratio of the sums over the seeds that did not fail and the corners of the axle)."""
+    ok = ~np.asarray(failed, bool)
+    p, v2 = np.asarray(power_mean, float)[ok], np.asarray(vd_rms, float)[ok] ** 2
+    if isinstance(car, QuarterCar):
+        return {"damper": float(p.sum() / v2.sum())}
+    axles = {"damper_front": [0, 1], "damper_rear": [2, 3]}  # corners FL FR RL RR
+    return {n: float(p[:, c].sum() / v2[:, c].sum()) for n, c in axles.items()}
+
+
+class AbstractControlVariate(abc.ABC):
+    """How ``simulate`` builds the linear companion of a control-variate estimate."""
+
+    @abc.abstractmethod
+    def coefficients(self, car, pilot) -> dict[str, float]:
+        """{damper field: c N s/m} of the companion of ``car``; ``pilot(seeds)`` runs the
+        nonlinear car alone on other seeds (the ``simulate`` result) when needed."""
+
+
+@typing.final
+@dataclasses.dataclass(frozen=True)
+class EquivalentLinear(AbstractControlVariate):
+    """Statistical linearisation at the operating point: c_eq = E[F v] / E[v^2] per axle from
+    a pilot run of ``pilot_seeds`` seeds (the estimate's duration and settings) on seed ids
+    past the estimate's, so the companion does not depend on the estimate's seeds."""
+
+    pilot_seeds: int = 8
+
+    def __post_init__(self):
+        check_int("pilot_seeds", self.pilot_seeds, lo=1, hi=4096)
+
+    def coefficients(self, car, pilot) -> dict[str, float]:
+        res = pilot(self.pilot_seeds)
+        return equivalent_coefficients(car, res.metrics["power_mean_W"], res.metrics["damper_velocity_rms_m_s"],
+                                       res.failed)
+
+
+@typing.final
+@dataclasses.dataclass(frozen=True)
+class FixedLinear(AbstractControlVariate):
+    """A companion with given damping coefficients (N s/m at the damper): ``front`` and
+    ``rear`` (full car) or ``front`` alone (quarter car). No pilot run."""
+
+    front: float
+    rear: float | None = None
+
+    def coefficients(self, car, pilot) -> dict[str, float]:
+        if isinstance(car, QuarterCar):
+            return {"damper": float(self.front)}
+        return {"damper_front": float(self.front), "damper_rear": float(self.front if self.rear is None else self.rear)}
+
+
+def as_control_variate(value) -> AbstractControlVariate | None:
+    """``simulate``'s ``control_variate`` argument as a strategy: None / False: plain Monte
+    Carlo; True: ``EquivalentLinear()``; a strategy as it is."""
+    if value is None or value is False:
+        return None
+    if value is True:
+        return EquivalentLinear()
+    if isinstance(value, AbstractControlVariate):
+        return value
+    raise InputError(f"control_variate must be True, False, None or a control-variate strategy "
+                     f"(EquivalentLinear, FixedLinear); got {value!r}")
+
+
+# --------------------------------------------------------------------------------------
+# The whole estimate (host level): used by ``simulate(..., control_variate=...)``
+
+
+@dataclasses.dataclass
+class ControlVariateEstimate:
+    """Per metric the plain and the control-variate estimates over the seeds of a run.
+
+    ``estimates[name]``: ``method`` ("control variate", "exact (linear car)" or "plain": no
+    exact companion mean), arrays (..., points) ``mean``, ``sem``, ``plain_mean``,
+    ``plain_sem``, ``beta``, ``rho``, ``reduction`` (plain_sem^2 / sem^2: the variance
+    reduction factor, at equal seeds), ``n``, ``dof``. RMS metrics: sqrt of the mean square,
+    plain and CV alike (delta-method errors). ``coefficients``: the companion's damping
+    coefficients (None for a linear car); ``companion``: how it was built.
+    """
+
+    estimates: dict
+    corners: tuple[str, ...]
+    coefficients: list | None
+    companion: str
+
+    def points(self, name: str) -> tuple[str, ...]:
+        if name == "awz_m_s2" and len(self.corners) > 1:
+            return ("CoG",) + self.corners
+        return self.corners
+
+    def mean(self, name: str) -> np.ndarray:
+        return self.estimates[name]["mean"]
+
+    def sem(self, name: str) -> np.ndarray:
+        return self.estimates[name]["sem"]
+
+    def __getitem__(self, i) -> "ControlVariateEstimate":
+        est = {k: {f: (v if f == "method" else np.asarray(v)[i]) for f, v in e.items()} for k, e in self.estimates.items()}
+        coeff = None if self.coefficients is None else self.coefficients[i]
+        return ControlVariateEstimate(est, self.corners, coeff, self.companion)
+
+    def summary(self) -> dict:
+        """``{"companion", "coefficients", "metrics": {name: {"method", point: {...}}}}`` for
+        one parameter set, JSON-ready."""
+        fields = ("mean", "sem", "plain_mean", "plain_sem", "beta", "rho", "reduction")
+        metrics = {}
+        for name, e in self.estimates.items():
+            if np.ndim(e["mean"]) != 1:
+                raise ValueError("summary() is for a single parameter set; index the estimate first")
+            per = {p: {f: float(np.asarray(e[f])[j]) for f in fields} for j, p in enumerate(self.points(name))}
+            metrics[name] = {"method": e["method"], **per}
+        return {"companion": self.companion, "coefficients": self.coefficients, "metrics": metrics}
+
+
+def _exact(car, speed: float, gd: float, spec) -> dict:
+    """The exact (spectral, float64) metrics of the linear ``car`` under ``spec``'s road and Wk."""
+    with jax.enable_x64(True):
+        car = jax.tree.map(lambda v: jnp.asarray(v, jnp.float64), car)
+        out = _spectral_jit(car, speed, gd, wk=spec.wk, cutoff=spec.road_cutoff, envelope=spec.envelope)
+        return {k: np.asarray(v, float) for k, v in out.items()}
+
+
+_spectral_jit = jax.jit(lambda car, u, gd, wk, cutoff, envelope: spectral_metrics(
+    car, u, gd, wk=wk, cutoff=cutoff, envelope=envelope, dtype=jnp.float64), static_argnames=("wk", "envelope"))
+
+
+def run_with_control_variate(strategy: AbstractControlVariate, run, vehicle, speed, gd, ids, spec):
+    """The control-variate estimate of a ``simulate`` request. ``run(vehicle, speed, gd,
+    seeds, spec)`` is the plain ``simulate``. Returns (the nonlinear car's ``SimResult`` of the
+    request's parameter sets, its ``ControlVariateEstimate``).
+
+    Without contact loss the car and its companion are two parameter sets of one call (one
+    compiled batch); with contact loss (``RunSpec.contact_loss`` is run-wide) the companion,
+    which must keep its linear tyre, runs in a second call with ``contact_loss=False`` on the
+    same seed ids (the same road noise: a seed's road does not depend on the call)."""
+    listed = isinstance(vehicle, (list, tuple))
+    speed, gd = np.asarray(speed, float), np.asarray(gd, float)
+    p = len(vehicle) if listed else (max(speed.size, gd.size) if (speed.ndim or gd.ndim) else None)
+    cars = list(vehicle) if listed else [vehicle] * (p or 1)
+    n_sets = len(cars)
+    u = np.broadcast_to(speed, (n_sets,)) if p else speed.reshape(1)
+    g = np.broadcast_to(gd, (n_sets,)) if p else gd.reshape(1)
+    for car in cars:
+        check_companion_possible(car)
+    single = p is None
+
+    def one(est):
+        return {k: {f: (v if f == "method" else np.asarray(v)[0]) for f, v in e.items()} for k, e in est.items()}
+
+    if not spec.contact_loss and all(is_linear_car(c) for c in cars):  # its own companion: one run, exact
+        res = run(vehicle, speed, gd, ids, spec)
+        exact = [_exact(c, float(u[i]), float(g[i]), spec) for i, c in enumerate(cars)]
+        exact = {k: np.stack([e[k] for e in exact]) for k in exact[0]}
+        metrics, failed = (res.metrics, res.failed) if not single else (
+            {k: v[None] for k, v in res.metrics.items()}, res.failed[None])
+        est = estimate_metrics(metrics, None, exact, failed)
+        return res, ControlVariateEstimate(one(est) if single else est, res.corners, None,
+                                           "the car itself (linear: exact, sem 0)")
+    top = int(np.max(ids)) + 1
+    pilot_ids = lambda k: np.arange(top, top + k) if top + k <= 2**32 - 1 else np.arange(k)  # noqa: E731
+    coeffs, sims, exacts = [], [], []
+    for i, car in enumerate(cars):
+        if is_linear_car(car):  # (contact loss) the companion is the car with a linear tyre
+            c = {}
+        else:
+            c = strategy.coefficients(car, lambda k, car=car, i=i: run(car, float(u[i]), float(g[i]), pilot_ids(k),
+                                                                        spec))
+        sim, ex = companion(car, c)
+        coeffs.append(c)
+        sims.append(sim)
+        exacts.append(_exact(ex, float(u[i]), float(g[i]), spec))
+    if spec.contact_loss:
+        res = run(cars, u, g, ids, spec)
+        comp = run(sims, u, g, ids, dataclasses.replace(spec, contact_loss=False))
+        y, x, failed = res.metrics, comp.metrics, res.failed | comp.failed
+    else:
+        ids2 = np.concatenate([ids, ids]) if np.ndim(ids) == 2 else ids
+        both = run(cars + sims, np.concatenate([u, u]), np.concatenate([g, g]), ids2, spec)
+        sets = slice(0, n_sets)
+        y = {k: v[sets] for k, v in both.metrics.items()}
+        x = {k: v[n_sets:] for k, v in both.metrics.items()}
+        failed = both.failed[sets] | both.failed[n_sets:]
+        res = both[sets]
+    exact = {k: np.stack([e[k] for e in exacts]) for k in exacts[0]}
+    est = estimate_metrics(y, x, exact, failed)
+    res = dataclasses.replace(res, inputs=dict(res.inputs, speed_m_s=speed.tolist(), gd_m3=gd.tolist()))
+    if single:
+        res, est, coeffs = res[0], one(est), coeffs[0]
+    how = "table dampers replaced by c_eq v" + (", run without contact loss" if spec.contact_loss else "")
+    return res, ControlVariateEstimate(est, res.corners, coeffs, f"{type(strategy).__name__}: {how}, same seeds")

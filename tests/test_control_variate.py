@@ -1,0 +1,229 @@
+"""Control-variate Monte Carlo with the exact linear car as companion (issue 17,
+``ehsa_jax._control_variate``): the estimator, the companion, coverage of its intervals over
+independent seed blocks, the variance reduction, ``simulate(..., control_variate=...)`` and the
+command line."""
+
+from __future__ import annotations
+
+import json
+
+import jax
+import numpy as np
+import pytest
+from scipy import stats
+
+import ehsa_jax as ej
+import ehsa_jax._control_variate as CV
+from ehsa_jax.cli import _main as cli
+from helpers import SIM, quarter, quarter_car_power
+
+U, GD = 60.0 / 3.6, 64e-6  # the issue's operating point (class B, 60 km/h)
+RUN = dict(duration=2.0, warmup=1.0, dtype="float64")
+BLOCKS, PER_BLOCK = 400, 8  # coverage: 400 independent estimates of 8 seeds each
+CV_NAMES = ("power_mean_W", "damper_velocity_rms_m_s", "xi_rms", "awz_m_s2", "tyre_power_W", "stroke_rms_m")
+
+
+def table_quarter() -> ej.QuarterCar:
+    return ej.QuarterCar.from_full(ej.sunswift_vii("table"), "front")
+
+
+# --------------------------------------------------------------------------------------
+# The estimator alone
+
+
+def test_estimator_on_a_known_regression():
+    """y = 2 + 3 x + e with E[x] = mu known: m_cv is the least-squares line at mu, the sem
+    the regression one (n - 2 degrees of freedom), and it is jit-able."""
+    rng = np.random.default_rng(0)
+    x = rng.normal(1.0, 1.0, (3, 50))
+    y = 2.0 + 3.0 * x + rng.normal(0.0, 0.5, (3, 50))
+    with jax.enable_x64(True):
+        est = {k: np.asarray(v) for k, v in jax.jit(ej.cv_mean_sem)(y, x, np.ones(3)).items()}
+    for i in range(3):
+        fit = stats.linregress(x[i], y[i])
+        np.testing.assert_allclose(est["beta"][i], fit.slope, rtol=1e-12)
+        np.testing.assert_allclose(est["mean"][i], fit.intercept + fit.slope * 1.0, rtol=1e-12)
+        resid = y[i] - fit.intercept - fit.slope * x[i]
+        s2 = resid @ resid / 48
+        sem = np.sqrt(s2 * (1 / 50 + (x[i].mean() - 1.0) ** 2 / np.sum((x[i] - x[i].mean()) ** 2)))
+        np.testing.assert_allclose(est["sem"][i], sem, rtol=1e-12)
+        np.testing.assert_allclose(est["plain_sem"][i], y[i].std(ddof=1) / np.sqrt(50), rtol=1e-12)
+        np.testing.assert_allclose(est["rho"][i], np.corrcoef(x[i], y[i])[0, 1], rtol=1e-12)
+    assert np.all(est["dof"] == 48)
+    # a seed left out is left out; x == y: the exact mean, sem 0
+    ok = np.ones(50, bool)
+    ok[7] = False
+    a = CV._cv(y, x, np.ones(3), ok)
+    b = CV._cv(np.delete(y, 7, -1), np.delete(x, 7, -1), np.ones(3), None)
+    np.testing.assert_allclose(a["mean"], b["mean"], rtol=1e-13)
+    same = CV._cv(y, y, np.full(3, 4.0), None)
+    np.testing.assert_allclose(same["mean"], 4.0, rtol=1e-13)
+    np.testing.assert_allclose(same["sem"], 0.0, atol=1e-13)
+
+
+def test_the_companion_has_the_cars_structure_and_a_straight_line():
+    car = ej.sunswift_vii("table")
+    sim, exact = CV.companion(car, {"damper_front": 3000.0, "damper_rear": 5000.0})
+    assert jax.tree.structure(sim) == jax.tree.structure(car)
+    assert [np.shape(a) for a in jax.tree.leaves(sim)] == [np.shape(a) for a in jax.tree.leaves(car)]
+    v = np.linspace(-1.0, 1.0, 11)
+    np.testing.assert_allclose(np.asarray(sim.damper_front.force(v)), 3000.0 * v, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(np.asarray(sim.damper_rear.force(v)), 5000.0 * v, rtol=1e-12, atol=1e-9)
+    assert CV.is_linear_car(exact) and not CV.is_linear_car(sim)
+    c = CV.equivalent_coefficients(car, np.array([[2.0, 2.0, 3.0, 3.0]]), np.array([[0.1, 0.1, 0.1, 0.1]]),
+                                   np.array([False]))
+    assert c == pytest.approx({"damper_front": 200.0, "damper_rear": 300.0})
+
+
+# --------------------------------------------------------------------------------------
+# A linear car: its own companion
+
+
+def test_linear_car_is_exact_and_simulated_once(monkeypatch):
+    calls = []
+    run_all = SIM._run_all
+    monkeypatch.setattr(SIM, "_run_all", lambda *a: calls.append(1) or run_all(*a))
+    car = quarter()
+    res = ej.simulate(car, U, GD, seeds=4, control_variate=True, **RUN)
+    assert len(calls) == 1  # one run: the car is its own companion
+    exact = ej.spectral(car, U, GD).metrics
+    cv = res.control_variate
+    for name, value in exact.items():
+        np.testing.assert_allclose(cv.mean(name), value, rtol=1e-12, err_msg=name)
+        assert np.all(cv.sem(name) == 0.0), name
+        assert cv.estimates[name]["method"] == "exact (linear car)"
+    assert cv.estimates["xi_max"]["method"] == "plain"
+    np.testing.assert_allclose(cv.estimates["xi_max"]["mean"], res.mean("xi_max"), rtol=1e-12)
+    plain = cv.estimates["power_mean_W"]
+    np.testing.assert_allclose(plain["plain_mean"], res.mean("power_mean_W"), rtol=1e-12)  # the plain one is kept
+
+
+# --------------------------------------------------------------------------------------
+# Coverage and variance reduction: a quarter car with its table damper
+
+
+@pytest.fixture(scope="module")
+def blocks():
+    """A pilot (16 seeds of its own) gives c_eq; then one batched run of the table car and its
+    companion on BLOCKS x PER_BLOCK seeds (the same seed ids, hence the same road noise)."""
+    car = table_quarter()
+    pilot = ej.simulate(car, U, GD, seeds=np.arange(10**6, 10**6 + 16), **RUN)
+    c = CV.equivalent_coefficients(car, pilot.metrics["power_mean_W"], pilot.metrics["damper_velocity_rms_m_s"],
+                                   pilot.failed)
+    sim, exact_car = CV.companion(car, c)
+    res = ej.simulate([car, sim], U, GD, seeds=BLOCKS * PER_BLOCK, **RUN)
+    assert not res.failed.any()
+    exact = ej.spectral(exact_car, U, GD).metrics
+    return res, exact, c
+
+
+def _scale(name, y, x, mu):
+    """The estimator's scale: mean squares for RMS metrics."""
+    return (y**2, x**2, mu**2) if name in CV.RMS_METRICS else (y, x, mu)
+
+
+@pytest.mark.parametrize("name", CV_NAMES)
+def test_coverage_over_independent_blocks(blocks, name):
+    """Each block of 8 seeds gives m_cv and a 95 % t interval (6 dof); the reference for block
+    b is the pooled control-variate estimate over the other blocks (independent of block b; its
+    own sem is 1/20 of a block's, which lowers the nominal coverage to 94.9 %). The fraction of
+    intervals that cover it lies in [0.92, 0.98] and the mean error is within 3 sem of zero."""
+    res, exact, _ = blocks
+    y, x, mu = _scale(name, res.metrics[name][0, :, 0], res.metrics[name][1, :, 0], exact[name][0])
+    yb, xb = y.reshape(BLOCKS, PER_BLOCK), x.reshape(BLOCKS, PER_BLOCK)
+    est = CV._cv(yb, xb, np.full(BLOCKS, mu), None)
+    others = ~np.eye(BLOCKS, dtype=bool).repeat(PER_BLOCK, axis=1)  # (block, seed): every seed but the block's
+    ref = CV._cv(np.broadcast_to(y, others.shape), np.broadcast_to(x, others.shape), np.full(BLOCKS, mu), others)["mean"]
+    lo, hi = CV.interval(est["mean"], est["sem"], est["dof"])
+    covered = np.mean((lo <= ref) & (ref <= hi))
+    err = est["mean"] - ref
+    z = err.mean() / (err.std(ddof=1) / np.sqrt(BLOCKS))
+    print(f"{name}: coverage {covered:.3f}, mean error {z:+.2f} sem, rho {np.corrcoef(y, x)[0, 1]:.4f}")
+    assert 0.92 <= covered <= 0.98, (name, covered)
+    assert abs(z) <= 3.0, (name, z)
+    if name in ("power_mean_W", "tyre_power_W"):  # an exact reference for the nonlinear car: the quarter-car law
+        law = quarter_car_power(U, GD, float(table_quarter().tyre_rate))
+        on_law = np.mean((lo <= law) & (law <= hi))
+        print(f"{name}: coverage of the quarter-car law {on_law:.3f}")
+        assert 0.92 <= on_law <= 0.98, (name, on_law)
+
+
+# variance / plain MC at equal seeds, pooled over every seed of the run (measured ~1/8 to ~1/900;
+# see docs/control_variate.md): conservative floors
+FLOORS = {"power_mean_W": 20.0, "damper_velocity_rms_m_s": 4.0, "xi_rms": 4.0, "awz_m_s2": 4.0, "tyre_power_W": 20.0,
+          "stroke_rms_m": 1.5}
+
+
+@pytest.mark.parametrize("name", CV_NAMES)
+def test_variance_reduction(blocks, name):
+    res, exact, _ = blocks
+    y, x, mu = _scale(name, res.metrics[name][0, :, 0], res.metrics[name][1, :, 0], exact[name][0])
+    est = CV._cv(y, x, mu, None)
+    reduction = (est["plain_sem"] / est["sem"]) ** 2
+    # the companion's own Monte Carlo mean agrees with its exact mean (same dt, warm-up, road)
+    x_mean, x_sem = x.mean(), x.std(ddof=1) / np.sqrt(x.size)
+    print(f"{name}: rho {est['rho']:.4f}, variance reduction {reduction:.1f}, companion MC - exact "
+          f"{(x_mean - mu) / x_sem:+.2f} sem ({(x_mean - mu) / mu:+.2e} relative)")
+    assert reduction > FLOORS[name], (name, reduction)
+    # so the coverage test's reference (pooled CV) agrees with plain Monte Carlo of all the seeds
+    assert abs(x_mean - mu) <= 4.0 * x_sem, (name, x_mean, mu, x_sem)
+    assert abs(est["mean"] - est["plain_mean"]) <= 4.0 * est["plain_sem"], (name, est["mean"], est["plain_mean"])
+    if name in ("power_mean_W", "tyre_power_W"):  # and the nonlinear car's exact mean: the quarter-car law
+        law = quarter_car_power(U, GD, float(table_quarter().tyre_rate))
+        print(f"{name}: CV {est['mean']:.4f} +- {est['sem']:.4f} W, quarter-car law {law:.4f} W")
+        assert abs(est["mean"] - law) <= 4.0 * est["sem"] + 2e-3 * law, (name, est["mean"], est["sem"], law)
+
+
+# --------------------------------------------------------------------------------------
+# simulate(..., control_variate=...) and the command line
+
+
+def test_simulate_with_the_control_variate():
+    car = table_quarter()
+    res = ej.simulate(car, U, GD, seeds=6, control_variate=True, **RUN)
+    plain = ej.simulate(car, U, GD, seeds=6, **RUN)
+    for name in res.metrics:  # the car's metrics: as without the companion (to the last bit or so: the batch differs)
+        np.testing.assert_allclose(res.metrics[name], plain.metrics[name], rtol=1e-13, err_msg=name)
+    cv = res.control_variate
+    assert set(cv.coefficients) == {"damper"} and 1000.0 < cv.coefficients["damper"] < 20000.0
+    for name in CV.PLAIN_METRICS:
+        assert cv.estimates[name]["method"] == "plain"
+    for name in CV.MEAN_METRICS + CV.RMS_METRICS:
+        if name == "power_electrical_W":  # a passive damper: 0, exactly, both ways
+            continue
+        e = cv.estimates[name]
+        assert e["method"] == "control variate", name
+        if name != "stroke_rms_m":  # (rho ~0.7: the table's asymmetry shifts the mean stroke; the lever term wins)
+            assert np.all(e["sem"] < e["plain_sem"]), name
+    # the quarter-car law holds for any passive damper: 6 seeds of 2 s get within 3 % of it
+    law = quarter_car_power(U, GD, float(car.tyre_rate))
+    assert abs(cv.mean("power_mean_W")[0] / law - 1.0) < 0.03, (cv.mean("power_mean_W"), law)
+    doc = res.to_json()
+    assert doc["control_variate"]["metrics"]["xi_max"]["method"] == "plain"
+    json.dumps(doc)
+    # a given companion: FixedLinear (the report's 4550 N s/m), no pilot
+    fixed = ej.simulate(car, U, GD, seeds=6, control_variate=ej.FixedLinear(4550.0), **RUN)
+    assert fixed.control_variate.coefficients == {"damper": 4550.0}
+    # contact loss: the companion keeps its linear tyre (a second call, same seeds)
+    lift = ej.simulate(car, U, GD, seeds=6, control_variate=ej.FixedLinear(4550.0), contact_loss=True, **RUN)
+    assert lift.control_variate.estimates["power_mean_W"]["method"] == "control variate"
+    assert "without contact loss" in lift.control_variate.companion
+    np.testing.assert_allclose(lift.metrics["power_mean_W"],
+                                  ej.simulate(car, U, GD, seeds=6, contact_loss=True, **RUN).metrics["power_mean_W"])
+    with pytest.raises(ej.InputError, match="control_variate must be"):
+        ej.simulate(car, U, GD, seeds=6, control_variate="yes", **RUN)
+
+
+def test_cli_control_variate(tmp_path, capsys):
+    base = ["simulate", "--model", "quarter", "--iso-class", "B", "--speed-kmh", "60", "--seeds", "4",
+            "--duration", "1", "--warmup", "1", "--float64"]
+    path = tmp_path / "cv.json"
+    assert cli.main(base + ["--control-variate", "--json", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "control variate mean ± sem" in out and "plain MC (no exact companion mean)" in out
+    doc = json.loads(path.read_text())
+    assert doc["control_variate"]["metrics"]["power_mean_W"]["method"] == "control variate"
+    assert cli.main(base + ["--control-variate", "--damper", "ehsa", "--check"]) == 2
+    assert "generator" in capsys.readouterr().err.lower()
+    assert cli.main(base[:8] + ["2", "--control-variate", "--check"]) == 2
+    assert "--seeds >= 3" in capsys.readouterr().err
