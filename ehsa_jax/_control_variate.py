@@ -39,7 +39,9 @@ own companion: the estimate is the exact spectral value, sem 0, from a single ru
 Contact loss (``RunSpec.contact_loss`` is run-wide): the companion keeps its linear tyre, so it
 runs in a second ``simulate`` call with ``contact_loss=False`` on the same seed ids (a seed's
 road noise does not depend on the call); a per-column flag would put both in one batch again.
-Not supported (InputError): generator dampers (their companion is not built here).
+Generator dampers: the companion is the same generator without inductance (exactly viscous),
+its torque constant scaled to c_eq; its exact electrical power is the load fraction times its
+exact mean power.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ import abc
 import dataclasses
 import typing
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -55,7 +58,7 @@ import numpy as np
 from ._metrics import METRICS
 from ._spectral import spectral_metrics
 from ._validate import InputError, check_int
-from .dampers import AbstractDamper, LinearDamper, TableDamper
+from .dampers import AbstractDamper, GeneratorDamper, LinearDamper, TableDamper
 from .vehicle import QuarterCar
 
 __all__ = ["AbstractControlVariate", "ControlVariateEstimate", "EquivalentLinear", "FixedLinear", "as_control_variate",
@@ -188,12 +191,22 @@ def is_linear_car(car) -> bool:
 
 
 def check_companion_possible(car) -> None:
-    """InputError when no companion can be built for ``car`` (a damper other than table or
-    linear)."""
+    """InputError when no companion can be built for ``car`` (a damper other than table,
+    generator or linear)."""
     for name, d in _dampers(car).items():
-        if not isinstance(d, (TableDamper, LinearDamper)):
+        if not isinstance(d, (TableDamper, GeneratorDamper, LinearDamper)):
             raise InputError(f"control_variate: vehicle.{name} is a {type(d).__name__}; the linear companion is "
-                             "built for table and linear dampers only (use control_variate=None)")
+                             "built for table, generator and linear dampers only (use control_variate=None)")
+
+
+def load_fractions(car) -> np.ndarray:
+    """The electrical share of the damper power per corner (FL FR RL RR, or Q): what the
+    exact ``power_electrical_W`` of a generator companion is, times its mean power (the
+    spectral engine's ``LinearDamper`` is passive)."""
+    lf = {n: float(np.asarray(d.load_fraction())) for n, d in _dampers(car).items()}
+    if isinstance(car, QuarterCar):
+        return np.array([lf["damper"]])
+    return np.array([lf["damper_front"]] * 2 + [lf["damper_rear"]] * 2)
 
 
 def companion(car, coefficients: dict[str, float]):
@@ -201,13 +214,20 @@ def companion(car, coefficients: dict[str, float]):
     field: c_eq N s/m}: ``simulated`` has each table damper replaced by the line c_eq v on the
     table's velocity points (the pytree structure and leaf shapes of ``car``, so the two stack
     as parameter sets of one ``simulate`` call); ``exact`` has ``LinearDamper(c_eq)`` (what the
-    spectral engine takes). Linear dampers are kept."""
+    spectral engine takes). A generator damper becomes the same generator without inductance
+    (F = c v exactly: its eq. (1) with L = 0), Kt scaled to c = c_eq, same load fraction.
+    Linear dampers are kept."""
     sim, exact = {}, {}
     for name, d in _dampers(car).items():
         if isinstance(d, TableDamper):
             c = float(coefficients[name])
             v = np.asarray(d.velocity, float)
             sim[name] = TableDamper(v, c * v)
+            exact[name] = LinearDamper(c)
+        elif isinstance(d, GeneratorDamper):
+            c = float(coefficients[name])
+            kt = d.torque_constant * (c / d.low_speed_coefficient)
+            sim[name] = eqx.tree_at(lambda g: (g.torque_constant, g.inductance), d, (kt, jnp.zeros_like(d.inductance)))
             exact[name] = LinearDamper(c)
         else:
             sim[name] = exact[name] = d
@@ -388,6 +408,7 @@ def run_with_control_variate(strategy: AbstractControlVariate, run, vehicle, spe
         coeffs.append(c)
         sims.append(sim)
         exacts.append(_exact(ex, float(u[i]), float(g[i]), spec))
+        exacts[-1]["power_electrical_W"] = load_fractions(sim) * exacts[-1]["power_mean_W"]
     if spec.contact_loss:
         res = run(cars, u, g, ids, spec)
         comp = run(sims, u, g, ids, dataclasses.replace(spec, contact_loss=False))

@@ -229,7 +229,21 @@ def test_cli_control_variate(tmp_path, capsys):
     assert "control variate mean ± sem" in out and "plain MC (no exact companion mean)" in out
     doc = json.loads(path.read_text())
     assert doc["control_variate"]["metrics"]["power_mean_W"]["method"] == "control variate"
-    assert cli.main(base + ["--control-variate", "--damper", "ehsa", "--check"]) == 2
-    assert "generator" in capsys.readouterr().err.lower()
     assert cli.main(base[:8] + ["2", "--control-variate", "--check"]) == 2
     assert "--seeds >= 3" in capsys.readouterr().err
+
+
+def test_generator_damper_companion():
+    """The EHSA generator damper: the companion is the generator without inductance (viscous,
+    c_eq), with the same load fraction, so the electrical power has an exact companion mean."""
+    car = ej.QuarterCar.from_full(ej.sunswift_vii("ehsa"), "front")
+    sim, exact_car = CV.companion(car, {"damper": 3000.0})
+    v = np.linspace(-1.0, 1.0, 9)
+    np.testing.assert_allclose(np.asarray(sim.damper.force(v)), 3000.0 * v, rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(sim.damper.load_fraction()), np.asarray(car.damper.load_fraction()))
+    res = ej.simulate(car, U, GD, seeds=6, control_variate=True, **RUN)
+    e = res.control_variate.estimates["power_electrical_W"]
+    assert e["method"] == "control variate"
+    assert np.all(e["mean"] > 0) and np.all(e["sem"] < e["plain_sem"]), e
+    np.testing.assert_allclose(e["mean"] / res.control_variate.mean("power_mean_W"),
+                               np.asarray(car.damper.load_fraction()), rtol=1e-10)

@@ -23,7 +23,7 @@ def add_parser(sub) -> None:
                    help="also estimate every metric with the exact linear car as control variate (a pilot run of 8 "
                    "seeds gives c_eq = E[F v]/E[v^2] per axle; the companion runs on the same seeds): prints the plain "
                    "and the control-variate mean +- sem and the variance reduction (default off; with --contact-loss "
-                   "the companion runs in a second call without it; not for ehsa generator dampers)")
+                   "the companion runs in a second call without it)")
     p.set_defaults(func=run)
 
 
@@ -115,7 +115,7 @@ def run_simulation(vehicle, args, gd: float):
 
 
 def check_control_variate(args, vehicle) -> None:
-    """--control-variate: refused with generator dampers and fewer than 3 seeds."""
+    """--control-variate: refused with fewer than 3 seeds or a damper without a companion."""
     if not getattr(args, "control_variate", False):
         return
     if args.seeds < 3:
