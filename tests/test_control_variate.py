@@ -247,3 +247,18 @@ def test_generator_damper_companion():
     assert np.all(e["mean"] > 0) and np.all(e["sem"] < e["plain_sem"]), e
     np.testing.assert_allclose(e["mean"] / res.control_variate.mean("power_mean_W"),
                                np.asarray(car.damper.load_fraction()), rtol=1e-10)
+
+
+def test_parameter_sets():
+    """A list of P cars: one companion each (its own pilot), all 2P sets in one call; set i
+    gives what a call with car i alone gives."""
+    car = table_quarter()
+    both = ej.simulate([car, car], np.array([U, 0.8 * U]), GD, seeds=4, control_variate=True, **RUN)
+    alone = ej.simulate(car, 0.8 * U, GD, seeds=4, control_variate=True, **RUN)
+    assert both.metrics["power_mean_W"].shape == (2, 4, 1) and both.inputs["speed_m_s"] == [U, 0.8 * U]
+    one = both[1].control_variate
+    assert one.coefficients == pytest.approx(alone.control_variate.coefficients, rel=1e-12)
+    for name in ("power_mean_W", "xi_rms", "awz_m_s2", "xi_max"):
+        np.testing.assert_allclose(one.mean(name), alone.control_variate.mean(name), rtol=1e-10, err_msg=name)
+        np.testing.assert_allclose(one.sem(name), alone.control_variate.sem(name), rtol=1e-8, err_msg=name)
+    assert both[1].to_json()["control_variate"]["metrics"]["power_mean_W"]["method"] == "control variate"
