@@ -114,20 +114,11 @@ def run_simulation(vehicle, args, gd: float):
     )
 
 
-def check_control_variate(args, vehicle) -> None:
-    """--control-variate: refused with fewer than 3 seeds or a damper without a companion."""
-    if not getattr(args, "control_variate", False):
-        return
-    if args.seeds < 3:
+def check_control_variate(args) -> None:
+    """--control-variate needs at least 3 seeds (a regression on the seeds). Every damper kind
+    of the command line (table, linear, ehsa) has a companion."""
+    if getattr(args, "control_variate", False) and args.seeds < 3:
         raise CliError(f"--control-variate needs --seeds >= 3 (a regression on the seeds); got {args.seeds}")
-    from .._control_variate import check_companion_possible
-    from .._validate import InputError
-
-    try:
-        check_companion_possible(vehicle)
-    except InputError as e:
-        raise CliError(f"--control-variate: {e}".replace("control_variate: ", "").replace(
-            "(use control_variate=None)", "(drop --control-variate)")) from None
 
 
 def format_control_variate(cv: dict) -> list[str]:
@@ -178,9 +169,10 @@ def prepare(args) -> dict:
                 f"warm-up steps of dt {spec.dt:g} s, {spec.dtype}"),
                f"vehicle {args.vehicle} ({model}, {args.damper} dampers) at {args.speed_kmh:g} km/h, Gd(n0) {gd:.4g} m^3",
                f"JSON to {json_path}" if json_path else "no JSON"]
-    check_control_variate(args, vehicle)
+    check_control_variate(args)
     if getattr(args, "control_variate", False):
-        summary.append("control variate: a pilot of 8 seeds, then the car and its linear companion on the same seeds")
+        summary.append("control variate: a pilot of 8 seeds, then the car and its linear companion on the same seeds "
+                       "(twice the columns of the estimate below, checked again when it runs)")
     summary.append(memory_estimate("simulate", spec, vehicle, args.speed_kmh / 3.6, args.seeds))
     return {"json_path": json_path, "gd": gd, "letter": letter, "vehicle": vehicle, "spec": spec, "summary": summary}
 
