@@ -189,6 +189,9 @@ def test_log_with_byte_order_mark_and_non_utf8(tmp_path):
     bad.write_bytes("t,stroke_FL [\xb5m]\n".encode("latin-1"))
     with pytest.raises(ej.InputError, match="not UTF-8"):
         read_log(bad)
+    for path in ("/dev/zero", tmp_path):  # a device would be read forever; a folder
+        with pytest.raises(ej.InputError, match="not a regular file"):
+            read_log(path)
 
 
 def test_downsampling_a_log_warns_about_aliasing():

@@ -71,6 +71,8 @@ def read_log(path: str | Path, columns: dict[str, str] | None = None) -> Log:
     """Read a CSV log (format in the module docstring); bad files raise InputError naming the
     line and column."""
     path = Path(path)
+    if path.exists() and not path.is_file():  # a folder, a device (/dev/zero: read forever), a FIFO
+        raise InputError(f"log file {str(path)!r} is not a regular file")
     try:
         text = path.read_text(encoding="utf-8-sig")  # a byte-order mark is not part of the header
     except OSError as e:
