@@ -684,7 +684,8 @@ def _check_request(vehicle, p, speed, n_seeds: int, spec: RunSpec, record: bool)
     before the seed ids, columns or buffers are allocated."""
     full = isinstance(vehicle, FullCar)
     wheelbase = float(np.max(np.asarray(vehicle.l_front, float) + np.asarray(vehicle.l_rear, float))) if full else 0.0
-    u_min = float(np.min(speed))
+    floor = _SPEED_FLOOR.get()  # a study sizes the road window for its lowest speed (speed_floor)
+    u_min = float(np.min(speed)) if floor is None else min(float(np.min(speed)), floor)
     env = float(np.max(np.asarray(vehicle.contact_length, float))) / u_min / spec.dt + 1 if spec.envelope else 0
     check_run("simulate", spec, n_seeds=n_seeds, n_sets=p or 1, n_points=4 if full else 1,
               delay_max_s=wheelbase / u_min, envelope_steps=env, record=record, speed_min=u_min)
