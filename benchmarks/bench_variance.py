@@ -24,6 +24,8 @@ The table is printed and written into ``benchmarks/RESULTS.md`` between
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import time
 
 import ehsa_jax as ej
@@ -51,9 +53,9 @@ def timed(fn):
     return time.perf_counter() - t0, out
 
 
-def measure(car, letter: str, kmh: float, contact_loss: bool, seeds: int, duration: float) -> list[dict]:
+def measure(car, letter: str, kmh: float, contact_loss: bool, seeds: int, duration: float, batch: int) -> list[dict]:
     gd = ej.iso_class_gd(letter)
-    kw = dict(seeds=seeds, duration=duration, contact_loss=contact_loss)
+    kw = dict(seeds=seeds, duration=duration, contact_loss=contact_loss, batch_size=batch)
     t_plain, _ = timed(lambda: ej.simulate(car, kmh / 3.6, gd, **kw))
     t_cv, res = timed(lambda: ej.simulate(car, kmh / 3.6, gd, control_variate=True, **kw))
     cv = res.control_variate
@@ -71,6 +73,13 @@ def measure(car, letter: str, kmh: float, contact_loss: bool, seeds: int, durati
     return rows
 
 
+def _ratio(reduction: float) -> str:
+    """variance / plain MC at equal seeds: "1/x" (or "x (worse)")."""
+    if not math.isfinite(reduction):
+        return "0 (exact)"
+    return f"1/{reduction:.3g}" if reduction >= 1 else f"{1 / reduction:.3g} (worse)"
+
+
 def table(rows: list[dict]) -> list[str]:
     out = ["| operating point | metric | point | rho | variance / plain (equal seeds) | t_plain s | t_cv s | "
            "efficiency | goal |", "|---|---|---|---:|---:|---:|---:|---:|---|"]
@@ -80,7 +89,7 @@ def table(rows: list[dict]) -> list[str]:
             and (r["metric"] != "awz_m_s2" or r["at"] == "CoG") else None
         met = "" if goal is None else ("met" if r["efficiency"] >= goal else f"missed ({goal:g}x)")
         out.append(f"| {r['point']} | {r['metric']} | {r['at']} | {r['rho']:.4f} | "
-                   f"{'1/' + format(r['reduction'], '.3g') if cv else 'plain MC (no exact mean)'} | "
+                   f"{_ratio(r['reduction'])} | "
                    f"{r['t_plain']:.2f} | {r['t_cv']:.2f} | {r['efficiency']:.3g} | {met} |"
                    if cv else f"| {r['point']} | {r['metric']} | {r['at']} | | plain MC (no exact mean) | "
                    f"{r['t_plain']:.2f} | {r['t_cv']:.2f} | {r['efficiency']:.3g} | |")
@@ -96,14 +105,16 @@ def main(argv=None):
     args = ap.parse_args(argv)
     seeds = args.seeds or (16 if args.quick else 128)
     duration = args.duration or (2.0 if args.quick else 20.0)
+    # plain runs use every core too: batches of seeds / cores columns (one batch runs on one core)
+    batch = max(8, seeds // (os.cpu_count() or 1))
     car = ej.sunswift_vii("table")
     rows = []
     for letter, kmh, cl in POINTS:
-        rows += measure(car, letter, kmh, cl, seeds, duration)
+        rows += measure(car, letter, kmh, cl, seeds, duration, batch)
     lines = table(rows)
     log("\n".join(lines))
     body = [f"`python benchmarks/bench_variance.py{' --quick' if args.quick else ''}`: Sunswift VII full car, table "
-            f"dampers, float32, dt 1 ms, Wk iso2631, {seeds} seeds x {duration:g} s (+ 2 s warm-up) per estimate. "
+            f"dampers, float32, dt 1 ms, Wk iso2631, {seeds} seeds x {duration:g} s (+ 2 s warm-up) per estimate, batch_size {batch} (seeds / cores: the plain run uses every core too). "
             "t_plain: plain `simulate`; t_cv: `simulate(..., control_variate=True)` (a pilot of 8 other seeds for "
             "c_eq per axle, the car and its linear companion on the same seeds, the exact spectral means); both "
             "after a compiling call. Both sems from the same seeds (RMS metrics: sqrt of the mean square, delta "
