@@ -690,9 +690,11 @@ def main(argv=None):
         t0 = time.perf_counter()
         ehsa_jax.simulate(car, SPEED, GD, seeds=BATCH, duration=d2, wk=WK)
         t_again = time.perf_counter() - t0
+        verdict = "recompiles" if t_new - t_again > 0.5 else "no recompile (step counts at run time)"
         log(f"    new duration {d2:g} s (else identical): first call {t_new:.2f} s, again {t_again:.2f} s "
-            f"-> recompiles ({t_new - t_again:.1f} s)")
-        notes.append(f"changing only the duration ({dsn:g} -> {d2:g} s) recompiles: {t_new:.1f} s vs {t_again:.1f} s")
+            f"-> {verdict} ({t_new - t_again:.1f} s)")
+        notes.append(f"changing only the duration ({dsn:g} -> {d2:g} s): {verdict}, first call {t_new:.2f} s vs "
+                     f"{t_again:.2f} s again (was 6.3 s vs 0.7 s with one program per duration)")
     loads.append(os.getloadavg()[0])
 
     section_load["7"] = os.getloadavg()[0]
