@@ -519,8 +519,9 @@ def _columns(vehicle, p, speed, gd, ids, envelope: bool) -> _Columns:
                     np.arange(n_sets * n_seeds) // n_seeds)
 
 
-def _batch(vehicle, p, cols: _Columns, take, spec: RunSpec, wkf, jdt, env, cfg, width):
-    """The inputs of ``run_columns`` for the columns ``take`` of the run."""
+def _batch(vehicle, p, cols: _Columns, take, spec: RunSpec, wkf, jdt, env, steps: tuple, width):
+    """The inputs of ``run_columns`` for the columns ``take`` of the run (``steps``: its
+    settings and, when given at run time, its step counts; ``_run_settings``)."""
     veh = vehicle
     if p is not None:
         veh = jax.tree.map(lambda x: np.moveaxis(np.asarray(x)[cols.set_index[take]], 0, -1), vehicle)
@@ -534,12 +535,7 @@ def _batch(vehicle, p, cols: _Columns, take, spec: RunSpec, wkf, jdt, env, cfg, 
         keys=seed_keys(cols.seed[take]),
         envelope_steps_max=env,
     )
-    # the step counts at run time: one program for every duration and warm-up; static with
-    # records (their shapes) and on several devices (the partitioned program with a run-time
-    # loop rounds a few results differently, 1e-16, from the one-device program; with static
-    # counts both are bitwise equal to each other and to the run-time counts on one device)
-    static = cfg.record or seed_mesh() is not None
-    return shard((_corner_model(veh, jdt), wkf, road), width) + ((cfg,) if static else cfg.at_run_time(spec.chunk_steps))
+    return shard((_corner_model(veh, jdt), wkf, road), width) + steps
 
 
 _corner_model = eqx.filter_jit(corner_model)
@@ -661,11 +657,19 @@ def speed_floor(speed_m_s: float):
         _SPEED_FLOOR.reset(token)
 
 
+def _lowest_speed(speed) -> float:
+    """The lowest speed (m/s) the road window of a run is sized for: the run's, or the
+    ``speed_floor`` in force when lower."""
+    floor = _SPEED_FLOOR.get()
+    u_min = float(np.min(speed))
+    return u_min if floor is None else min(u_min, floor)
+
+
 def _road_window(cols: _Columns, spec: RunSpec) -> tuple[int, int]:
     """(contact-window steps, road history steps) of a run: static shapes, from the run's
-    lowest speed (or the ``speed_floor`` in force, when lower) and longest rear delay."""
+    lowest speed (``_lowest_speed``) and longest rear delay."""
     floor = _SPEED_FLOOR.get()
-    u_min = float(np.min(cols.speed)) if floor is None else min(float(np.min(cols.speed)), floor)
+    u_min = _lowest_speed(cols.speed)
     delay = float(np.max(cols.delay))
     if floor is not None:
         delay = max(delay, float(np.max(cols.delay * cols.speed)) / u_min)  # wheelbase / lowest speed
@@ -684,18 +688,29 @@ def _check_request(vehicle, p, speed, n_seeds: int, spec: RunSpec, record: bool)
     before the seed ids, columns or buffers are allocated."""
     full = isinstance(vehicle, FullCar)
     wheelbase = float(np.max(np.asarray(vehicle.l_front, float) + np.asarray(vehicle.l_rear, float))) if full else 0.0
-    floor = _SPEED_FLOOR.get()  # a study sizes the road window for its lowest speed (speed_floor)
-    u_min = float(np.min(speed)) if floor is None else min(float(np.min(speed)), floor)
+    u_min = _lowest_speed(speed)  # (a study's speed floor included, as the road window)
     env = float(np.max(np.asarray(vehicle.contact_length, float))) / u_min / spec.dt + 1 if spec.envelope else 0
     check_run("simulate", spec, n_seeds=n_seeds, n_sets=p or 1, n_points=4 if full else 1,
               delay_max_s=wheelbase / u_min, envelope_steps=env, record=record, speed_min=u_min)
+
+
+def _run_settings(cfg: Settings, spec: RunSpec) -> tuple:
+    """The trailing ``run_columns`` arguments of a run: ``(settings, RunSteps)``, the step counts
+    at run time (one program for every duration and warm-up), or ``(cfg,)`` static with records
+    (their shapes) and on several devices (the partitioned program with a run-time loop rounds a
+    few results differently, 1e-16, from the one-device program; with static counts both are
+    bitwise equal to each other and to the run-time counts on one device)."""
+    if cfg.record or seed_mesh() is not None:
+        return (cfg,)
+    return cfg.at_run_time(spec.chunk_steps)
 
 
 def _run_all(vehicle, p, cols: _Columns, spec: RunSpec, wkf, jdt, env, cfg):
     """Every batch of the run, on a pool of threads: (metrics, stats) and records per batch."""
     width = batch_width(cols.n, spec.batch_size)
     slices = batch_slices(cols.n, width)
-    batches = [_batch(vehicle, p, cols, take, spec, wkf, jdt, env, cfg, width) for take, _ in slices]
+    steps = _run_settings(cfg, spec)
+    batches = [_batch(vehicle, p, cols, take, spec, wkf, jdt, env, steps, width) for take, _ in slices]
     compiled = compiled_run(*batches[0])  # XLA:CPU runs one batch on one core:
 
     def run(i):  # so the batches run on a pool of threads, one per core

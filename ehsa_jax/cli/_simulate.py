@@ -103,15 +103,13 @@ def format_simulation(doc: dict) -> str:
     return "\n".join(lines)
 
 
-def run_simulation(vehicle, args, gd: float):
-    """``ehsa_jax.simulate`` with the options of ``ehsa-jax simulate`` (speed in m/s)."""
+def run_simulation(vehicle, args, gd: float, spec):
+    """``ehsa_jax.simulate`` with the options of ``ehsa-jax simulate`` (speed in m/s) and the
+    run specification ``prepare`` built from them."""
     from .._simulate import simulate
 
-    return simulate(
-        vehicle, speed=args.speed_kmh / 3.6, gd=gd, seeds=args.seeds, seed=args.seed, duration=args.duration,
-        dt=args.dt, warmup=args.warmup, wk=args.wk, contact_loss=args.contact_loss, envelope=args.envelope,
-        dtype=dtype(args), control_variate=bool(getattr(args, "control_variate", False)),
-    )
+    return simulate(vehicle, speed=args.speed_kmh / 3.6, gd=gd, seeds=args.seeds, seed=args.seed, spec=spec,
+                    control_variate=bool(getattr(args, "control_variate", False)))
 
 
 def check_control_variate(args) -> None:
@@ -186,7 +184,7 @@ def run(args) -> int:
     vehicle = plan["vehicle"]
     t0 = time.perf_counter()
     try:
-        result = run_simulation(vehicle, args, gd)
+        result = run_simulation(vehicle, args, gd, plan["spec"])
     except ValueError as e:
         raise with_option(e) from None
     elapsed = time.perf_counter() - t0
