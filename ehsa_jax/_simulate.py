@@ -47,6 +47,7 @@ from .comfort import DiscreteWk, wk_discrete
 from .road import Road, envelope_steps, history_length, seed_keys
 from .solve import AbstractIntegration, Diffeqsolve, GridInput, RunSpec, StepArgs, batch_slices
 from .solve import batch_width, check_dt, max_abs_eigenvalue, run_batches, run_spec, seed_ids, seed_mesh, shard
+from .solve import compiler_options, options_key
 from ._limits import check_run, seed_count
 from ._validate import InputError, check_host_level, check_roughness, check_speed
 from .vehicle import CornerModel, FullCar, PointMetrics, QuarterCar, RideState, check_vehicle, corner_model
@@ -323,12 +324,12 @@ def compiled_run(*batch):
     """The compiled ``run_columns`` for batches shaped like ``batch`` (model, wk, road, cfg),
     compiled once per (structure, shapes, dtypes, placement, settings) and kept."""
     leaves, treedef = jax.tree.flatten(batch)
-    key = (treedef, tuple((x.shape, x.dtype, x.sharding) if isinstance(x, jax.Array) else
+    key = (options_key(), treedef, tuple((x.shape, x.dtype, x.sharding) if isinstance(x, jax.Array) else
                           (np.shape(x), np.result_type(x)) if isinstance(x, np.ndarray) else x for x in leaves))
     with _COMPILE_LOCK:
         fn = _COMPILED.get(key)
         if fn is None:
-            fn = _COMPILED[key] = _exported_run(batch) or _run.lower(*batch).compile()
+            fn = _COMPILED[key] = _exported_run(batch) or _run.lower(*batch).compile(compiler_options())
     return fn
 
 
@@ -357,7 +358,7 @@ def _exported_run(batch):
 
             exp = jax.export.export(jax.jit(flat_run))(*specs)
             save_exported(key, exp)
-        compiled = jax.jit(exp.call).lower(*specs).compile()  # XLA from the compilation cache
+        compiled = jax.jit(exp.call).lower(*specs).compile(compiler_options())  # XLA from the compilation cache
     except Exception:  # noqa: BLE001 - the program cache is an optimisation: trace as before
         return None
 

@@ -17,17 +17,19 @@ os.environ.setdefault("EHSA_JAX_CACHE_DIR", str(CACHE))
 # JAX reads these at start-up: the notebook kernels and CLI subprocesses share the cache too
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", os.environ["EHSA_JAX_CACHE_DIR"])
 os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.2")
-# Compiling dominates the suite (the differentiated programs take 30-90 s each at XLA's default
-# LLVM level): tests compile at level 0 (values agree to rounding; every comparison in the
-# suite is between runs compiled alike or within a stated tolerance). Benchmarks and users
-# keep the default. Subprocesses inherit it.
+# Most tests compile small programs once: they compile at XLA's optimisation level 0 (a whole
+# suite at level 2 ran those tests 1.2-1.7x longer; values agree to rounding, and every comparison in the suite
+# is between runs compiled alike or within a stated tolerance). The long Monte-Carlo runs, whose
+# run time dominates (level 0 runs them 7-10x slower), raise it for their programs with
+# ``helpers.optimised()`` (``ehsa_jax.solve.xla_options``), as do the notebooks that run them.
+# Benchmarks and users keep the default. Subprocesses inherit it.
 os.environ.setdefault("XLA_FLAGS", "--xla_backend_optimization_level=0")
 
 import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_compilation_cache_dir", os.environ["EHSA_JAX_CACHE_DIR"])
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+jax.config.update("jax_persistent_cache_min_compile_time_secs", float(os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"]))
 
 import pytest  # noqa: E402
 

@@ -33,3 +33,10 @@ def within(x, target, rel, sem=None, n_sem=3.0):
     if sem is not None:
         ok = ok and np.all(np.abs(x - target) <= n_sem * np.asarray(sem) + 1e-300)
     return bool(ok)
+
+
+def optimised():
+    """A context in which the package compiles its programs at XLA's default optimisation level
+    (the suite compiles at level 0, ``conftest.py``): for the long Monte-Carlo runs, whose run
+    time it cuts 7-10x."""
+    return ej.solve.xla_options({"xla_backend_optimization_level": 2})

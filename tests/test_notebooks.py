@@ -26,9 +26,18 @@ def test_notebook_is_built_from_its_source(source):
     )
 
 
+RUNTIME_BOUND = {"02_monte_carlo_and_cutoff"}
+"""Notebooks whose kernels run at XLA's default optimisation level, as a user's would: their
+quick mode runs longer than it compiles (02: 40 s at the suite's level 0, 32 s at level 2). The
+others keep level 0 (``conftest.py``) and share the suite's compiled programs (03: 56 s at level
+0, 67 s at level 2; 01, 04 and 05 were 1.1-1.7x slower at level 2)."""
+
+
 @pytest.mark.parametrize("source", SOURCES, ids=[p.stem for p in SOURCES])
 def test_notebook_executes(source, tmp_path, monkeypatch):
     monkeypatch.setenv("EHSA_QUICK", "1")
+    if source.stem in RUNTIME_BOUND:
+        monkeypatch.setenv("XLA_FLAGS", "")
     nb = jupytext.read(source)
     assert nb.cells[0].cell_type == "markdown" and "Purpose" in nb.cells[0].source
     NotebookClient(nb, timeout=900, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()

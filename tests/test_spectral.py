@@ -26,7 +26,7 @@ from ehsa_jax.dampers import LinearDamper
 from ehsa_jax.road import shape_filter
 from ehsa_jax._spectral import N_FREQ, SPECTRAL_METRICS, spectral_metrics
 from ehsa_jax.vehicle import corner_model, linear_matrices
-from helpers import SIM, quarter, quarter_car_power
+from helpers import SIM, optimised, quarter, quarter_car_power
 
 PASSENGER = Path(__file__).parent / "data" / "passenger_car.toml"
 MC_METRICS = (
@@ -145,7 +145,8 @@ def full_mc():
     vehicles = [cars[n] for n, _, _ in FULL_SETS]
     speeds = np.array([kmh(s) for _, s, _ in FULL_SETS])
     gds = np.array([g for _, _, g in FULL_SETS])
-    res = ej.simulate(vehicles, speeds, gds, seeds=MC_SEEDS, duration=MC_DURATION, dtype="float64")
+    with optimised():  # (runtime-bound: 8 sets x 64 seeds x 1e5 steps)
+        res = ej.simulate(vehicles, speeds, gds, seeds=MC_SEEDS, duration=MC_DURATION, dtype="float64")
     spec = [ej.spectral(v, s, g).metrics for v, s, g in zip(vehicles, speeds, gds)]
     return res, spec
 
@@ -161,7 +162,8 @@ def test_monte_carlo_agrees_with_spectral_full_car(full_mc, i):
 def test_monte_carlo_agrees_with_spectral_quarter_car():
     cars = [ej.QuarterCar.from_full(ej.sunswift_vii("linear"), "front"), ej.QuarterCar.from_full(passenger_car(), "rear")]
     speeds, gds = np.array([kmh(40.0), kmh(90.0)]), np.array([64e-6, 256e-6])
-    res = ej.simulate(cars, speeds, gds, seeds=MC_SEEDS, duration=MC_DURATION, dtype="float64")
+    with optimised():
+        res = ej.simulate(cars, speeds, gds, seeds=MC_SEEDS, duration=MC_DURATION, dtype="float64")
     for i, car in enumerate(cars):
         bad = mc_disagreements(res, i, ej.spectral(car, speeds[i], gds[i]).metrics)
         assert not bad, (i, bad)
@@ -172,7 +174,8 @@ def test_monte_carlo_agrees_with_spectral_enveloping():
     moving average of the profile."""
     cars = [ej.sunswift_vii("linear"), passenger_car()]
     speeds, gd = np.array([kmh(20.0), kmh(60.0)]), np.array([64e-6, 64e-6])
-    res = ej.simulate(cars, speeds, gd, seeds=MC_SEEDS, duration=60.0, envelope=True, dtype="float64")
+    with optimised():
+        res = ej.simulate(cars, speeds, gd, seeds=MC_SEEDS, duration=60.0, envelope=True, dtype="float64")
     for i, car in enumerate(cars):
         env = ej.spectral(car, speeds[i], gd[i], envelope=True).metrics
         plain = ej.spectral(car, speeds[i], gd[i]).metrics

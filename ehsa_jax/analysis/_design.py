@@ -41,7 +41,7 @@ from .._validate import InputError, check_choice, check_finite, check_int, check
 from ..comfort import COMFORT_LIMIT_M_S2, wk_filter
 from ..dampers import GeneratorDamper
 from ..road import classify
-from ..solve import RunSpec, check_dt, run_spec
+from ..solve import RunSpec, check_dt, compiler_options, run_spec
 from ..vehicle import FullCar, corner_model
 from ._parameters import leaf_names, reduce_outputs
 from ._problem import check_point, column_metrics, set_up
@@ -255,8 +255,9 @@ def optimise_ehsa(
 
         w = jnp.asarray(np.log((start_d - lo_d) / (hi_d - start_d)), jdt)  # inverse sigmoid
         history = []
+        compiled = solve.lower(w, problem, jnp.asarray(barrier[0], jdt)).compile(compiler_options())
         for mu in barrier:
-            w_new, steps, ok, y = solve(w, problem, jnp.asarray(mu, jdt))
+            w_new, steps, ok, y = compiled(w, problem, jnp.asarray(mu, jdt))
             y = np.asarray(y)
             if np.all(np.isfinite(y)) and np.all(y[4:] < limits):
                 w = w_new

@@ -19,6 +19,7 @@ from .._validate import InputError, check_choice, check_host_level, check_roughn
 from ..comfort import wk_discrete
 from ..road import Road, envelope_steps, history_length, seed_keys
 from ..solve import AbstractIntegration, CheckpointedScan, RunSpec, check_dt, lane_width, run_batches, run_spec, seed_ids
+from ..solve import compiler_options
 from ..vehicle import FullCar, check_vehicle, corner_model
 from ._parameters import leaf_names, reduce_outputs
 
@@ -191,7 +192,7 @@ def evaluate(vehicle, speed, gd, names, outputs, mode, *, seeds, seed, spec: Run
     with jax.enable_x64(spec.dtype == "float64"):
         batches = [setup.problem(vehicle, speed, gd, ids[np.arange(s, s + width).clip(max=n - 1)]) for s in starts]
         static = (tuple(names), tuple(outputs), mode)
-        compiled = jacobian.lower(batches[0], *static).compile()
+        compiled = jacobian.lower(batches[0], *static).compile(compiler_options())
 
         def run(i):
             take = slice(0, min(width, n - starts[i]))

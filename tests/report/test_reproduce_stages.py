@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from ehsa_jax import report
+from helpers import optimised
 from ehsa_jax.cli import main
 from ehsa_jax.report import Context, Entry, Stage
 from ehsa_jax.report._cutoff import run_study
@@ -71,7 +72,8 @@ def quick(tmp_path_factory):
         if not done.is_file():
             out = shared / "reproduce_quick" / "report"
             out.parent.mkdir(exist_ok=True)
-            rc, stdout, stderr, wall = _main(["reproduce", "--quick", "--out", str(out)])
+            with optimised():  # its Monte Carlo and derivative programs run faster than they compile slower
+                rc, stdout, stderr, wall = _main(["reproduce", "--quick", "--out", str(out)])
             done.write_text(json.dumps(dict(rc=rc, out=str(out), stdout=stdout, stderr=stderr, wall=wall, pid=os.getpid())))
     run = json.loads(done.read_text())
     assert run["rc"] == 0, run["stderr"]  # (a failed run fails every test that needs it, computed once)
