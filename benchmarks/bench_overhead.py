@@ -48,7 +48,9 @@ def main():
     cols = sim._columns(vehicle, p, np.asarray(ej.kmh(60)), np.asarray(64e-6), np.arange(4), spec.envelope)
     wkf, _ = sim._set_up(vehicle, p, spec, jnp.float32)
     cfg = sim.Settings.of(spec, history_length(float(np.max(cols.delay)), spec.dt, 0))
-    batch = sim._batch(vehicle, p, cols, np.arange(4), spec, wkf, jnp.float32, 0, cfg, 4)
+    width = ej.solve.batch_width(cols.n, spec.batch_size)  # whole lanes, as simulate pads them
+    take = np.arange(width).clip(max=cols.n - 1)
+    batch = sim._batch(vehicle, p, cols, take, spec, wkf, jnp.float32, 0, sim._run_settings(cfg, spec), width)
     fn = sim.compiled_run(*batch)
     t_compiled = median_time(lambda: fn(*batch), a.reps)
     print(f"simulate, 4 seeds x 2 s, warm: {1e3 * t_call:.2f} ms per call; compiled program alone: "
