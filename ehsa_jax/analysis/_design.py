@@ -41,7 +41,7 @@ from .._validate import InputError, check_choice, check_finite, check_int, check
 from ..comfort import COMFORT_LIMIT_M_S2, wk_filter
 from ..dampers import GeneratorDamper
 from ..road import classify
-from ..solve import RunSpec, check_dt, compiler_options, run_spec
+from ..solve import RunSpec, batch_width, check_dt, compiler_options, run_spec
 from ..vehicle import FullCar, corner_model
 from ._parameters import leaf_names, reduce_outputs
 from ._problem import check_point, column_metrics, set_up
@@ -93,7 +93,7 @@ def _scan(vehicle, speed, gd, resistances, seeds, seed, spec: RunSpec):
     """Total electrical / mechanical power and the constraint metrics vs external resistance."""
     cars = [eqx.tree_at(lambda c: (c.damper_front.external_resistance, c.damper_rear.external_resistance), vehicle,
                         (jnp.asarray(r, float), jnp.asarray(r, float))) for r in resistances]
-    res = simulate(cars, np.full(len(cars), speed), np.full(len(cars), gd), seeds=seeds, seed=seed, spec=spec)
+    res = simulate(cars, np.full(len(cars), speed), np.full(len(cars), gd), seeds=seeds, seed=seed, spec=_one_set(spec, seeds))
     out = {"external_resistance_ohm": [float(r) for r in resistances],
            "power_electrical_W": np.sum(res.mean("power_electrical_W"), axis=-1).tolist(),
            "power_mechanical_W": np.sum(res.mean("power_mean_W"), axis=-1).tolist()}
@@ -103,6 +103,19 @@ def _scan(vehicle, speed, gd, resistances, seeds, seed, spec: RunSpec):
     for (m, p), row in zip(_SCAN, y):
         out[f"{m}[{p}]"] = row[:, ok].mean(axis=1).tolist()
     return out
+
+
+def _one_set(spec: RunSpec, seeds) -> RunSpec:
+    """``spec`` with batches as wide as one parameter set's seeds: the scan (n_scan sets) and the
+    optimum's run (one set, ``_optimum_run``) then compile the same program (a column's numbers
+    do not depend on its batch, ``solve.LANES``)."""
+    n = np.size(seeds) if np.ndim(seeds) else int(seeds)
+    return spec.replace(batch_size=batch_width(n, spec.batch_size) // len(jax.local_devices()))
+
+
+def _optimum_run(car, speed, gd, ids, spec: RunSpec):
+    """``simulate`` of the optimum on the design's seeds, as a one-set batch like the scan's."""
+    return simulate([car], np.full(1, speed), np.full(1, gd), seeds=ids, spec=_one_set(spec, ids))[0]
 
 
 def _check_box_dt(vehicle, variables, resistance_range, ratio_range, dt, wk):
@@ -276,7 +289,7 @@ def optimise_ehsa(
     for name, val in zip(names, values):
         flat[leaves.index(name)] = jnp.asarray(val, float)
     optimum_car = jax.tree.unflatten(treedef, flat)
-    res = simulate(optimum_car, speed, gd, seeds=ids, spec=spec)
+    res = _optimum_run(optimum_car, speed, gd, ids, spec)
     cols = {k: np.moveaxis(v, -1, 0) for k, v in res.metrics.items()}  # (points, N)
     y = np.asarray(reduce_outputs(cols, outs, True))
     total = lambda a, b: mean_sem(2.0 * (y[a] + y[b]), res.failed)  # noqa: E731  (two dampers per axle)

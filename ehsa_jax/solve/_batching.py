@@ -55,13 +55,20 @@ def seed_ids(seeds, seed: int, minimum: int = 1) -> np.ndarray:
     return ids.astype(np.int64)
 
 
+@jax.jit
+def _linear_matrices(model: CornerModel):
+    """``linear_matrices(model, bound=True)`` as one compiled program (op by op it compiled
+    dozens of small programs in every process: 1-2 s before the first run of a car)."""
+    return linear_matrices(model, bound=True)
+
+
 def max_abs_eigenvalue(model: CornerModel) -> float:
     """Largest |eigenvalue| (rad/s) of the linearised ride model over all columns.
 
     Nonlinear dampers enter with their largest slope, the stiffest case. One stacked
     ``np.linalg.eigvals`` over the columns.
     """
-    m, c, k, _ = linear_matrices(model, bound=True)
+    m, c, k, _ = _linear_matrices(model)
     m, c, k = (np.asarray(x, dtype=np.float64) for x in (m, c, k))
     key = (m.tobytes(), c.tobytes(), k.tobytes(), m.shape, c.shape, k.shape)
     if key in _EIG_CACHE:
@@ -92,11 +99,17 @@ def check_dt(model: CornerModel, wk, dt: float) -> None:
         )
 
 
+@jax.jit
+def _wk_max_abs_eigenvalue(wk):
+    """The filter's ``max_abs_eigenvalue`` as one compiled program (op by op: ~0.8 s per process)."""
+    return wk.max_abs_eigenvalue
+
+
 def _wk_eigenvalue(wk) -> float:
     key = (type(wk).__name__, np.asarray(wk.A).tobytes()) if hasattr(wk, "A") else None
     if key is not None and key in _EIG_CACHE:
         return _EIG_CACHE[key]
-    lam = float(wk.max_abs_eigenvalue)
+    lam = float(_wk_max_abs_eigenvalue(wk))
     if key is not None:
         _EIG_CACHE[key] = lam
     return lam
