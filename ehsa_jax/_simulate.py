@@ -1,11 +1,12 @@
-"""Monte Carlo ride simulation: road -> vehicle -> comfort -> metrics, integrated with diffrax.
+"""Monte Carlo ride simulation: road -> vehicle -> comfort -> metrics, integrated by RK4.
 
 The work is laid out batch-last: every array carries the columns (road seeds x parameter sets)
 on its last axis, which vectorises far better on the CPU than vmap's leading batch axis. A run
 is a ``lax.scan`` over chunks of ``chunk_steps`` steps; each chunk draws its road (see
 ``road/``) and integrates the vehicle, the Wk filters and the metric integrals by the run's
-integration strategy (``solve.Diffeqsolve``: one ``diffrax.diffeqsolve``;
-``solve.MonitoredRK4``: classical RK4, fixed steps on the road grid;
+integration strategy (``solve.CheckpointedScan`` by default: the steps of
+``solve.MonitoredRK4``, classical RK4 with fixed steps on the road grid, in a ``lax.scan``;
+``solve.Diffeqsolve``: the same steps in one ``diffrax.diffeqsolve``;
 the linear Wk filters take the same RK4 step as one precomputed linear map of their states and
 the four stage body accelerations, ``comfort.DiscreteWk``). Integrals of the metrics are
 accumulated beside the state (reset every chunk, so float32 keeps its precision), as are the
@@ -45,7 +46,7 @@ from ._control_variate import run_with_control_variate
 from ._metrics import METRIC_NAMES, PER_CORNER
 from .comfort import DiscreteWk, wk_discrete
 from .road import Road, envelope_steps, history_length, seed_keys
-from .solve import AbstractIntegration, Diffeqsolve, GridInput, RunSpec, StepArgs, batch_slices
+from .solve import AbstractIntegration, CheckpointedScan, GridInput, RunSpec, StepArgs, batch_slices
 from .solve import batch_width, check_dt, max_abs_eigenvalue, run_batches, run_spec, seed_ids, seed_mesh, shard
 from .solve import compiler_options, options_key
 from ._limits import check_run, seed_count
@@ -67,12 +68,12 @@ class Settings(eqx.Module):
     history: int = eqx.field(static=True)
     contact_loss: bool = eqx.field(static=True)
     record: bool = eqx.field(static=True, default=False)
-    integration: AbstractIntegration = eqx.field(static=True, default=Diffeqsolve())
-    """How each chunk is integrated and differentiated (``solve.Diffeqsolve``,
+    integration: AbstractIntegration = eqx.field(static=True, default=CheckpointedScan())
+    """How each chunk is integrated and differentiated (default ``solve.CheckpointedScan``; ``solve.Diffeqsolve``,
     ``solve.CheckpointedScan``, ``solve.ForwardMode``)."""
 
     @classmethod
-    def of(cls, spec: RunSpec, history: int, integration: AbstractIntegration = Diffeqsolve(),
+    def of(cls, spec: RunSpec, history: int, integration: AbstractIntegration = CheckpointedScan(),
            record: bool = False) -> "Settings":
         """The compiled settings of a run of ``spec`` keeping ``history`` road steps."""
         total = spec.n_steps + spec.warm_steps
@@ -251,9 +252,9 @@ def run_columns(model: CornerModel, wk: DiscreteWk, road: Road, cfg: Settings, s
     Returns ``(metrics, stats, record)``: ``metrics[name]`` of shape (points, n) (see the
     module docstring; a_wz points CoG then corners), the raw statistics (extrema, first
     violation steps, ``finite`` flags) and the time histories when ``cfg.record``.
-    Each chunk is integrated by ``cfg.integration`` (``solve.Diffeqsolve`` for the forward
-    run, ``solve.CheckpointedScan`` for gradients: values and derivatives through a per-step
-    checkpointed ``lax.scan``, 5-10x cheaper in reverse mode;
+    Each chunk is integrated by ``cfg.integration`` (``solve.CheckpointedScan`` by default,
+    for the forward run and for gradients: values and derivatives through a per-step
+    checkpointed ``lax.scan``, 5-10x cheaper in reverse mode than ``solve.Diffeqsolve``;
     ``solve.ForwardMode``: ``diffrax.ForwardMode``). The chunks are checkpointed: memory is
     bounded by one chunk. Table dampers are evaluated in hinge form
     (``CornerModel.for_integration``: constants computed once, outside the step loops).

@@ -5,10 +5,13 @@ Every strategy takes the same chunk state ``y0 = (x, z, acc)`` (``MonitoredRK4``
 and the same ``StepArgs`` (the model, the Wk filters, the road input on the chunk's step grid
 and the first measured step), and returns the state after ``length`` unit steps:
 
-- ``Diffeqsolve()``: ``diffrax.diffeqsolve`` with ``RecursiveCheckpointAdjoint`` (the
-  fastest forward run; what ``simulate`` uses);
-- ``CheckpointedScan()``: the same solver steps in a ``lax.scan`` with one checkpoint per
-  step, for values and derivatives (``jax.jvp`` and reverse mode), 5-10x cheaper in reverse
+- ``Diffeqsolve()``: ``diffrax.diffeqsolve`` with ``RecursiveCheckpointAdjoint``;
+- ``CheckpointedScan()`` (what ``simulate`` and the derivatives use): the same solver steps in
+  a ``lax.scan`` with one checkpoint per step, for values and derivatives. As a forward run it
+  runs as fast as ``Diffeqsolve`` and compiles about 1 s (15-25 %) sooner (table-damper full
+  car, 256 seeds x 20 s float32, XLA's default level: first call 6.3 / 4.9 s vs 7.3 / 5.9 s,
+  run 0.92-0.96 s vs 0.89-0.94 s; 2026-12-18), so ``simulate`` uses it since then; values agree
+  to rounding (float32 metrics 5e-9 relative). (``jax.jvp`` and reverse mode), 5-10x cheaper in reverse
   mode than differentiating diffeqsolve's loop (``benchmarks/bench_gradients.py``), and about
   half the tracing and a quarter less compiling than pairing a diffeqsolve forward pass with
   the scan's tangents (one loop in the program instead of two; the values agree with
