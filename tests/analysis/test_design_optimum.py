@@ -9,6 +9,8 @@ falls).
 
 from __future__ import annotations
 
+import importlib
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -29,9 +31,29 @@ def load_fraction(car, r_ext):
     return float(d.efficiency) * r_ext / (float(d.internal_resistance) + r_ext)
 
 
+LEVEL0 = {"xla_backend_optimization_level": 0}  # the suite's level (conftest.py), made explicit
+
+
 @pytest.fixture(scope="module")
-def design():
-    return ej.optimise_ehsa(EHSA, SPEED, GD, xi_rms_max=XI_MAX, resistance_range=R_RANGE, **KW)
+def traced_design():
+    """The design, solved under ``solve.xla_options(LEVEL0)``, and the options its BFGS solve
+    was compiled with (the design module's ``compiler_options`` calls, recorded)."""
+    design_module = importlib.import_module("ehsa_jax.analysis._design")
+    seen = []
+    real = design_module.compiler_options
+    with pytest.MonkeyPatch.context() as mp, ej.solve.xla_options(LEVEL0):
+        mp.setattr(design_module, "compiler_options", lambda: seen.append(real()) or seen[-1])
+        result = ej.optimise_ehsa(EHSA, SPEED, GD, xi_rms_max=XI_MAX, resistance_range=R_RANGE, **KW)
+    return result, seen
+
+
+@pytest.fixture(scope="module")
+def design(traced_design):
+    return traced_design[0]
+
+
+def test_the_solve_compiles_with_the_xla_options_in_force(traced_design):
+    assert traced_design[1] == [LEVEL0]  # one compiled solve for every barrier weight, with the options
 
 
 def test_the_generators_are_alike_but_for_their_nominal_load():

@@ -1,6 +1,7 @@
-"""``solve.xla_options``: the XLA options in force reach every program the package compiles
-itself (the Monte-Carlo run, the sensitivity Jacobian, the design solve), change results only at
-rounding level, and are scoped to the context."""
+"""``solve.xla_options``: the XLA options in force reach the programs the package compiles
+itself (the Monte-Carlo run, the sensitivity Jacobian; the design solve:
+``tests/analysis/test_design_optimum.py``), change results only at rounding level, and are
+scoped to the context."""
 
 import numpy as np
 import pytest
@@ -27,14 +28,12 @@ def test_options_are_scoped_and_checked():
                 pass
 
 
-@pytest.mark.parametrize("entry", ["simulate", "sensitivity", "optimise_ehsa"])
+@pytest.mark.parametrize("entry", ["simulate", "sensitivity"])
 def test_every_compiled_program_gets_the_options(entry):
     """An option XLA does not know fails the compile: so it reached the program."""
     calls = {
         "simulate": lambda: ej.simulate(CAR, 16.7, 64e-6, **TINY),
         "sensitivity": lambda: ej.sensitivity(CAR, 16.7, 64e-6, parameters=("tyre_rate",), **TINY),
-        "optimise_ehsa": lambda: ej.optimise_ehsa(ej.sunswift_vii("ehsa"), 16.7, 64e-6, n_scan=2, max_steps=1,
-                                                  barrier=(1e-2,), seeds=2, duration=0.2),
     }
     with pytest.raises(Exception, match="xla_no_such_option_for_this_test"):
         with xla_options(BAD):
