@@ -48,3 +48,16 @@ def test_levels_agree_to_rounding():
         b = ej.simulate(CAR, 16.7, 64e-6, seeds=8, duration=1.0, dtype="float64")
     for k in a.metrics:
         np.testing.assert_allclose(b.metrics[k], a.metrics[k], rtol=5e-7, atol=1e-12, err_msg=k)
+
+
+def test_bitwise_layout_recipe_at_the_default_level():
+    """At XLA's default level a float32 column can round differently in a batch of 16 than of 8
+    (measured: 1-2 of 16 columns 1 ulp apart in power_rms_W, tyre_power_W, damper velocity RMS;
+    docs/scale_out.md); without XLA:CPU's fusion emitters every batch width gives the same bits."""
+    car = quarter(damper=ej.sunswift_vii("table").damper_front)
+    kw = dict(duration=1.0, warmup=0.25, dtype="float32")
+    with xla_options({"xla_backend_optimization_level": 2, "xla_cpu_use_fusion_emitters": False}):
+        one = ej.simulate(car, 40 / 3.6, 5e-5, seeds=np.arange(8), batch_size=8, **kw)
+        two = ej.simulate(car, 40 / 3.6, 5e-5, seeds=np.arange(16), batch_size=16, **kw)
+    for k in one.metrics:
+        np.testing.assert_array_equal(one.metrics[k], two.metrics[k][:8], err_msg=k)
