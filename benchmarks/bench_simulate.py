@@ -578,7 +578,7 @@ def main(argv=None):
     med = lambda x, y: float(np.median([p / q for p, q in zip(times[x], times[y])]))  # noqa: E731
     log(f"    ratio simulate / A = {ms['simulate'] / a_ms:.3f} (best of {reps}); per-call ratios {pairs('simulate', 'A')} "
         f"(median {med('simulate', 'A'):.2f})")
-    rows.append(("simulate (diffrax + MonitoredRK4)", f"{n} x {d:g} s", ms["simulate"], thr))
+    rows.append(("simulate (MonitoredRK4 steps, CheckpointedScan)", f"{n} x {d:g} s", ms["simulate"], thr))
     rows.append(("A: lax.scan RK4 (same model + statistics)", f"{n} x {d:g} s", a_ms, thr))
     notes.append(f"simulate / A = {ms['simulate'] / a_ms:.3f} on the best of {reps} interleaved calls; ratios of "
                  f"neighbouring calls {pairs('simulate', 'A')} (median {med('simulate', 'A'):.2f}, the statistic least "
