@@ -53,7 +53,8 @@ def test_levels_agree_to_rounding():
 def test_bitwise_layout_recipe_at_the_default_level():
     """At XLA's default level a float32 column can round differently in a batch of 16 than of 8
     (measured: 1-2 of 16 columns 1 ulp apart in power_rms_W, tyre_power_W, damper velocity RMS;
-    docs/scale_out.md); without XLA:CPU's fusion emitters every batch width gives the same bits."""
+    docs/scale_out.md); without XLA:CPU's fusion emitters every batch width gives the same bits
+    (with simulate's CheckpointedScan; a Diffeqsolve forward run stays 1 ulp apart)."""
     car = quarter(damper=ej.sunswift_vii("table").damper_front)
     kw = dict(duration=1.0, warmup=0.25, dtype="float32")
     with xla_options({"xla_backend_optimization_level": 2, "xla_cpu_use_fusion_emitters": False}):
