@@ -48,7 +48,7 @@ from .comfort import DiscreteWk, wk_discrete
 from .road import Road, envelope_steps, history_length, seed_keys
 from .solve import AbstractIntegration, CheckpointedScan, GridInput, RunSpec, StepArgs, batch_slices
 from .solve import batch_width, check_dt, max_abs_eigenvalue, run_batches, run_spec, seed_ids, seed_mesh, shard
-from .solve import compiler_options, options_key
+from .solve import compiler_options
 from ._limits import check_run, seed_count
 from ._validate import InputError, check_host_level, check_roughness, check_speed
 from .vehicle import CornerModel, FullCar, PointMetrics, QuarterCar, RideState, check_vehicle, corner_model
@@ -323,19 +323,21 @@ _COMPILE_LOCK = threading.Lock()
 
 def compiled_run(*batch):
     """The compiled ``run_columns`` for batches shaped like ``batch`` (model, wk, road, cfg),
-    compiled once per (structure, shapes, dtypes, placement, settings) and kept."""
+    compiled once per (XLA options in force, ``solve.xla_options``; structure, shapes, dtypes,
+    placement, settings) and kept."""
     leaves, treedef = jax.tree.flatten(batch)
-    key = (options_key(), treedef, tuple((x.shape, x.dtype, x.sharding) if isinstance(x, jax.Array) else
+    options = compiler_options()
+    key = (tuple(sorted((options or {}).items())), treedef, tuple((x.shape, x.dtype, x.sharding) if isinstance(x, jax.Array) else
                           (np.shape(x), np.result_type(x)) if isinstance(x, np.ndarray) else x for x in leaves))
     with _COMPILE_LOCK:
         fn = _COMPILED.get(key)
         if fn is None:
-            fn = _COMPILED[key] = _exported_run(batch) or _run.lower(*batch).compile(compiler_options())
+            fn = _COMPILED[key] = _exported_run(batch, options) or _run.lower(*batch).compile(options)
     return fn
 
 
-def _exported_run(batch):
-    """``compiled_run`` through the program cache beside the compilation cache (``_cache``),
+def _exported_run(batch, options):
+    """``compiled_run`` (XLA ``options``) through the program cache beside the compilation cache (``_cache``),
     keyed by (structure, shapes, dtypes, static settings, package source, jax version, CPU):
     the exported program (``jax.export``) when stored, else ``run_columns`` traced, exported and
     stored, so a later process skips tracing (XLA then comes from the compilation cache; a
@@ -359,7 +361,7 @@ def _exported_run(batch):
 
             exp = jax.export.export(jax.jit(flat_run))(*specs)
             save_exported(key, exp)
-        compiled = jax.jit(exp.call).lower(*specs).compile(compiler_options())  # XLA from the compilation cache
+        compiled = jax.jit(exp.call).lower(*specs).compile(options)  # XLA from the compilation cache
     except Exception:  # noqa: BLE001 - the program cache is an optimisation: trace as before
         return None
 

@@ -17,7 +17,6 @@ from ._batching import seed_ids as seed_ids
 from ._batching import seed_mesh as seed_mesh
 from ._batching import shard as shard
 from ._compile import compiler_options as compiler_options
-from ._compile import options_key as options_key
 from ._compile import xla_options as xla_options
 from ._integration import AbstractIntegration as AbstractIntegration
 from ._integration import CheckpointedScan as CheckpointedScan

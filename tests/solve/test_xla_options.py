@@ -22,7 +22,7 @@ def test_options_are_scoped_and_checked():
             assert compiler_options() == {"xla_backend_optimization_level": 2, "xla_cpu_enable_fast_math": False}
         assert compiler_options() == {"xla_backend_optimization_level": 2}
     assert compiler_options() is None
-    for bad in ({"backend_optimization_level": 2}, [("xla_x", 1)], {1: 2}):
+    for bad in ({"backend_optimization_level": 2}, [("xla_x", 1)], {1: 2}, {"xla_backend_optimization_level": [2]}):
         with pytest.raises(TypeError, match="options"):
             with xla_options(bad):
                 pass
