@@ -1,7 +1,7 @@
 """Test session set-up.
 
 - Tests run in float64 unless a test asks for float32 explicitly (``dtype="float32"``).
-- XLA compiles at optimisation level 0 (compile time dominates the suite).
+- XLA compiles at optimisation level 0 without the fusion emitters (compile time dominates the suite).
 - One persistent JAX compilation cache for the whole session (``.jax_test_cache`` in the
   repository, git-ignored), shared by the xdist workers and by the command-line subprocesses
   the tests start (``EHSA_JAX_CACHE_DIR``): a program compiled by one worker is loaded, not
@@ -11,6 +11,7 @@
 import os
 from pathlib import Path
 
+FAST_CODEGEN = "--xla_cpu_use_fusion_emitters=false"  # helpers.FAST_CODEGEN
 CACHE = Path(__file__).resolve().parents[1] / ".jax_test_cache"
 CACHE.mkdir(exist_ok=True)
 os.environ.setdefault("EHSA_JAX_CACHE_DIR", str(CACHE))
@@ -23,7 +24,13 @@ os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.2")
 # run time dominates (level 0 runs them 7-10x slower), raise it for their programs with
 # ``helpers.optimised()`` (``ehsa_jax.solve.xla_options``), as do the notebooks that run them.
 # Benchmarks and users keep the default. Subprocesses inherit it.
-os.environ.setdefault("XLA_FLAGS", "--xla_backend_optimization_level=0")
+# XLA:CPU's older code generator (no fusion emitters) compiles the Monte-Carlo programs in
+# half the time (a table-damper full car: 1.0-1.4 s vs 2.4-3.5 s at level 0) and took the
+# suite from 11 min 32 s to 7 min 3 s; it contracts multiply-adds into FMAs differently in a
+# batch's vector and remainder loops, so a column's results then depend on the batch width at
+# 1e-10. The tests of bitwise layout invariance compile with the default code generator, as
+# users do (``helpers.default_codegen``).
+os.environ.setdefault("XLA_FLAGS", "--xla_backend_optimization_level=0 " + FAST_CODEGEN)
 
 import jax  # noqa: E402
 

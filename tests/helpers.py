@@ -40,3 +40,21 @@ def optimised():
     (the suite compiles at level 0, ``conftest.py``): for the long Monte-Carlo runs, whose run
     time it cuts 7-10x."""
     return ej.solve.xla_options({"xla_backend_optimization_level": 2})
+
+
+FAST_CODEGEN = "--xla_cpu_use_fusion_emitters=false"  # the suite's XLA flag (conftest.py)
+
+
+def default_codegen():
+    """A context in which the package compiles its programs with XLA:CPU's default code
+    generator (the fusion emitters), as users get it: the suite compiles without it
+    (``conftest.py``), where a column's results depend on the batch width at 1e-10 (FMA
+    contraction differs between vector and remainder loops). For the tests of bitwise layout
+    invariance."""
+    return ej.solve.xla_options({"xla_cpu_use_fusion_emitters": True})
+
+
+def default_codegen_env(env: dict) -> dict:
+    """``env`` with the suite's code-generator flag taken out of XLA_FLAGS (for subprocesses
+    that test layout invariance)."""
+    return dict(env, XLA_FLAGS=env.get("XLA_FLAGS", "").replace(FAST_CODEGEN, ""))

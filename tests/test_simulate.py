@@ -6,7 +6,7 @@ import pytest
 import ehsa_jax as ej
 from ehsa_jax.dampers import TableDamper, sunswift_table
 from ehsa_jax.vehicle import RideState, corner_model, stored_energy
-from helpers import SIM, quarter, quarter_car_power, within
+from helpers import SIM, default_codegen, quarter, quarter_car_power, within
 
 U = 60 / 3.6
 
@@ -87,8 +87,9 @@ def test_nonlinear_metrics_do_not_scale_with_sqrt_gd():
 def test_same_seed_alone_or_in_batch():
     car = ej.sunswift_vii("table")
     kw = dict(duration=3.0, dtype="float64")
-    alone = ej.simulate(car, U, 64e-6, seeds=[5], **kw)
-    batch = ej.simulate(car, U, 64e-6, seeds=[1, 2, 3, 4, 5, 6, 7], batch_size=3, chunk=700, **kw)
+    with default_codegen():  # as users compile
+        alone = ej.simulate(car, U, 64e-6, seeds=[5], **kw)
+        batch = ej.simulate(car, U, 64e-6, seeds=[1, 2, 3, 4, 5, 6, 7], batch_size=3, chunk=700, **kw)
     for name in alone.metrics:
         np.testing.assert_allclose(batch.metrics[name][4], alone.metrics[name][0], rtol=1e-12, err_msg=name)
 

@@ -120,7 +120,7 @@ def test_linear_scalings_and_wk_kinds():
         np.testing.assert_allclose(b[name], 2**power * a[name], rtol=1e-12, err_msg=name)
     # the Wk kinds only change a_wz; eq17 is a close fit of the standard's filter, eq16 coarse
     w = {k: ej.spectral(car, kmh(60), 16e-6, wk=k).metrics for k in ej.WK_KINDS}
-    np.testing.assert_array_equal(w["eq17"]["xi_rms"], w["iso2631"]["xi_rms"])
+    np.testing.assert_allclose(w["eq17"]["xi_rms"], w["iso2631"]["xi_rms"], rtol=1e-13)  # two programs: to rounding
     assert np.all(np.abs(w["eq17"]["awz_m_s2"] / w["iso2631"]["awz_m_s2"] - 1) < 0.06)
     assert not np.allclose(w["eq16"]["awz_m_s2"], w["iso2631"]["awz_m_s2"], rtol=0.01)
     # symmetric car: left and right corners agree

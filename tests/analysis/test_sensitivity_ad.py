@@ -156,7 +156,8 @@ def test_reverse_mode_gives_the_forward_mode_derivatives(table_forward):
     rev = ej.sensitivity(TABLE, SPEED, GD, mode="reverse", **FD_KW)
     assert rev.mode == "reverse" and fwd.mode == "forward"
     np.testing.assert_array_equal(rev.seeds, fwd.seeds)
-    np.testing.assert_allclose(rev.values, fwd.values, rtol=1e-12)
+    # two programs: equal to rounding (1e-10 when XLA contracts multiply-adds differently, conftest.py)
+    np.testing.assert_allclose(rev.values, fwd.values, rtol=1e-9)
     # per seed and output, relative to that output's largest derivative (entries near 0): the
     # issue asks for 1e-6; in float64 the two modes differ by rounding only (measured 4e-14)
     scale_o = np.max(np.abs(fwd.derivatives), axis=(1, 2), keepdims=True)
@@ -323,7 +324,8 @@ def test_one_at_a_time_slope_matches_the_gradient(parameter, gradient, table_for
     compilation, the full sensitivity's."""
     res = ej.one_at_a_time(TABLE, parameter, SPEED, GD, factors=(0.95, 1.0, 1.05), gradient=gradient, **FD_KW)
     assert res.outputs == table_forward.outputs and res.parameter == parameter
-    np.testing.assert_allclose(res.values[1], table_forward.values, rtol=1e-12)  # factor 1: same roads and car
+    # factor 1: same roads and car, another program (equal to rounding: 1e-10 with the suite's XLA flags)
+    np.testing.assert_allclose(res.values[1], table_forward.values, rtol=1e-9)
     np.testing.assert_allclose(res.ratio[1], 1.0, rtol=1e-14)
     np.testing.assert_allclose(res.ratio_sem[1], 0.0, atol=1e-14)
     j = table_forward.parameters.index(parameter)

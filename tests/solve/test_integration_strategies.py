@@ -75,8 +75,9 @@ def test_derivative_routes_agree():
     theta, v = jnp.zeros(4), jnp.array([0.3, -0.7, 0.5, 0.2])
     y_s, t_s = jax.jit(lambda: jax.jvp(lambda th: run(th, scan), (theta,), (v,)))()
     y_f, t_f = jax.jit(lambda: jax.jvp(lambda th: run(th, fwd), (theta,), (v,)))()
-    np.testing.assert_allclose(y_s, y_f, rtol=1e-12)
-    np.testing.assert_allclose(y_s, jax.jit(lambda: run(theta, plain))(), rtol=1e-12)
+    # three programs: equal to rounding (1e-10 when XLA contracts multiply-adds differently, conftest.py)
+    np.testing.assert_allclose(y_s, y_f, rtol=1e-9)
+    np.testing.assert_allclose(y_s, jax.jit(lambda: run(theta, plain))(), rtol=1e-9)
     scale = np.max(np.abs(np.asarray(t_f)))
     np.testing.assert_allclose(t_s, t_f, rtol=1e-9, atol=1e-12 * scale)
     assert np.max(np.abs(np.asarray(t_s))) > 0

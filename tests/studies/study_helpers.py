@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from helpers import default_codegen_env
 
 import ehsa_jax as ej
 from ehsa_jax import studies
@@ -45,8 +46,10 @@ print(json.dumps({"devices": jax.device_count(), "calls": r.run["simulate_calls"
 
 
 def python(args, cache, devices=1, script=RUN, **kw):
-    """A Python subprocess running ``script`` with ``devices`` host devices and the cache."""
-    env = dict(os.environ, XLA_FLAGS=f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count={devices}", STUDY_TEST_CACHE=str(cache))
+    """A Python subprocess running ``script`` with ``devices`` host devices and the cache,
+    compiling with XLA's default code generator (the results are compared bit for bit)."""
+    env = default_codegen_env(dict(os.environ, STUDY_TEST_CACHE=str(cache)))
+    env["XLA_FLAGS"] += f" --xla_force_host_platform_device_count={devices}"
     return subprocess.Popen([sys.executable, "-c", script, *map(str, args)], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, cwd=REPO, **kw)
 

@@ -5,7 +5,7 @@ every compiled batch is a whole number of lanes, so every column goes through th
 
 import numpy as np
 import pytest
-from helpers import quarter
+from helpers import default_codegen, quarter
 
 import ehsa_jax as ej
 from ehsa_jax import studies
@@ -30,11 +30,12 @@ def test_batch_widths_are_whole_lanes():
 @pytest.mark.parametrize("dtype", ["float32", "float64"])
 def test_cutoffs_are_bitwise_the_same_in_every_layout(dtype):
     car = quarter(damper=ej.sunswift_vii("table").damper_front)  # a nonlinear (table) damper; compiles fast
-    ref = studies.cutoff_study(car, SPEEDS2, dtype=dtype, chunk_seeds=N_SEEDS, workers=1, **TINY)
+    with default_codegen():  # as users compile
+        ref = studies.cutoff_study(car, SPEEDS2, dtype=dtype, chunk_seeds=N_SEEDS, workers=1, **TINY)
+        others = {name: studies.cutoff_study(car, SPEEDS2, dtype=dtype, **TINY, **kw) for name, kw in LAYOUTS.items()}
     assert ref.run["batch_width"] == 2 * LANES and ref.complete  # the default batch size: one batch of 2 lanes
     assert np.all(ref.status >= 0) and np.any(ref.valid)
-    for name, kw in LAYOUTS.items():
-        other = studies.cutoff_study(car, SPEEDS2, dtype=dtype, **TINY, **kw)
+    for name, other in others.items():
         for k in ref.data:
             np.testing.assert_array_equal(other.data[k], ref.data[k], err_msg=f"{name}: {k}")
     assert other.run["batch_width"] == LANES and other.run["workers"] == 2  # chunks of 4 columns: one lane

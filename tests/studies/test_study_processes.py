@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+from helpers import default_codegen_env
 from study_helpers import REPO, python, result, same
 
 DISTRIBUTED = """
@@ -66,7 +67,8 @@ def test_jax_distributed_processes_share_a_study(reference, cache, tmp_path):
     with socket.socket() as sock:
         sock.bind(("localhost", 0))
         port = sock.getsockname()[1]
-    env = dict(os.environ, XLA_FLAGS=f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count=1", STUDY_TEST_CACHE=str(cache))
+    env = default_codegen_env(dict(os.environ, STUDY_TEST_CACHE=str(cache)))
+    env["XLA_FLAGS"] += " --xla_force_host_platform_device_count=1"
     procs = [subprocess.Popen([sys.executable, "-c", DISTRIBUTED, str(port), str(i), str(tmp_path / "study")], env=env,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO) for i in (0, 1)]
     outs = [p.communicate(timeout=600) for p in procs]
