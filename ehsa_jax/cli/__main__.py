@@ -1,7 +1,5 @@
 """``python -m ehsa_jax.cli``: the ``ehsa-jax`` command."""
 
-import sys
+from . import console
 
-from . import main
-
-sys.exit(main())
+console()

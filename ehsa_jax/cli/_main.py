@@ -21,7 +21,9 @@ range, and exit status 2. JAX compilations are cached on disk (``~/.cache/ehsa-j
 ``$EHSA_JAX_CACHE_DIR``; set that to ``off`` to disable) so that repeated runs start fast.
 
 Building the parser imports no jax, numpy or matplotlib (each command imports the library
-when it runs), so ``--help`` answers at once.
+when it runs), so ``--help`` answers at once. The console command (``console``) ends the
+process with ``os._exit`` once its output is flushed: the interpreter's teardown of jax's
+backends and caches (nothing a finished command needs) took 0.1-0.5 s of a 2-s command.
 """
 
 from __future__ import annotations
@@ -96,6 +98,18 @@ def check_report(command: str, plan: dict) -> str:
     """What ``--check`` prints: the options are valid, and what would run."""
     lines = [f"{PROG} {command}: the options are valid; nothing was run (--check)"]
     return "\n".join(lines + [f"  {line}" for line in plan.get("summary", [])])
+
+
+def console() -> None:
+    """The ``ehsa-jax`` console command: ``main`` on ``sys.argv``, then exit at once with its
+    status (outputs flushed; every file a command writes is closed, and atomic, when it returns)."""
+    code = main()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):  # a closed pipe: the exit status still stands
+        pass
+    os._exit(code)
 
 
 def main(argv=None, *, execute: bool = True) -> int:

@@ -176,6 +176,18 @@ def _check_shapes(vehicle) -> None:
                                  "one value per parameter (pass a list of vehicles for parameter sets)")
 
 
+def _all_positive(values) -> bool:
+    """Whether every value is a finite number > 0, in one vectorised check (False when traced
+    or not numbers: the caller's per-parameter checks then decide and name the parameter)."""
+    if is_traced(values):
+        return False
+    arrays = [np.asarray(x) for x in values]
+    if not all(a.dtype.kind in "iuf" for a in arrays):  # str, bool, object: named by the checks
+        return False
+    arr = np.array([a.astype(float) for a in arrays])
+    return bool(np.all(np.isfinite(arr) & (arr > 0)))
+
+
 def check_vehicle(vehicle: Vehicle) -> Vehicle:
     """Raise InputError naming the first parameter outside its allowed range or of the wrong
     shape (one vehicle: a number per parameter, 1-D damper tables)."""
@@ -183,8 +195,10 @@ def check_vehicle(vehicle: Vehicle) -> Vehicle:
         raise InputError(f"vehicle must be a FullCar or QuarterCar; got {type(vehicle).__name__}")
     if not is_traced(vehicle):
         _check_shapes(vehicle)
-    for name in _POSITIVE[type(vehicle)]:
-        check_positive(f"vehicle.{name}", getattr(vehicle, name))
+    names = _POSITIVE[type(vehicle)]
+    if not _all_positive([getattr(vehicle, name) for name in names]):  # then name the first offender
+        for name in names:
+            check_positive(f"vehicle.{name}", getattr(vehicle, name))
     check_nonnegative("vehicle.contact_length", vehicle.contact_length, "m")
     for name in ("damper_front", "damper_rear", "damper"):
         d = getattr(vehicle, name, None)
