@@ -126,3 +126,16 @@ def test_every_option_type_says_what_is_allowed():
         positive("")
     with pytest.raises(ValueError, match="unit"):
         integer(1, 10, "")
+
+
+def test_console_command_flushes_before_its_fast_exit(capsys):
+    """``ehsa-jax`` (``cli.console``) ends with ``os._exit``: into a pipe (block-buffered) its
+    whole output and its exit status still arrive, as ``main`` gives them in-process."""
+    assert main(["vehicle", "sunswift-vii"]) == 0
+    expected = capsys.readouterr().out
+    proc = subprocess.run([sys.executable, "-m", "ehsa_jax.cli", "vehicle", "sunswift-vii"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and proc.stdout == expected and len(expected) > 500, proc.stderr
+    bad = subprocess.run([sys.executable, "-m", "ehsa_jax.cli", "vehicle", "no-such-car"],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and bad.stdout == "" and bad.stderr.count("\n") == 1 and "no-such-car" in bad.stderr
