@@ -122,14 +122,11 @@ def _scale(name, y, x, mu):
     return (y**2, x**2, mu**2) if name in CV.RMS_METRICS else (y, x, mu)
 
 
-@pytest.mark.parametrize("name", CV_NAMES)
-def test_coverage_over_independent_blocks(blocks, name):
-    """Each block of 8 seeds gives m_cv and a 95 % t interval (6 dof); the reference for block
-    b is the pooled control-variate estimate over the other blocks (independent of block b; its
-    own sem is 1/20 of a block's, which lowers the nominal coverage to 94.9 %). The fraction of
-    intervals that cover it lies in [0.92, 0.98] and the mean error is within 3 sem of zero."""
-    res, exact, _ = blocks
-    y, x, mu = _scale(name, res.metrics[name][0, :, 0], res.metrics[name][1, :, 0], exact[name][0])
+def _coverage(name, y, x, mu, bounds=(0.92, 0.98)):
+    """Per block of PER_BLOCK seeds the CV estimate and its 95 % t interval (lo, hi); asserts
+    that the fraction covering the pooled CV estimate of the other blocks lies in ``bounds``
+    and that the mean error is within 3 sem of zero."""
+    y, x, mu = _scale(name, y, x, mu)
     yb, xb = y.reshape(BLOCKS, PER_BLOCK), x.reshape(BLOCKS, PER_BLOCK)
     est = CV._cv(yb, xb, np.full(BLOCKS, mu), None)
     others = ~np.eye(BLOCKS, dtype=bool).repeat(PER_BLOCK, axis=1)  # (block, seed): every seed but the block's
@@ -139,8 +136,19 @@ def test_coverage_over_independent_blocks(blocks, name):
     err = est["mean"] - ref
     z = err.mean() / (err.std(ddof=1) / np.sqrt(BLOCKS))
     print(f"{name}: coverage {covered:.3f}, mean error {z:+.2f} sem, rho {np.corrcoef(y, x)[0, 1]:.4f}")
-    assert 0.92 <= covered <= 0.98, (name, covered)
+    assert bounds[0] <= covered <= bounds[1], (name, covered, bounds)
     assert abs(z) <= 3.0, (name, z)
+    return lo, hi
+
+
+@pytest.mark.parametrize("name", CV_NAMES)
+def test_coverage_over_independent_blocks(blocks, name):
+    """Each block of 8 seeds gives m_cv and a 95 % t interval (6 dof); the reference for block
+    b is the pooled control-variate estimate over the other blocks (independent of block b; its
+    own sem is 1/20 of a block's, which lowers the nominal coverage to 94.9 %). The fraction of
+    intervals that cover it lies in [0.92, 0.98] and the mean error is within 3 sem of zero."""
+    res, exact, _ = blocks
+    lo, hi = _coverage(name, res.metrics[name][0, :, 0], res.metrics[name][1, :, 0], exact[name][0])
     if name in ("power_mean_W", "tyre_power_W"):  # a reference from outside the run: the quarter-car law, with
         # the road cut-off's correction of the linear companion (exact / law = 0.99926; the law assumes a white
         # road velocity, the shape filter takes some of it below n_c u)
@@ -149,6 +157,57 @@ def test_coverage_over_independent_blocks(blocks, name):
         on_law = np.mean((lo <= law) & (law <= hi))
         print(f"{name}: coverage of the quarter-car law {on_law:.3f}")
         assert 0.92 <= on_law <= 0.98, (name, on_law)
+
+
+# the generator damper (its companion: the generator without inductance, Kt scaled to c_eq) and
+# contact loss (class C at 60 km/h: xi_max 1.2-2 per 2-s seed; the companion, which keeps its
+# linear tyre, runs in a second call without contact loss on the same seed ids)
+OTHER_CASES = {
+    "generator": (lambda: ej.QuarterCar.from_full(ej.sunswift_vii("ehsa"), "front"), U, GD, False),
+    "contact loss": (table_quarter, U, 256e-6, True),
+}
+
+
+@pytest.fixture(scope="module", params=list(OTHER_CASES))
+def other_blocks(request):
+    make, u, gd, loss = OTHER_CASES[request.param]
+    car = make()
+    kw = dict(RUN, contact_loss=loss)
+    pilot = ej.simulate(car, u, gd, seeds=np.arange(10**6, 10**6 + 16), **kw)
+    c = CV.equivalent_coefficients(car, pilot.metrics["power_mean_W"], pilot.metrics["damper_velocity_rms_m_s"],
+                                   pilot.failed)
+    sim, exact_car = CV.companion(car, c)
+    y = ej.simulate(car, u, gd, seeds=BLOCKS * PER_BLOCK, **kw)
+    x = ej.simulate(sim, u, gd, seeds=BLOCKS * PER_BLOCK, **dict(RUN, contact_loss=False))
+    assert not (y.failed.any() or x.failed.any())
+    if loss:  # the case is one with contact loss: most seeds lift the wheel off at least once
+        assert np.mean(y.metrics["xi_max"] > 1.0) > 0.5
+    exact = dict(ej.spectral(exact_car, u, gd).metrics)
+    exact["power_electrical_W"] = CV.load_fractions(sim) * exact["power_mean_W"]
+    return request.param, y, x, exact
+
+
+# A known limit (docs/control_variate.md, "When the interval under-covers"): the generator's
+# softening law (eq. (1): the force falls as p Omega L / R grows) makes a few seeds' damper
+# velocity and stroke much larger than the linear companion's (y/x of the mean squares up to
+# 1.37, residual excess kurtosis 11-12), and the regression interval then covers 0.87-0.89
+# (measured with 8, 16 and 32 seeds per estimate; an HC3 sandwich sem: 0.89-0.92). Pinned here,
+# so that a change either way fails and the docs are updated.
+UNDER_COVERED = {("generator", "damper_velocity_rms_m_s"): (0.82, 0.92), ("generator", "stroke_rms_m"): (0.82, 0.92)}
+
+
+@pytest.mark.parametrize("name", CV_NAMES + ("power_electrical_W",))
+def test_coverage_with_the_generator_and_with_contact_loss(other_blocks, name):
+    """As ``test_coverage_over_independent_blocks``, for the generator damper (its electrical
+    power too) and for a table damper with contact loss (a passive damper: electrical power 0,
+    the estimator's degenerate case)."""
+    case, y, x, exact = other_blocks
+    yv, xv = y.metrics[name][:, 0], x.metrics[name][:, 0]
+    if name == "power_electrical_W" and case == "contact loss":  # passive: 0 exactly, both cars
+        assert np.all(yv == 0.0) and np.all(xv == 0.0) and exact[name][0] == 0.0
+        return
+    print(case, end=": ")
+    _coverage(name, yv, xv, exact[name][0], UNDER_COVERED.get((case, name), (0.92, 0.98)))
 
 
 # variance / plain MC at equal seeds, pooled over every seed of the run (measured ~1/8 to ~1/900;
