@@ -18,6 +18,7 @@ __version__ = "0.1.0"
 
 _EXPORTS = {
     "._control_variate": ("ControlVariateEstimate", "EquivalentLinear", "FixedLinear", "cv_mean_sem"),
+    "._sequential": ("TargetSem",),
     "._simulate": ("SimResult", "simulate"),
     "._spectral": ("SpectralResult", "spectral", "spectral_metrics"),
     "._validate": ("InputError",),
@@ -37,6 +38,7 @@ if TYPE_CHECKING:  # the same names for type checkers and IDEs (imported lazily 
     from ._control_variate import EquivalentLinear as EquivalentLinear
     from ._control_variate import FixedLinear as FixedLinear
     from ._control_variate import cv_mean_sem as cv_mean_sem
+    from ._sequential import TargetSem as TargetSem
     from ._simulate import SimResult as SimResult
     from ._simulate import simulate as simulate
     from ._spectral import SpectralResult as SpectralResult

@@ -57,6 +57,7 @@ import numpy as np
 
 from ._metrics import METRICS
 from ._spectral import spectral_metrics
+from ._limits import MAX_SEED
 from ._validate import InputError, check_int
 from .dampers import AbstractDamper, GeneratorDamper, LinearDamper, TableDamper
 from .vehicle import QuarterCar
@@ -259,8 +260,9 @@ class AbstractControlVariate(abc.ABC):
 @dataclasses.dataclass(frozen=True)
 class EquivalentLinear(AbstractControlVariate):
     """Statistical linearisation at the operating point: c_eq = E[F v] / E[v^2] per axle from
-    a pilot run of ``pilot_seeds`` seeds (the estimate's duration and settings) on seed ids
-    past the estimate's, so the companion does not depend on the estimate's seeds."""
+    a pilot run of ``pilot_seeds`` seeds (the estimate's duration and settings) on the last seed
+    ids of the range (``_pilot_ids``), so the companion does not depend on the estimate's seeds
+    (nor on a later block's, ``target_sem``)."""
 
     pilot_seeds: int = 8
 
@@ -319,8 +321,13 @@ class ControlVariateEstimate:
 
     estimates: dict
     corners: tuple[str, ...]
-    coefficients: list | None
+    coefficients: list | dict | None
     companion: str
+    companion_metrics: dict | None = None
+    """The companion's per-seed metrics (the layout of ``SimResult.metrics``; None when the car
+    is its own companion)."""
+    exact: dict | None = None
+    """The companion's exact means (..., points), spectral metric names."""
 
     def points(self, name: str) -> tuple[str, ...]:
         if name == "awz_m_s2" and len(self.corners) > 1:
@@ -336,7 +343,9 @@ class ControlVariateEstimate:
     def __getitem__(self, i) -> "ControlVariateEstimate":
         est = {k: {f: (v if f == "method" else np.asarray(v)[i]) for f, v in e.items()} for k, e in self.estimates.items()}
         coeff = None if self.coefficients is None else self.coefficients[i]
-        return ControlVariateEstimate(est, self.corners, coeff, self.companion)
+        pick = lambda d: None if d is None else {k: np.asarray(v)[i] for k, v in d.items()}  # noqa: E731
+        return ControlVariateEstimate(est, self.corners, coeff, self.companion, pick(self.companion_metrics),
+                                      pick(self.exact))
 
     def summary(self) -> dict:
         """``{"companion", "coefficients", "metrics": {name: {"method", point: {...}}}}`` for
@@ -351,6 +360,19 @@ class ControlVariateEstimate:
         return {"companion": self.companion, "coefficients": self.coefficients, "metrics": metrics}
 
 
+def pool_estimates(parts: list[ControlVariateEstimate], metrics: dict, failed) -> ControlVariateEstimate:
+    """The estimate over the seeds of several runs with one companion (the same coefficients):
+    ``metrics`` and ``failed`` are the car's, pooled along the seeds (axis -2 / -1)."""
+    first = parts[0]
+    x = None if first.companion_metrics is None else {
+        k: np.concatenate([p.companion_metrics[k] for p in parts], axis=-2) for k in first.companion_metrics}
+    fail = np.asarray(failed, bool)
+    if x is not None:  # a seed whose companion failed is left out too (as in a single run)
+        fail = fail | np.concatenate([~np.all(np.isfinite(p.companion_metrics["power_mean_W"]), axis=-1) for p in parts],
+                                     axis=-1)
+    return dataclasses.replace(first, estimates=estimate_metrics(metrics, x, first.exact, fail), companion_metrics=x)
+
+
 def _exact(car, speed: float, gd: float, spec) -> dict:
     """The exact (spectral, float64) metrics of the linear ``car`` under ``spec``'s road and Wk."""
     with jax.enable_x64(True):
@@ -363,10 +385,21 @@ _spectral_jit = jax.jit(lambda car, u, gd, wk, cutoff, envelope: spectral_metric
     car, u, gd, wk=wk, cutoff=cutoff, envelope=envelope, dtype=jnp.float64), static_argnames=("wk", "envelope"))
 
 
-def run_with_control_variate(strategy: AbstractControlVariate, run, vehicle, speed, gd, ids, spec):
+def _pilot_ids(ids, k: int) -> np.ndarray:
+    """k seed ids for a pilot run, disjoint from ``ids``: the last ids of the range (2^32 - k ..
+    2^32 - 1), so also from any later block of seeds counted up from the estimate's
+    (``target_sem``); below the estimate's lowest id if it reaches up there."""
+    lo = MAX_SEED - k
+    if np.max(ids) >= lo:
+        lo = max(int(np.min(ids)) - k, 0)
+    return np.arange(lo, lo + k)
+
+
+def run_with_control_variate(strategy: AbstractControlVariate, run, vehicle, speed, gd, ids, spec, coefficients=None):
     """The control-variate estimate of a ``simulate`` request. ``run(vehicle, speed, gd,
     seeds, spec)`` is the plain ``simulate``. Returns (the nonlinear car's ``SimResult`` of the
-    request's parameter sets, its ``ControlVariateEstimate``).
+    request's parameter sets, its ``ControlVariateEstimate``). ``coefficients``: those of an
+    earlier estimate (its ``coefficients``) to use instead of the strategy's (no pilot run).
 
     Without contact loss the car and its companion are two parameter sets of one call (one
     compiled batch); with contact loss (``RunSpec.contact_loss`` is run-wide) the companion,
@@ -394,13 +427,16 @@ def run_with_control_variate(strategy: AbstractControlVariate, run, vehicle, spe
             {k: v[None] for k, v in res.metrics.items()}, res.failed[None])
         est = estimate_metrics(metrics, None, exact, failed)
         return res, ControlVariateEstimate(one(est) if single else est, res.corners, None,
-                                           "the car itself (linear: exact, sem 0)")
-    top = int(np.max(ids)) + 1
-    pilot_ids = lambda k: np.arange(top, top + k) if top + k <= 2**32 - 1 else np.arange(k)  # noqa: E731
+                                           "the car itself (linear: exact, sem 0)", None,
+                                           {k: v[0] for k, v in exact.items()} if single else exact)
+    given = [coefficients] if isinstance(coefficients, dict) else coefficients
+    pilot_ids = lambda k: _pilot_ids(ids, k)  # noqa: E731
     coeffs, sims, exacts = [], [], []
     for i, car in enumerate(cars):
         if is_linear_car(car):  # (contact loss) the companion is the car with a linear tyre
             c = {}
+        elif given is not None:
+            c = dict(given[i])
         else:
             c = strategy.coefficients(car, lambda k, car=car, i=i: run(car, float(u[i]), float(g[i]), pilot_ids(k),
                                                                         spec))
@@ -426,5 +462,7 @@ def run_with_control_variate(strategy: AbstractControlVariate, run, vehicle, spe
     res = dataclasses.replace(res, inputs=dict(res.inputs, speed_m_s=speed.tolist(), gd_m3=gd.tolist()))
     if single:
         res, est, coeffs = res[0], one(est), coeffs[0]
+        x, exact = {k: v[0] for k, v in x.items()}, {k: v[0] for k, v in exact.items()}
     how = "table dampers replaced by c_eq v" + (", run without contact loss" if spec.contact_loss else "")
-    return res, ControlVariateEstimate(est, res.corners, coeffs, f"{type(strategy).__name__}: {how}, same seeds")
+    return res, ControlVariateEstimate(est, res.corners, coeffs, f"{type(strategy).__name__}: {how}, same seeds", x,
+                                       exact)

@@ -42,7 +42,8 @@ from jaxtyping import Array, ArrayLike, Float
 from ._cache import export_cache_dir, exported_key, load_exported, load_value, save_exported, save_value
 from ._constants import CONSTRAINTS
 from ._control_variate import AbstractControlVariate, ControlVariateEstimate, as_control_variate
-from ._control_variate import run_with_control_variate
+from ._control_variate import pool_estimates, run_with_control_variate
+from ._sequential import TargetSem, as_target_sem, run_until
 from ._metrics import METRIC_NAMES, PER_CORNER
 from .comfort import DiscreteWk, wk_discrete
 from .road import Road, envelope_steps, history_length, seed_keys
@@ -401,6 +402,11 @@ class SimResult(PointMetrics):
     """With ``simulate(..., control_variate=...)``: per metric the plain and the control-variate
     means and standard errors and the variance reduction (``metrics`` stay the nonlinear car's
     per-seed values, ``mean``/``sem`` the plain estimates)."""
+    stopping: dict | None = None
+    """With ``simulate(..., target_sem=...)``: the seeds used, per block, the relative sem
+    reached per metric (``rel_sem``; ``plain_rel_sem`` of plain Monte Carlo on the same seeds),
+    whether the target was met, and ``seeds_plain``: the seeds plain Monte Carlo would need
+    (``ehsa_jax._sequential``)."""
 
     def mean(self, name: str) -> np.ndarray:
         """Mean over the seeds that did not fail, shape batch_shape + (points,)."""
@@ -437,6 +443,7 @@ class SimResult(PointMetrics):
             inputs=self.inputs,
             record=None if self.record is None else {k: v[i] for k, v in self.record.items()},
             control_variate=None if self.control_variate is None else self.control_variate[i],
+            stopping=self.stopping,
         )
 
     def to_json(self) -> dict:
@@ -449,6 +456,7 @@ class SimResult(PointMetrics):
             "n_failed": int(np.sum(self.failed)),
             "first_violation_counts": viol,
             **({} if self.control_variate is None else {"control_variate": self.control_variate.summary()}),
+            **({} if self.stopping is None else {"stopping": self.stopping}),
         }
 
 
@@ -589,6 +597,7 @@ def simulate(
     spec: RunSpec | None = None,
     record: bool = False,
     control_variate: bool | AbstractControlVariate | None = None,
+    target_sem: float | TargetSem | None = None,
     **keywords,
 ) -> SimResult:
     """Simulate a vehicle over ISO 8608 roads for many road seeds at once.
@@ -610,6 +619,11 @@ def simulate(
       of ``ehsa_jax._control_variate``: the linear companion car is run beside the car on the
       same seeds and ``result.control_variate`` holds, per metric, the plain and the
       control-variate mean and sem and the variance reduction (docs/control_variate.md).
+    - ``target_sem``: seeds on demand: a relative standard error (e.g. 0.01, for mean power)
+      or a ``TargetSem(rel, metrics, max_seeds)``: blocks of seeds (the first: ``seeds``) run
+      until every point of the named metrics has sem / |mean| <= rel (the control-variate
+      sem with ``control_variate``); ``result.stopping`` says how many seeds it took and how
+      many plain Monte Carlo would need (``ehsa_jax._sequential``).
 
     Returns a ``SimResult``. The same seed gives the same road and, bit for bit, the same
     result whatever the batch size, the other seeds and parameter sets of the run, the workers
@@ -623,12 +637,17 @@ def simulate(
     gd = np.asarray(check_roughness(gd), dtype=float)
     n_seeds = seed_count(seeds, seed)
     strategy = as_control_variate(control_variate)
+    rule = as_target_sem(target_sem)
+    if rule is not None:
+        if record:
+            raise InputError("target_sem with record=True is not supported; record a plain run")
+        res, report = run_until(rule, lambda ids, first: _with_control_variate(
+            strategy, vehicle, speed, gd, ids, spec, first), _concat_seeds, seed_ids(seeds, seed))
+        return dataclasses.replace(res, stopping=report)
     if strategy is not None:
         if record:
             raise InputError("control_variate with record=True is not supported; record a plain run")
-        res, est = run_with_control_variate(strategy, lambda v, u, g, s, sp: simulate(v, u, g, seeds=s, spec=sp),
-                                            vehicle, speed, gd, seed_ids(seeds, seed), spec)
-        return dataclasses.replace(res, control_variate=est)
+        return _with_control_variate(strategy, vehicle, speed, gd, seed_ids(seeds, seed), spec, None)
     vehicle, p = _stack_vehicles(vehicle, speed, gd)
     _check_request(vehicle, p, speed, n_seeds, spec, record)
     ids = seed_ids(seeds, seed)
@@ -641,6 +660,33 @@ def simulate(
         outs, recs = _run_all(vehicle, p, cols, spec, wkf, jdt, env, cfg)
         metrics, failed, viol, tviol = _finish(outs, cfg, spec.awz_limit)
     return _result(vehicle, p, cols, ids, speed, gd, spec, cfg, corners, (metrics, failed, viol, tviol), recs)
+
+
+def _with_control_variate(strategy, vehicle, speed, gd, ids, spec: RunSpec, first: SimResult | None) -> SimResult:
+    """``simulate`` of seed ``ids`` with the control variate of ``strategy`` (None: plain); a
+    later block of seeds (``first``: the first block's result) keeps its companion."""
+    plain = lambda v, u, g, s, sp: simulate(v, u, g, seeds=s, spec=sp)  # noqa: E731
+    if strategy is None:
+        return plain(vehicle, speed, gd, ids, spec)
+    given = None if first is None else first.control_variate.coefficients
+    res, est = run_with_control_variate(strategy, plain, vehicle, speed, gd, ids, spec, coefficients=given)
+    return dataclasses.replace(res, control_variate=est)
+
+
+def _concat_seeds(parts: list[SimResult]) -> SimResult:
+    """Results of the same request on disjoint seeds, pooled along the seeds (the control-variate
+    estimate over all of them)."""
+    a = parts[0]
+    cat = lambda xs, axis: np.concatenate(xs, axis=axis)  # noqa: E731
+    metrics = {k: cat([p.metrics[k] for p in parts], -2) for k in a.metrics}
+    failed = cat([p.failed for p in parts], -1)
+    res = dataclasses.replace(a, metrics=metrics, failed=failed, seeds=cat([p.seeds for p in parts], -1),
+                              violation=cat([p.violation for p in parts], -1),
+                              violation_time_s=cat([p.violation_time_s for p in parts], -1),
+                              inputs=dict(a.inputs, seeds=int(failed.shape[-1])))
+    if a.control_variate is None:
+        return res
+    return dataclasses.replace(res, control_variate=pool_estimates([p.control_variate for p in parts], metrics, failed))
 
 
 _SPEED_FLOOR: contextvars.ContextVar = contextvars.ContextVar("ehsa_jax_speed_floor", default=None)

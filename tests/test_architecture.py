@@ -19,7 +19,7 @@ LAYERS = (
     ("vehicle",),
     ("comfort",),
     ("solve",),
-    ("_simulate", "_spectral", "_control_variate"),
+    ("_simulate", "_spectral", "_control_variate", "_sequential"),
     ("analysis", "gradients", "measured", "design", "_deprecated"),  # deprecated aliases of old paths
     ("plots",),
     ("studies",),

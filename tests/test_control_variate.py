@@ -321,3 +321,79 @@ def test_parameter_sets():
         np.testing.assert_allclose(one.mean(name), alone.control_variate.mean(name), rtol=1e-10, err_msg=name)
         np.testing.assert_allclose(one.sem(name), alone.control_variate.sem(name), rtol=1e-8, err_msg=name)
     assert both[1].to_json()["control_variate"]["metrics"]["power_mean_W"]["method"] == "control variate"
+
+
+# --------------------------------------------------------------------------------------
+# Seeds on demand: simulate(..., target_sem=...) and --target-rel-sem
+
+
+def test_target_sem_with_the_control_variate():
+    """Blocks of 8 seeds until sem/|mean| <= 0.3 % for mean power and xi_rms: met, the pooled
+    estimate is the estimator on every seed with one companion, its car metrics are those of one
+    call on the same seeds, and the mean power agrees with the (cut-off corrected) quarter-car law."""
+    car = table_quarter()
+    res = ej.simulate(car, U, GD, seeds=8, control_variate=True,
+                      target_sem=ej.TargetSem(0.003, ("power_mean_W", "xi_rms")), **RUN)
+    st, cv = res.stopping, res.control_variate
+    assert st["met"] and st["control_variate"] and st["block"] == 8 and st["seeds"] % 8 == 0
+    assert st["checked_at"][0] == 8 and st["checked_at"][-1] == st["seeds"] == res.failed.size > 8
+    assert all(cv.sem(m)[0] / abs(cv.mean(m)[0]) <= 0.003 for m in ("power_mean_W", "xi_rms"))
+    assert st["seeds_plain"] > 10 * st["seeds"]  # the control variate saved seeds (measured ~100x)
+    # the estimate over the pooled seeds, from the per-seed values of the car and its companion
+    again = CV.estimate_metrics(res.metrics, cv.companion_metrics, cv.exact, res.failed)
+    for name in ("power_mean_W", "xi_rms", "awz_m_s2", "xi_max"):
+        np.testing.assert_allclose(again[name]["mean"], cv.mean(name), rtol=1e-12, err_msg=name)
+        np.testing.assert_allclose(again[name]["sem"], cv.sem(name), rtol=1e-12, err_msg=name)
+    one = ej.simulate(car, U, GD, seeds=res.seeds, **RUN)  # the same seeds in one call (another batch layout)
+    np.testing.assert_allclose(res.metrics["power_mean_W"], one.metrics["power_mean_W"], rtol=1e-9)
+    pilot = np.arange(2**32 - 8, 2**32)  # the pilot's seeds are none of the estimate's
+    assert not np.isin(res.seeds, pilot).any()
+    # the quarter-car law holds for any passive damper: the companion's exact mean is the law x the
+    # road cut-off's correction (0.99926 above), and the table car's mean power must agree with it
+    law = cv.exact["power_mean_W"][0]
+    assert abs(law / quarter_car_power(U, GD, float(car.tyre_rate)) - 1) < 1e-3
+    m, s = cv.mean("power_mean_W")[0], cv.sem("power_mean_W")[0]
+    assert abs(m - law) <= 4 * s + 2e-4 * law, (m, s, law)
+    assert res.to_json()["stopping"]["seeds"] == st["seeds"]
+
+
+def test_target_sem_plain_linear_and_limits():
+    car = table_quarter()
+    with pytest.warns(UserWarning, match="target_sem: relative sem"):
+        capped = ej.simulate(car, U, GD, seeds=8, target_sem=ej.TargetSem(1e-4, max_seeds=24), **RUN)
+    st = capped.stopping
+    assert not st["met"] and st["seeds"] == 24 and not st["control_variate"]
+    assert st["rel_sem"] == st["plain_rel_sem"] and st["rel_sem"]["power_mean_W"] > 1e-4
+    np.testing.assert_allclose(st["rel_sem"]["power_mean_W"], capped.sem("power_mean_W")[0] / capped.mean("power_mean_W")[0])
+    # a linear car with the control variate: exact, sem 0, met after the first block
+    lin = quarter()
+    exact = ej.simulate(lin, U, GD, seeds=8, control_variate=True, target_sem=1e-6, **RUN)
+    assert exact.stopping["met"] and exact.stopping["seeds"] == 8 and exact.stopping["checked_at"] == [8]
+    for bad, match in [(0.0, "target_sem must be in"), ("1%", "relative standard error")]:
+        with pytest.raises(ej.InputError, match=match):
+            ej.simulate(car, U, GD, seeds=8, target_sem=bad, **RUN)
+    with pytest.raises(ej.InputError, match="target_sem metrics must be some of"):
+        ej.TargetSem(0.01, ("power",))
+    with pytest.raises(ej.InputError, match="max_seeds"):
+        ej.simulate(car, U, GD, seeds=8, target_sem=ej.TargetSem(0.01, max_seeds=4), **RUN)
+    with pytest.raises(ej.InputError, match="record=True"):
+        ej.simulate(car, U, GD, seeds=8, target_sem=0.01, record=True, **RUN)
+    with pytest.raises(ej.InputError, match="one row of seed ids"):
+        ej.simulate([car, car], U, GD, seeds=[[0, 1, 2], [3, 4, 5]], target_sem=0.01, **RUN)
+
+
+def test_cli_target_rel_sem(tmp_path, capsys):
+    base = ["simulate", "--model", "quarter", "--iso-class", "B", "--speed-kmh", "60", "--seeds", "8",
+            "--duration", "2", "--warmup", "1", "--float64"]
+    path = tmp_path / "t.json"
+    assert cli.main(base + ["--control-variate", "--target-rel-sem", "0.005", "--json", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "seeds on demand: target sem/|mean| <= 0.005 (control-variate sem) for power_mean_W: met" in out
+    assert "plain Monte Carlo would need about" in out
+    doc = json.loads(path.read_text())
+    assert doc["stopping"]["met"] and doc["n_seeds"] == doc["stopping"]["seeds"]
+    for argv, text in [(["--target-rel-sem", "0"], "--target-rel-sem"), (["--target-rel-sem", "0.01", "--max-seeds", "4"],
+                                                                        "exceeds --max-seeds 4"),
+                       (["--target-rel-sem", "0.01", "--target-metric", "power"], "--target-metric")]:
+        assert cli.main(base + argv + ["--check"]) == 2
+        assert text in capsys.readouterr().err

@@ -7,7 +7,9 @@ import math
 import time
 
 from ._options import add_simulate_options, check_corner, check_output, check_run, dtype, load_vehicle, roughness
-from ._options import CliError, memory_estimate, run_spec, with_option, write_output
+from .._constants import MAX_SEEDS
+from .._metrics import METRIC_NAMES
+from ._options import CliError, integer, memory_estimate, number, run_spec, with_option, write_output
 
 
 def add_parser(sub) -> None:
@@ -24,6 +26,15 @@ def add_parser(sub) -> None:
                    "seeds gives c_eq = E[F v]/E[v^2] per axle; the companion runs on the same seeds): prints the plain "
                    "and the control-variate mean +- sem and the variance reduction (default off; with --contact-loss "
                    "the companion runs in a second call without it)")
+    p.add_argument("--target-rel-sem", metavar="R", type=number("a number in [1e-06, 0.5] (relative standard error)",
+                                                                  lo=1e-6, hi=0.5), default=None,
+                   help="seeds on demand: run blocks of --seeds seeds until every point of the --target-metric "
+                   "metrics has sem/|mean| <= R (the control-variate sem with --control-variate); prints how many "
+                   "seeds it took and how many plain Monte Carlo would need (default off: --seeds seeds)")
+    p.add_argument("--target-metric", metavar="NAME", nargs="+", choices=METRIC_NAMES, default=["power_mean_W"],
+                   help=f"the metrics --target-rel-sem applies to, of {', '.join(METRIC_NAMES)} (default power_mean_W)")
+    p.add_argument("--max-seeds", metavar="N", type=integer(3, MAX_SEEDS, "road seeds"), default=4096,
+                   help="with --target-rel-sem: stop after this many seeds even if the target is not met (default 4096)")
     p.set_defaults(func=run)
 
 
@@ -96,6 +107,8 @@ def format_simulation(doc: dict) -> str:
         lines.append(f"  {p:<4} a_wz = {format_pm(m, metrics['awz_m_s2'][p]['sem'])} m/s^2: {rating}")
     if doc.get("control_variate"):
         lines += format_control_variate(doc["control_variate"])
+    if doc.get("stopping"):
+        lines += format_stopping(doc["stopping"])
     counts = doc["first_violation_counts"]
     lines += ["", f"failed seeds (non-finite state): {doc['n_failed']} of {doc['n_seeds']}",
               "first constraint violated: " + ", ".join(f"{k} {v}" for k, v in counts.items())
@@ -108,8 +121,29 @@ def run_simulation(vehicle, args, gd: float, spec):
     run specification ``prepare`` built from them."""
     from .._simulate import simulate
 
+    target = None
+    if getattr(args, "target_rel_sem", None) is not None:
+        from .._sequential import TargetSem
+
+        target = TargetSem(args.target_rel_sem, tuple(args.target_metric), args.max_seeds)
     return simulate(vehicle, speed=args.speed_kmh / 3.6, gd=gd, seeds=args.seeds, seed=args.seed, spec=spec,
-                    control_variate=bool(getattr(args, "control_variate", False)))
+                    control_variate=bool(getattr(args, "control_variate", False)), target_sem=target)
+
+
+def format_stopping(st: dict) -> list[str]:
+    """The lines of ``ehsa-jax simulate --target-rel-sem``: seeds used, the sem reached, and
+    the seeds plain Monte Carlo would need."""
+    how = "control-variate" if st["control_variate"] else "plain"
+    got = ", ".join(f"{k} {v:.3g}" for k, v in st["rel_sem"].items())
+    plain = st.get("seeds_plain")
+    lines = ["", f"seeds on demand: target sem/|mean| <= {st['target_rel_sem']:g} ({how} sem) for "
+             f"{', '.join(st['metrics'])}: " + ("met" if st["met"] else f"NOT met (max {st['max_seeds']} seeds)")
+             + f" after {st['seeds']} seeds in blocks of {st['block']} (checked at {', '.join(map(str, st['checked_at']))})",
+             f"  reached: {got}"]
+    if st["control_variate"] and plain is not None:
+        lines.append(f"  plain Monte Carlo would need about {plain} seeds for the same target "
+                     f"({plain / max(st['seeds'], 1):.3g}x; from the plain sem on the same seeds)")
+    return lines
 
 
 def check_control_variate(args) -> None:
@@ -117,6 +151,11 @@ def check_control_variate(args) -> None:
     of the command line (table, linear, ehsa) has a companion."""
     if getattr(args, "control_variate", False) and args.seeds < 3:
         raise CliError(f"--control-variate needs --seeds >= 3 (a regression on the seeds); got {args.seeds}")
+    if getattr(args, "target_rel_sem", None) is not None:
+        if args.seeds < 2:
+            raise CliError(f"--target-rel-sem needs --seeds >= 2 (a standard error per block); got {args.seeds}")
+        if args.seeds > args.max_seeds:
+            raise CliError(f"--seeds {args.seeds} (the first block) exceeds --max-seeds {args.max_seeds}")
 
 
 def format_control_variate(cv: dict) -> list[str]:
