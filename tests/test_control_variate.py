@@ -397,3 +397,24 @@ def test_cli_target_rel_sem(tmp_path, capsys):
                        (["--target-rel-sem", "0.01", "--target-metric", "power"], "--target-metric")]:
         assert cli.main(base + argv + ["--check"]) == 2
         assert text in capsys.readouterr().err
+
+
+def test_enveloping_companion():
+    """With the contact-patch (enveloping) filter the companion runs enveloped too and its exact
+    mean is the spectral engine's enveloped one: on 256 seeds the companion's own Monte-Carlo
+    mean agrees with it, and the CV estimate with the plain one (measured: companion MC - exact
+    within 0.2 sem on 512 seeds, every metric)."""
+    car = table_quarter()
+    res = ej.simulate(car, U, GD, seeds=np.arange(1000, 1256), control_variate=ej.FixedLinear(4700.0), envelope=True,
+                      **dict(RUN, batch_size=64))
+    cv = res.control_variate
+    plain = ej.spectral(CV.companion(car, {"damper": 4700.0})[1], U, GD).metrics
+    assert cv.exact["power_mean_W"][0] < plain["power_mean_W"][0]  # enveloping takes power away
+    for name in ("power_mean_W", "xi_rms", "awz_m_s2", "damper_velocity_rms_m_s", "tyre_power_W"):
+        x, mu = cv.companion_metrics[name][:, 0], cv.exact[name][0]
+        x, mu = (x**2, mu**2) if name in CV.RMS_METRICS else (x, mu)
+        z = (x.mean() - mu) / (x.std(ddof=1) / np.sqrt(x.size))
+        assert abs(z) < 3.5, (name, z)
+        e = cv.estimates[name]
+        assert abs(e["mean"][0] - e["plain_mean"][0]) < 4 * e["plain_sem"][0], (name, e["mean"], e["plain_mean"])
+    assert cv.estimates["power_mean_W"]["reduction"][0] > 20
