@@ -121,8 +121,8 @@ def interval(mean, sem, dof, level: float = 0.95):
 _cv_jit = jax.jit(cv_mean_sem)
 
 
-def _cv(y, x, mu, ok) -> dict:
-    """``cv_mean_sem`` in float64 on the host."""
+def cv_host(y, x, mu, ok=None) -> dict:
+    """``cv_mean_sem`` in float64 on the host: numpy arrays."""
     with jax.enable_x64(True):
         return {k: np.asarray(v, float) for k, v in _cv_jit(y, x, mu, ok).items()}
 
@@ -153,7 +153,7 @@ def estimate_metrics(y: dict, x: dict | None, exact: dict | None, failed) -> dic
     for name, yv in y.items():
         yv = np.moveaxis(np.asarray(yv, float), -1, -2)  # (..., points, n)
         if name in PLAIN_METRICS or exact is None or name not in exact:
-            est = _cv(yv, yv, np.zeros(yv.shape[:-1]), ok)
+            est = cv_host(yv, yv, np.zeros(yv.shape[:-1]), ok)
             est.update(mean=est["plain_mean"], sem=est["plain_sem"], beta=np.zeros_like(est["mean"]),
                        rho=np.full_like(est["mean"], np.nan))
             method = "plain"
@@ -163,7 +163,7 @@ def estimate_metrics(y: dict, x: dict | None, exact: dict | None, failed) -> dic
             sq = name in RMS_METRICS
             if sq:
                 yv, xv, mu = yv**2, xv**2, mu**2
-            est = _cv(yv, xv, mu, ok)
+            est = cv_host(yv, xv, mu, ok)
             if x is None:  # a linear car: the estimate is the exact value (yv == xv: beta 1)
                 est.update(mean=mu, sem=np.zeros_like(mu), beta=np.ones_like(mu), rho=np.ones_like(mu))
             if sq:
@@ -261,7 +261,7 @@ class AbstractControlVariate(abc.ABC):
 class EquivalentLinear(AbstractControlVariate):
     """Statistical linearisation at the operating point: c_eq = E[F v] / E[v^2] per axle from
     a pilot run of ``pilot_seeds`` seeds (the estimate's duration and settings) on the last seed
-    ids of the range (``_pilot_ids``), so the companion does not depend on the estimate's seeds
+    ids of the range (``pilot_ids``), so the companion does not depend on the estimate's seeds
     (nor on a later block's, ``target_sem``)."""
 
     pilot_seeds: int = 8
@@ -385,7 +385,7 @@ _spectral_jit = jax.jit(lambda car, u, gd, wk, cutoff, envelope: spectral_metric
     car, u, gd, wk=wk, cutoff=cutoff, envelope=envelope, dtype=jnp.float64), static_argnames=("wk", "envelope"))
 
 
-def _pilot_ids(ids, k: int) -> np.ndarray:
+def pilot_ids(ids, k: int) -> np.ndarray:
     """k seed ids for a pilot run, disjoint from ``ids``: the last ids of the range (2^32 - k ..
     2^32 - 1), so also from any later block of seeds counted up from the estimate's
     (``target_sem``); below the estimate's lowest id if it reaches up there."""
@@ -430,7 +430,6 @@ def run_with_control_variate(strategy: AbstractControlVariate, run, vehicle, spe
                                            "the car itself (linear: exact, sem 0)", None,
                                            {k: v[0] for k, v in exact.items()} if single else exact)
     given = [coefficients] if isinstance(coefficients, dict) else coefficients
-    pilot_ids = lambda k: _pilot_ids(ids, k)  # noqa: E731
     coeffs, sims, exacts = [], [], []
     for i, car in enumerate(cars):
         if is_linear_car(car):  # (contact loss) the companion is the car with a linear tyre
@@ -438,7 +437,7 @@ def run_with_control_variate(strategy: AbstractControlVariate, run, vehicle, spe
         elif given is not None:
             c = dict(given[i])
         else:
-            c = strategy.coefficients(car, lambda k, car=car, i=i: run(car, float(u[i]), float(g[i]), pilot_ids(k),
+            c = strategy.coefficients(car, lambda k, car=car, i=i: run(car, float(u[i]), float(g[i]), pilot_ids(ids, k),
                                                                         spec))
         sim, ex = companion(car, c)
         coeffs.append(c)

@@ -53,10 +53,10 @@ def test_estimator_on_a_known_regression():
     # a seed left out is left out; x == y: the exact mean, sem 0
     ok = np.ones(50, bool)
     ok[7] = False
-    a = CV._cv(y, x, np.ones(3), ok)
-    b = CV._cv(np.delete(y, 7, -1), np.delete(x, 7, -1), np.ones(3), None)
+    a = CV.cv_host(y, x, np.ones(3), ok)
+    b = CV.cv_host(np.delete(y, 7, -1), np.delete(x, 7, -1), np.ones(3), None)
     np.testing.assert_allclose(a["mean"], b["mean"], rtol=1e-13)
-    same = CV._cv(y, y, np.full(3, 4.0), None)
+    same = CV.cv_host(y, y, np.full(3, 4.0), None)
     np.testing.assert_allclose(same["mean"], 4.0, rtol=1e-13)
     np.testing.assert_allclose(same["sem"], 0.0, atol=1e-13)
 
@@ -128,9 +128,9 @@ def _coverage(name, y, x, mu, bounds=(0.92, 0.98)):
     and that the mean error is within 3 sem of zero."""
     y, x, mu = _scale(name, y, x, mu)
     yb, xb = y.reshape(BLOCKS, PER_BLOCK), x.reshape(BLOCKS, PER_BLOCK)
-    est = CV._cv(yb, xb, np.full(BLOCKS, mu), None)
+    est = CV.cv_host(yb, xb, np.full(BLOCKS, mu), None)
     others = ~np.eye(BLOCKS, dtype=bool).repeat(PER_BLOCK, axis=1)  # (block, seed): every seed but the block's
-    ref = CV._cv(np.broadcast_to(y, others.shape), np.broadcast_to(x, others.shape), np.full(BLOCKS, mu), others)["mean"]
+    ref = CV.cv_host(np.broadcast_to(y, others.shape), np.broadcast_to(x, others.shape), np.full(BLOCKS, mu), others)["mean"]
     lo, hi = CV.interval(est["mean"], est["sem"], est["dof"])
     covered = np.mean((lo <= ref) & (ref <= hi))
     err = est["mean"] - ref
@@ -220,7 +220,7 @@ FLOORS = {"power_mean_W": 20.0, "damper_velocity_rms_m_s": 4.0, "xi_rms": 4.0, "
 def test_variance_reduction(blocks, name):
     res, exact, _ = blocks
     y, x, mu = _scale(name, res.metrics[name][0, :, 0], res.metrics[name][1, :, 0], exact[name][0])
-    est = CV._cv(y, x, mu, None)
+    est = CV.cv_host(y, x, mu, None)
     reduction = (est["plain_sem"] / est["sem"]) ** 2
     # the companion's own Monte Carlo mean agrees with its exact mean (same dt, warm-up, road)
     x_mean, x_sem = x.mean(), x.std(ddof=1) / np.sqrt(x.size)

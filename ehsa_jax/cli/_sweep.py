@@ -6,6 +6,8 @@ same arguments resumes, different arguments in DIR are refused.
 
 from __future__ import annotations
 
+import argparse
+
 from .._constants import ISO_CLASSES
 from ._cutoff import add_speeds
 from ._options import add_study_options, check_out, check_study, gd_range, letters, load_vehicle, number_list
@@ -29,6 +31,11 @@ def add_parser(sub) -> None:
     g.add_argument("--iso-classes", metavar="A,B,...", type=letters, help="comma-separated ISO 8608 class letters; their geometric-mean Gd(n0), m^3 (give --roughness, --iso-classes or --gd-range)")
     g.add_argument("--gd-range", metavar="LO:HI:N", type=gd_range, help="N geometrically spaced Gd(n0) from LO to HI, m^3 (2 <= N <= 1000; give --roughness, --iso-classes or --gd-range)")
     add_study_options(p, seeds_default=64)
+    p.add_argument("--control-variate", action=argparse.BooleanOptionalAction, default=False,
+                   help="estimate the mean power per damper with one linear companion car on the same seeds (c_eq "
+                   "from a pilot of 8 seeds at the middle speed and roughness) and its exact power at each grid point "
+                   "as control variate: the table and sweep.csv then give that estimate and its sem, the plain one "
+                   "beside it (default off)")
     p.set_defaults(func=run)
 
 
@@ -59,7 +66,8 @@ def run(args) -> int:
     from .._format import format_pm
     from ..studies import sweep_study, write_sweep_outputs
 
-    res, elapsed = run_study(sweep_study, args, out, car, np.asarray(args.speeds_kmh) / 3.6, np.asarray(gds))
+    res, elapsed = run_study(sweep_study, args, out, car, np.asarray(args.speeds_kmh) / 3.6, np.asarray(gds),
+                             control_variate=bool(args.control_variate))
     if res is None:
         return 0
     written = write_sweep_outputs(res, out, figures=not args.no_figures)
@@ -68,6 +76,9 @@ def run(args) -> int:
         print(f"{r['speed_kmh']:>6g} {r['gd_m3']:>10.4g} {r['iso_class']:>5} "
               f"{format_pm(r['power_front_W'], r['power_front_sem_W']):>16} {format_pm(r['power_rear_W'], r['power_rear_sem_W']):>16} "
               f"{r['p_broken']:>10.3f}")
+    if res.companion_exact_power is not None:
+        print("(mean power: control-variate estimate with a linear companion on the same seeds; plain estimates in "
+              "sweep.csv, columns *_plain_*)")
     if len(args.speeds_kmh) >= 2:
         fits = res.speed_fits()
         for j, g in enumerate(res.gd_m3):

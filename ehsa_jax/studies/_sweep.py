@@ -38,6 +38,7 @@ def sweep_study(
     process_index: int = 0,
     process_count: int = 1,
     spec: RunSpec | None = None,
+    control_variate=None,
     **run_keywords,
 ) -> "SweepResult":
     """Simulate every (speed, roughness) of a grid over the same road seeds.
@@ -47,6 +48,13 @@ def sweep_study(
     Each chunk (``chunk_seeds`` seeds for the whole grid) is one ``simulate`` call with
     P = len(speeds) * len(gds) parameter sets; finished chunks are written to ``out`` and a
     re-run resumes.
+
+    ``control_variate`` (None / False: off; True: ``EquivalentLinear()``; or a strategy, e.g.
+    ``FixedLinear(4550, 6960)``): one linear companion for the whole grid (c_eq from a pilot at
+    the middle speed and roughness, on the last seed ids) runs on every column's seeds, and
+    the mean power per damper (``axle_stats``, ``rows``, the figures) is its control-variate
+    estimate against the companion's exact power at each grid point; the plain estimate stays
+    in ``rows`` (``*_plain_*``). A linear car is its own companion (exact, sem 0).
     """
     check_vehicle(vehicle)
     spec = run_spec(spec, **run_keywords)
@@ -58,12 +66,17 @@ def sweep_study(
     ids = seed_ids(seeds, seed)
     chunk_seeds = check_int("chunk_seeds", chunk_seeds)
     process_index, process_count = check_process(process_index, process_count)
+    comp, coefficients, exact = _companion(vehicle, speeds, gds, ids, spec, control_variate)
     args = dict(kind="sweep", vehicle=vehicle_signature(vehicle), speeds_m_s=speeds, gd_m3=gds,
                 n_seeds=len(ids), seed=int(ids[0]), chunk_seeds=chunk_seeds, **run_args(spec))
+    if exact is not None:
+        args["control_variate"] = dict(coefficients=coefficients)
+    cv = exact is not None
     n_corners = 4 if type(vehicle).__name__ == "FullCar" else 1
     plan, folder, done, mine, bar = resume(
         out, args, label, ids, chunk_seeds, process_index, process_count, "sweep", progress,
-        template=lambda n: _chunk_template(speeds.size, gds.size, n, n_corners), finite=CHUNK_FINITE)
+        template=lambda n: _chunk_template(speeds.size, gds.size, n, n_corners, cv),
+        finite=CHUNK_FINITE + (("companion_power_mean",) if cv else ()))
     S, G = np.meshgrid(speeds, gds, indexing="ij")
     shape = S.shape
     t0 = time.perf_counter()
@@ -83,27 +96,60 @@ def sweep_study(
                 xi_max=rs(np.max(metrics["xi_max"], axis=-1)), awz=rs(metrics["awz_m_s2"][:, 0]),
                 terms=rs(terms), violation=rs(np.where(failed, "failed", violation).astype("<U8")), failed=rs(failed),
             )
+            if cv:  # the companion on the same columns (a linear car: itself)
+                xm, xfailed = (metrics, failed) if comp is None else simulate_columns(
+                    comp, sp, gg, ss, spec, 1, speed_min=float(np.min(speeds)))[::2]
+                data["companion_power_mean"] = rs(np.where(np.asarray(xfailed)[:, None], 0.0, xm["power_mean_W"]))
+                data["failed"] = data["failed"] | rs(np.asarray(xfailed))
             if folder is not None:
                 folder.save(c, data)
             done[c] = data
             bar.update(1)
     finally:
         bar.close()
-    return SweepResult.from_chunks(dict(args, label=label), plan, done, speeds, gds, n_corners,
-                                   run=dict(wall_s=time.perf_counter() - t0, chunks_computed=len(mine),
-                                            devices=n_devices(), process_index=process_index,
-                                            process_count=process_count))
+    res = SweepResult.from_chunks(dict(args, label=label), plan, done, speeds, gds, n_corners,
+                                  run=dict(wall_s=time.perf_counter() - t0, chunks_computed=len(mine),
+                                           devices=n_devices(), process_index=process_index,
+                                           process_count=process_count))
+    return res if exact is None else dataclasses.replace(res, companion_exact_power=exact)
 
 
-def _chunk_template(n_speeds, n_gd, n, n_corners) -> dict:
+def _companion(vehicle, speeds, gds, ids, spec, control_variate):
+    """(companion car to simulate or None, its coefficients, its exact mean power per grid point
+    and corner (n_speeds, n_gd, corners)), or (None, None, None) without a control variate."""
+    from .._control_variate import as_control_variate, check_companion_possible, companion, is_linear_car, pilot_ids
+    from .._simulate import simulate
+    from .._spectral import spectral
+
+    strategy = as_control_variate(control_variate)
+    if strategy is None:
+        return None, None, None
+    check_companion_possible(vehicle)
+    if is_linear_car(vehicle):
+        comp, coefficients, exact_car = None, None, vehicle
+    else:
+        u0, g0 = float(speeds[speeds.size // 2]), float(gds[gds.size // 2])
+        coefficients = strategy.coefficients(vehicle, lambda k: simulate(vehicle, u0, g0, seeds=pilot_ids(ids, k),
+                                                                         spec=spec))
+        comp, exact_car = companion(vehicle, coefficients)
+    kw = dict(wk=spec.wk, cutoff=spec.road_cutoff, envelope=spec.envelope)
+    exact = np.array([[np.asarray(spectral(exact_car, float(u), float(g), **kw).metrics["power_mean_W"], float)
+                       for g in gds] for u in speeds])
+    return comp, coefficients, exact
+
+
+def _chunk_template(n_speeds, n_gd, n, n_corners, cv: bool = False) -> dict:
     """The arrays of a sweep chunk of n seeds (NaN, "missing"), (n_speeds, n_gd, n[, ...])."""
     shp = (n_speeds, n_gd, n)
-    return dict(
+    out = dict(
         seeds=np.zeros(n, np.int64),
         power_mean=np.full(shp + (n_corners,), np.nan), power_rms=np.full(shp + (n_corners,), np.nan),
         xi_max=np.full(shp, np.nan), awz=np.full(shp, np.nan), terms=np.full(shp + (len(MARGIN_TERMS),), np.nan),
         violation=np.full(shp, "missing", dtype="<U8"), failed=np.zeros(shp, bool),
     )
+    if cv:
+        out["companion_power_mean"] = np.full(shp + (n_corners,), np.nan)
+    return out
 
 
 CHUNK_FINITE = ("seeds", "power_mean", "power_rms", "xi_max", "awz", "terms")
@@ -133,12 +179,16 @@ class SweepResult:
     terms: np.ndarray
     violation: np.ndarray
     failed: np.ndarray
+    companion_power_mean: np.ndarray | None = None
+    """With ``control_variate``: the companion's per-seed mean power per corner (W)."""
+    companion_exact_power: np.ndarray | None = None
+    """With ``control_variate``: the companion's exact mean power (n_speeds, n_gd, corners), W."""
 
     @classmethod
     def from_chunks(cls, args, plan, done, speeds, gds, n_corners, run) -> "SweepResult":
         """The result of the finished chunks ``done`` ({chunk: arrays}) of ``plan``."""
         n = plan[-1][2]
-        data = _chunk_template(speeds.size, gds.size, n, n_corners)
+        data = _chunk_template(speeds.size, gds.size, n, n_corners, "control_variate" in args)
         data["seeds"] = np.arange(args["seed"], args["seed"] + n)
         missing = merge_chunks(plan, done, data, seed_axis=2)
         return cls(args=args, speeds_m_s=speeds, gd_m3=gds, missing_chunks=missing, run=run, **data)
@@ -176,9 +226,18 @@ class SweepResult:
         with np.errstate(invalid="ignore"):
             return k / n, lo, hi, n
 
-    def axle_stats(self, rms: bool = False):
-        """Mean and standard error over seeds of the front and rear damper power, (n_speeds, n_gd) each (W)."""
-        return [mean_sem(x, failed=~self.ok) for x in self.power_axles(rms)]
+    def axle_stats(self, rms: bool = False, plain: bool = False):
+        """Mean and standard error over seeds of the front and rear damper power, (n_speeds, n_gd)
+        each (W): the control-variate estimate of the mean power with ``control_variate`` (unless
+        ``plain``), else plain Monte Carlo."""
+        if rms or plain or self.companion_exact_power is None:
+            return [mean_sem(x, failed=~self.ok) for x in self.power_axles(rms)]
+        from .._control_variate import cv_host
+
+        ys = self.power_axles()
+        xs = axle_means(self.companion_power_mean)
+        mus = axle_means(self.companion_exact_power[..., None, :])
+        return [(e["mean"], e["sem"]) for e in (cv_host(y, x, mu[..., 0], self.ok) for y, x, mu in zip(ys, xs, mus))]
 
     def speed_fits(self):
         """Least-squares P = k u through the origin of the mean power per damper against speed,
@@ -198,8 +257,11 @@ class SweepResult:
         return res
 
     def rows(self) -> list[dict]:
-        """One row per (speed, gd): power per damper (mean, sem), RMS power, P(broken), margins."""
+        """One row per (speed, gd): power per damper (mean, sem; the control-variate estimate
+        with ``control_variate``, beside the plain one), RMS power, P(broken), margins."""
         (pf, pf_se), (pr, pr_se) = self.axle_stats()
+        (ppf, ppf_se), (ppr, ppr_se) = self.axle_stats(plain=True)
+        cv = self.companion_exact_power is not None
         (qf, qf_se), (qr, qr_se) = self.axle_stats(rms=True)
         p, lo, hi, n = self.break_probability()
         ok = self.ok
@@ -217,6 +279,10 @@ class SweepResult:
                     power_rms_rear_W=float(qr[i, j]), power_rms_rear_sem_W=float(qr_se[i, j]),
                     p_broken=float(p[i, j]), p_broken_lo=float(lo[i, j]), p_broken_hi=float(hi[i, j]),
                     margin_mean=mm,
+                    **({} if not cv else dict(
+                        power_estimate="control variate",
+                        power_front_plain_W=float(ppf[i, j]), power_front_plain_sem_W=float(ppf_se[i, j]),
+                        power_rear_plain_W=float(ppr[i, j]), power_rear_plain_sem_W=float(ppr_se[i, j]))),
                 ))
         return rows
 

@@ -41,6 +41,15 @@ def test_cli_cutoff_and_sweep_write_files(monkeypatch, capsys, tmp_path):
     rc = _main(monkeypatch, ["sweep", "--out", str(tmp_path / "s"), "--speeds-kmh", "20,80", "--iso-classes", "A,B", *TINY])
     out, err = capsys.readouterr()
     assert rc == 2 and len(err.strip().splitlines()) == 1 and "other arguments" in err
+    # the control variate: another study (refused in the plain one's folder), its estimate and the plain one
+    cv = ["sweep", "--speeds-kmh", "20,60", "--iso-classes", "A,B", "--control-variate", *TINY]
+    assert _main(monkeypatch, cv + ["--out", str(tmp_path / "s")]) == 2 and "other arguments" in capsys.readouterr().err
+    rc = _main(monkeypatch, cv + ["--out", str(tmp_path / "cv")])
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    assert "control-variate estimate with a linear companion" in out
+    head = (tmp_path / "cv" / "sweep.csv").read_text().splitlines()[0].split(",")
+    assert {"power_estimate", "power_front_plain_W", "power_front_plain_sem_W"} <= set(head)
 
 
 @pytest.mark.parametrize(
