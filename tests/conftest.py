@@ -48,6 +48,7 @@ LONGEST_FIRST = (
     "tests/report/test_reproduce_stages.py",
     "tests/test_simulate.py",
     "tests/test_spectral.py",
+    "tests/test_control_variate.py",
     "tests/analysis/test_sensitivity_ad.py",
     "notebook:03_gradients_vs_sweeps",
     "tests/cli/test_cli_calibrate_design.py",

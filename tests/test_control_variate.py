@@ -15,7 +15,7 @@ from scipy import stats
 import ehsa_jax as ej
 import ehsa_jax._control_variate as CV
 from ehsa_jax.cli import _main as cli
-from helpers import SIM, quarter, quarter_car_power
+from helpers import SIM, optimised, quarter, quarter_car_power
 
 U, GD = 60.0 / 3.6, 64e-6  # the operating point (class B, 60 km/h)
 RUN = dict(duration=2.0, warmup=1.0, dtype="float64", batch_size=16)  # batches of 8 or 16 columns: few programs
@@ -111,7 +111,8 @@ def blocks():
     c = CV.equivalent_coefficients(car, pilot.metrics["power_mean_W"], pilot.metrics["damper_velocity_rms_m_s"],
                                    pilot.failed)
     sim, exact_car = CV.companion(car, c)
-    res = ej.simulate([car, sim], U, GD, seeds=BLOCKS * PER_BLOCK, **RUN)
+    with optimised():  # a long Monte-Carlo run: XLA's default level (conftest.py)
+        res = ej.simulate([car, sim], U, GD, seeds=BLOCKS * PER_BLOCK, **RUN)
     assert not res.failed.any()
     exact = ej.spectral(exact_car, U, GD).metrics
     return res, exact, c
@@ -177,8 +178,9 @@ def other_blocks(request):
     c = CV.equivalent_coefficients(car, pilot.metrics["power_mean_W"], pilot.metrics["damper_velocity_rms_m_s"],
                                    pilot.failed)
     sim, exact_car = CV.companion(car, c)
-    y = ej.simulate(car, u, gd, seeds=BLOCKS * PER_BLOCK, **kw)
-    x = ej.simulate(sim, u, gd, seeds=BLOCKS * PER_BLOCK, **dict(RUN, contact_loss=False))
+    with optimised():  # long Monte-Carlo runs: XLA's default level (conftest.py)
+        y = ej.simulate(car, u, gd, seeds=BLOCKS * PER_BLOCK, **kw)
+        x = ej.simulate(sim, u, gd, seeds=BLOCKS * PER_BLOCK, **dict(RUN, contact_loss=False))
     assert not (y.failed.any() or x.failed.any())
     if loss:  # the case is one with contact loss: most seeds lift the wheel off at least once
         assert np.mean(y.metrics["xi_max"] > 1.0) > 0.5
