@@ -20,6 +20,7 @@ from helpers import SIM, optimised, quarter, quarter_car_power
 U, GD = 60.0 / 3.6, 64e-6  # the operating point (class B, 60 km/h)
 RUN = dict(duration=2.0, warmup=1.0, dtype="float64", batch_size=16)  # batches of 8 or 16 columns: few programs
 BLOCKS, PER_BLOCK = 400, 8  # coverage: 400 independent estimates of 8 seeds each
+BIG = dict(RUN, batch_size=128)  # the coverage runs (3200 seeds): batches of 128 columns run 4x faster than 16
 CV_NAMES = ("power_mean_W", "damper_velocity_rms_m_s", "xi_rms", "awz_m_s2", "tyre_power_W", "stroke_rms_m")
 
 
@@ -112,7 +113,7 @@ def blocks():
                                    pilot.failed)
     sim, exact_car = CV.companion(car, c)
     with optimised():  # a long Monte-Carlo run: XLA's default level (conftest.py)
-        res = ej.simulate([car, sim], U, GD, seeds=BLOCKS * PER_BLOCK, **RUN)
+        res = ej.simulate([car, sim], U, GD, seeds=BLOCKS * PER_BLOCK, **BIG)
     assert not res.failed.any()
     exact = ej.spectral(exact_car, U, GD).metrics
     return res, exact, c
@@ -179,8 +180,8 @@ def other_blocks(request):
                                    pilot.failed)
     sim, exact_car = CV.companion(car, c)
     with optimised():  # long Monte-Carlo runs: XLA's default level (conftest.py)
-        y = ej.simulate(car, u, gd, seeds=BLOCKS * PER_BLOCK, **kw)
-        x = ej.simulate(sim, u, gd, seeds=BLOCKS * PER_BLOCK, **dict(RUN, contact_loss=False))
+        y = ej.simulate(car, u, gd, seeds=BLOCKS * PER_BLOCK, **dict(BIG, contact_loss=loss))
+        x = ej.simulate(sim, u, gd, seeds=BLOCKS * PER_BLOCK, **BIG)
     assert not (y.failed.any() or x.failed.any())
     if loss:  # the case is one with contact loss: most seeds lift the wheel off at least once
         assert np.mean(y.metrics["xi_max"] > 1.0) > 0.5
