@@ -6,7 +6,7 @@ import pytest
 import ehsa_jax as ej
 from ehsa_jax.dampers import TableDamper, sunswift_table
 from ehsa_jax.vehicle import RideState, corner_model, stored_energy
-from helpers import SIM, default_codegen, quarter, quarter_car_power, within
+from helpers import SIM, default_codegen, optimised, quarter, quarter_car_power, within
 
 U = 60 / 3.6
 
@@ -32,7 +32,8 @@ def test_quarter_car_law_table_damper():
         quarter(damper=sunswift_table("front")),
         quarter(ms=220, mu=24, k=72000, kt=255200, mr=1.09, damper=sunswift_table("rear")),
     ):
-        r = ej.simulate(car, 40 / 3.6, 128e-6, seeds=64, duration=50.0, cutoff=1e-3, dtype="float64")
+        with optimised():  # a long Monte-Carlo run: XLA's default level (conftest.py)
+            r = ej.simulate(car, 40 / 3.6, 128e-6, seeds=64, duration=50.0, cutoff=1e-3, dtype="float64")
         target = quarter_car_power(40 / 3.6, 128e-6, float(car.tyre_rate))
         p, s = r.mean("power_mean_W")[0], r.sem("power_mean_W")[0]
         assert within(p, target, 0.02, s), (p / target, s / target)

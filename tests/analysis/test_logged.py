@@ -7,6 +7,7 @@ import pytest
 import ehsa_jax as ej
 import ehsa_jax.analysis as M
 from ehsa_jax._constants import GRAVITY
+from helpers import optimised
 
 CAR = ej.sunswift_vii("table")
 
@@ -93,8 +94,9 @@ def test_cli_analyse_example_log(tmp_path, capsys):
 
     log = resources.files("ehsa_jax").joinpath("data/example_log.csv")
     out = tmp_path / "a.json"
-    assert main(["analyse", str(log), "--json", str(out), "--plot", str(tmp_path / "a.png"), "--segment", "0.5:5.5",
-                 "--calibrate", "--seeds", "4"]) == 0
+    with optimised():  # its calibration's Monte-Carlo runs at XLA's default level (conftest.py)
+        assert main(["analyse", str(log), "--json", str(out), "--plot", str(tmp_path / "a.png"), "--segment", "0.5:5.5",
+                     "--calibrate", "--seeds", "4"]) == 0
     import json
 
     doc = json.loads(out.read_text())

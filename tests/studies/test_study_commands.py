@@ -4,6 +4,7 @@ write, resume and refusal of other arguments, and bad arguments exiting 2 with o
 import json
 
 import pytest
+from helpers import optimised
 from study_helpers import SPEEDS
 
 from ehsa_jax.cli import main
@@ -13,7 +14,8 @@ TINY = ["--seeds", "4", "--chunk-seeds", "4", "--duration", "5", "--float64", "-
 
 def _main(monkeypatch, argv):
     monkeypatch.setenv("EHSA_JAX_CACHE_DIR", "off")
-    return main(argv)
+    with optimised():  # the studies' Monte-Carlo runs at XLA's default level (conftest.py)
+        return main(argv)
 
 
 def test_cli_cutoff_and_sweep_write_files(monkeypatch, capsys, tmp_path):
