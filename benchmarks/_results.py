@@ -18,6 +18,17 @@ from ehsa_jax._io import atomic_write_text  # noqa: E402
 RESULTS = Path(__file__).with_name("RESULTS.md")
 
 
+def bench_parser(doc: str, quick_help: str):
+    """The argument parser every benchmark starts from: ``--quick`` (``quick_help``: what it
+    shortens) and ``--no-write`` (leave RESULTS.md alone); ``doc``: the script's docstring."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=doc.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help=quick_help)
+    ap.add_argument("--no-write", action="store_true", help="do not update benchmarks/RESULTS.md")
+    return ap
+
+
 def write_results(name: str, title: str, body: list[str], *, info: dict | None = None, quick: bool = False,
                   path: str | Path = RESULTS) -> str:
     """Write the section of benchmark ``name`` (e.g. "bench_simulate"): a heading with ``title``,

@@ -20,7 +20,6 @@ sections are left alone).
 
 from __future__ import annotations
 
-import argparse
 import os
 import time
 
@@ -35,7 +34,7 @@ import ehsa_jax  # noqa: E402
 from ehsa_jax import spectral_metrics  # noqa: E402
 from ehsa_jax._spectral import N_FREQ  # noqa: E402
 from _machine import machine_info  # noqa: E402  (benchmarks/_machine.py)
-from _results import RESULTS, write_results  # noqa: E402  (benchmarks/_results.py)
+from _results import RESULTS, bench_parser, write_results  # noqa: E402  (benchmarks/_results.py)
 
 SPEED = 60.0 / 3.6
 GD = 64e-6
@@ -63,9 +62,7 @@ def f64(tree):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--quick", action="store_true", help="fewer repetitions, 10-s Monte Carlo runs (scaled)")
-    ap.add_argument("--no-write", action="store_true", help="do not update benchmarks/RESULTS.md")
+    ap = bench_parser(__doc__, "fewer repetitions, 10-s Monte Carlo runs (scaled)")
     args = ap.parse_args(argv)
     reps = 3 if args.quick else 20
     mc_reps = 1 if args.quick else 2

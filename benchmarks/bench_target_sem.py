@@ -14,19 +14,16 @@ of one block; wall time of the whole sequential run. Writes its section of
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import ehsa_jax as ej
-from _results import write_results  # noqa: E402  (benchmarks/_results.py)
+from _results import bench_parser, write_results  # noqa: E402  (benchmarks/_results.py)
 
 BLOCK = 16
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--quick", action="store_true", help="5-s runs instead of 20 s")
-    ap.add_argument("--no-write", action="store_true", help="do not update benchmarks/RESULTS.md")
+    ap = bench_parser(__doc__, "5-s runs instead of 20 s")
     a = ap.parse_args(argv)
     duration = 5.0 if a.quick else 20.0
     car, u, gd = ej.sunswift_vii("table"), ej.kmh(60), ej.iso_class_gd("B")
