@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import functools
 import typing
 
 import equinox as eqx
@@ -373,16 +374,21 @@ def pool_estimates(parts: list[ControlVariateEstimate], metrics: dict, failed) -
     return dataclasses.replace(first, estimates=estimate_metrics(metrics, x, first.exact, fail), companion_metrics=x)
 
 
-def _exact(car, speed: float, gd: float, spec) -> dict:
-    """The exact (spectral, float64) metrics of the linear ``car`` under ``spec``'s road and Wk."""
+def exact_metrics(car, speed, gd, spec) -> dict:
+    """The exact (spectral, float64) metrics of the linear ``car`` under ``spec``'s road and Wk:
+    ``speed`` (m/s) and ``gd`` (m^3) scalars, or equal-length 1-D arrays (one vectorised call;
+    a leading axis on every metric)."""
     with jax.enable_x64(True):
         car = jax.tree.map(lambda v: jnp.asarray(v, jnp.float64), car)
-        out = _spectral_jit(car, speed, gd, wk=spec.wk, cutoff=spec.road_cutoff, envelope=spec.envelope)
+        u, g = jnp.asarray(speed, jnp.float64), jnp.asarray(gd, jnp.float64)
+        out = _spectral_f64(car, u, g, spec.road_cutoff, wk=spec.wk, envelope=spec.envelope)
         return {k: np.asarray(v, float) for k, v in out.items()}
 
 
-_spectral_jit = jax.jit(lambda car, u, gd, wk, cutoff, envelope: spectral_metrics(
-    car, u, gd, wk=wk, cutoff=cutoff, envelope=envelope, dtype=jnp.float64), static_argnames=("wk", "envelope"))
+@functools.partial(jax.jit, static_argnames=("wk", "envelope"))
+def _spectral_f64(car, u, gd, cutoff, wk, envelope):
+    one = lambda a, b: spectral_metrics(car, a, b, wk=wk, cutoff=cutoff, envelope=envelope, dtype=jnp.float64)  # noqa: E731
+    return one(u, gd) if u.ndim == 0 else jax.vmap(one)(u, gd)
 
 
 def pilot_ids(ids, k: int) -> np.ndarray:
@@ -421,7 +427,7 @@ def run_with_control_variate(strategy: AbstractControlVariate, run, vehicle, spe
 
     if not spec.contact_loss and all(is_linear_car(c) for c in cars):  # its own companion: one run, exact
         res = run(vehicle, speed, gd, ids, spec)
-        exact = [_exact(c, float(u[i]), float(g[i]), spec) for i, c in enumerate(cars)]
+        exact = [exact_metrics(c, float(u[i]), float(g[i]), spec) for i, c in enumerate(cars)]
         exact = {k: np.stack([e[k] for e in exact]) for k in exact[0]}
         metrics, failed = (res.metrics, res.failed) if not single else (
             {k: v[None] for k, v in res.metrics.items()}, res.failed[None])
@@ -442,7 +448,7 @@ def run_with_control_variate(strategy: AbstractControlVariate, run, vehicle, spe
         sim, ex = companion(car, c)
         coeffs.append(c)
         sims.append(sim)
-        exacts.append(_exact(ex, float(u[i]), float(g[i]), spec))
+        exacts.append(exact_metrics(ex, float(u[i]), float(g[i]), spec))
         exacts[-1]["power_electrical_W"] = load_fractions(sim) * exacts[-1]["power_mean_W"]
     if spec.contact_loss:
         res = run(cars, u, g, ids, spec)

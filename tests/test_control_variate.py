@@ -397,7 +397,8 @@ def test_cli_target_rel_sem(tmp_path, capsys):
     assert doc["stopping"]["met"] and doc["n_seeds"] == doc["stopping"]["seeds"]
     for argv, text in [(["--target-rel-sem", "0"], "--target-rel-sem"), (["--target-rel-sem", "0.01", "--max-seeds", "4"],
                                                                         "exceeds --max-seeds 4"),
-                       (["--target-rel-sem", "0.01", "--target-metric", "power"], "--target-metric")]:
+                       (["--target-rel-sem", "0.01", "--target-metric", "power"], "--target-metric"),
+                       (["--max-seeds", "64"], "--max-seeds needs --target-rel-sem")]:
         assert cli.main(base + argv + ["--check"]) == 2
         assert text in capsys.readouterr().err
 

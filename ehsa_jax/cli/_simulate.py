@@ -31,9 +31,9 @@ def add_parser(sub) -> None:
                    help="seeds on demand: run blocks of --seeds seeds until every point of the --target-metric "
                    "metrics has sem/|mean| <= R (the control-variate sem with --control-variate); prints how many "
                    "seeds it took and how many plain Monte Carlo would need (default off: --seeds seeds)")
-    p.add_argument("--target-metric", metavar="NAME", nargs="+", choices=METRIC_NAMES, default=["power_mean_W"],
+    p.add_argument("--target-metric", metavar="NAME", nargs="+", choices=METRIC_NAMES, default=None,
                    help=f"the metrics --target-rel-sem applies to, of {', '.join(METRIC_NAMES)} (default power_mean_W)")
-    p.add_argument("--max-seeds", metavar="N", type=integer(3, MAX_SEEDS, "road seeds"), default=4096,
+    p.add_argument("--max-seeds", metavar="N", type=integer(3, MAX_SEEDS, "road seeds"), default=None,
                    help="with --target-rel-sem: stop after this many seeds even if the target is not met (default 4096)")
     p.set_defaults(func=run)
 
@@ -151,11 +151,22 @@ def check_control_variate(args) -> None:
     of the command line (table, linear, ehsa) has a companion."""
     if getattr(args, "control_variate", False) and args.seeds < 3:
         raise CliError(f"--control-variate needs --seeds >= 3 (a regression on the seeds); got {args.seeds}")
-    if getattr(args, "target_rel_sem", None) is not None:
-        if args.seeds < 2:
-            raise CliError(f"--target-rel-sem needs --seeds >= 2 (a standard error per block); got {args.seeds}")
-        if args.seeds > args.max_seeds:
-            raise CliError(f"--seeds {args.seeds} (the first block) exceeds --max-seeds {args.max_seeds}")
+
+
+def check_target(args) -> None:
+    """--target-metric and --max-seeds only with --target-rel-sem; it needs a first block of
+    >= 2 seeds, within --max-seeds (default 4096)."""
+    if getattr(args, "target_rel_sem", None) is None:
+        for option, value in (("--target-metric", args.target_metric), ("--max-seeds", args.max_seeds)):
+            if value is not None:
+                raise CliError(f"{option} needs --target-rel-sem (seeds on demand)")
+        return
+    args.target_metric = args.target_metric or ["power_mean_W"]
+    args.max_seeds = 4096 if args.max_seeds is None else args.max_seeds
+    if args.seeds < 2:
+        raise CliError(f"--target-rel-sem needs --seeds >= 2 (a standard error per block); got {args.seeds}")
+    if args.seeds > args.max_seeds:
+        raise CliError(f"--seeds {args.seeds} (the first block) exceeds --max-seeds {args.max_seeds}")
 
 
 def format_control_variate(cv: dict) -> list[str]:
@@ -207,6 +218,7 @@ def prepare(args) -> dict:
                f"vehicle {args.vehicle} ({model}, {args.damper} dampers) at {args.speed_kmh:g} km/h, Gd(n0) {gd:.4g} m^3",
                f"JSON to {json_path}" if json_path else "no JSON"]
     check_control_variate(args)
+    check_target(args)
     if getattr(args, "control_variate", False):
         summary.append("control variate: a pilot of 8 seeds, then the car and its linear companion on the same seeds "
                        "(twice the columns of the estimate below, checked again when it runs)")

@@ -117,12 +117,9 @@ def sweep_study(
 def _companion(vehicle, speeds, gds, ids, spec, control_variate):
     """(companion car to simulate or None, its coefficients, its exact mean power per grid point
     and corner (n_speeds, n_gd, corners)), or (None, None, None) without a control variate."""
-    from .._control_variate import as_control_variate, check_companion_possible, companion, is_linear_car, pilot_ids
-    import jax
-    import jax.numpy as jnp
-
+    from .._control_variate import as_control_variate, check_companion_possible, companion, exact_metrics
+    from .._control_variate import is_linear_car, pilot_ids
     from .._simulate import simulate
-    from .._spectral import spectral_metrics
 
     strategy = as_control_variate(control_variate)
     if strategy is None:
@@ -135,13 +132,8 @@ def _companion(vehicle, speeds, gds, ids, spec, control_variate):
         coefficients = strategy.coefficients(vehicle, lambda k: simulate(vehicle, u0, g0, seeds=pilot_ids(ids, k),
                                                                          spec=spec))
         comp, exact_car = companion(vehicle, coefficients)
-    # every grid point in one vectorised call of the spectral engine (float64)
-    S, G = np.meshgrid(speeds, gds, indexing="ij")
-    with jax.enable_x64(True):
-        car64 = jax.tree.map(lambda v: jnp.asarray(v, jnp.float64), exact_car)
-        power = jax.jit(jax.vmap(lambda u, g: spectral_metrics(
-            car64, u, g, wk=spec.wk, cutoff=spec.road_cutoff, envelope=spec.envelope, dtype=jnp.float64)["power_mean_W"]))
-        exact = np.asarray(power(jnp.asarray(S.ravel()), jnp.asarray(G.ravel())), float).reshape(S.shape + (-1,))
+    S, G = np.meshgrid(speeds, gds, indexing="ij")  # every grid point in one vectorised call
+    exact = exact_metrics(exact_car, S.ravel(), G.ravel(), spec)["power_mean_W"].reshape(S.shape + (-1,))
     return comp, coefficients, exact
 
 
