@@ -6,7 +6,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from .._metrics import PER_CORNER
+from .._metrics import BY_NAME, PER_CORNER
 from .._validate import InputError, check_choice
 from ..vehicle import FullCar, QuarterCar
 
@@ -61,8 +61,12 @@ def output_points(vehicle, metrics) -> tuple[tuple[str, str], ...]:
     return tuple((m, p) for m in metrics for p in metric_points(vehicle, m))
 
 
-def reduce_outputs(m: dict, outputs: tuple[tuple[str, str], ...], full: bool):
-    """Per-column metrics (points, n) -> (O, n) at the requested (metric, point) outputs."""
+def reduce_outputs(m: dict, outputs: tuple[tuple[str, str], ...], full: bool, quadratic: bool = False):
+    """Per-column metrics (points, n) -> (O, n) at the requested (metric, point) outputs.
+
+    An axle point is the mean over its two corners; with ``quadratic`` an RMS metric's axle
+    point is their quadratic mean sqrt((r_1^2 + r_2^2) / 2) instead (the RMS over the axle's
+    corners: its square is a mean of mean squares, what a control variate works on)."""
     rows = []
     for name, point in outputs:
         x = m[name]
@@ -70,8 +74,11 @@ def reduce_outputs(m: dict, outputs: tuple[tuple[str, str], ...], full: bool):
             rows.append(x[0])
             continue
         off = 1 if name == "awz_m_s2" else 0
-        rows.append({"CoG": lambda: x[0], "front": lambda: 0.5 * (x[off] + x[off + 1]),
-                     "rear": lambda: 0.5 * (x[off + 2] + x[off + 3])}[point]())
+        if point == "CoG":
+            rows.append(x[0])
+            continue
+        a, b = (x[off], x[off + 1]) if point == "front" else (x[off + 2], x[off + 3])
+        rows.append(jnp.sqrt(0.5 * (a * a + b * b)) if quadratic and BY_NAME[name].kind == "rms" else 0.5 * (a + b))
     return jnp.stack(rows)
 
 

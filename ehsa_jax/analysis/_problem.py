@@ -118,14 +118,14 @@ def set_up(vehicle, speed, gd, *, seeds, seed, spec: RunSpec, integration: Abstr
     return Setup(ids, cfg, wkf, jdt, env, contact, spec)
 
 
-def scaled(problem: Problem, names: tuple[str, ...], theta):
-    """The problem's vehicle, speed and gd with parameter ``names[i]`` multiplied by
-    exp(theta[i]) (theta (P, n): one copy per column)."""
-    flat, treedef = jax.tree.flatten(problem.vehicle)
-    leaves = leaf_names(problem.vehicle)
-    speed, gd = problem.speed, problem.gd
+def scale_parameters(vehicle, speed, gd, names: tuple[str, ...], factors):
+    """``vehicle``, ``speed`` and ``gd`` with parameter ``names[i]`` (a leaf name of
+    ``leaf_names``, "speed" or "gd") multiplied by ``factors[i]``: a scalar, or (n,) one per
+    column (a table leaf (m,) then becomes (m, n))."""
+    flat, treedef = jax.tree.flatten(vehicle)
+    leaves = leaf_names(vehicle)
     for i, name in enumerate(names):
-        f = jnp.exp(theta[i])
+        f = factors[i]
         if name == "speed":
             speed = speed * f
         elif name == "gd":
@@ -133,9 +133,16 @@ def scaled(problem: Problem, names: tuple[str, ...], theta):
         else:
             j = leaves.index(name)
             x = flat[j]
-            flat[j] = x[..., None] * f if jnp.ndim(x) else x * f
-    flat = [x * jnp.ones_like(problem.speed) if jnp.ndim(x) == 0 else x for x in flat]  # every scalar leaf per column
+            flat[j] = x[..., None] * f if jnp.ndim(x) and jnp.ndim(f) else x * f
     return jax.tree.unflatten(treedef, flat), speed, gd
+
+
+def scaled(problem: Problem, names: tuple[str, ...], theta):
+    """The problem's vehicle, speed and gd with parameter ``names[i]`` multiplied by
+    exp(theta[i]) (theta (P, n): one copy per column)."""
+    vehicle, speed, gd = scale_parameters(problem.vehicle, problem.speed, problem.gd, names, jnp.exp(theta))
+    ones = jnp.ones_like(problem.speed)
+    return jax.tree.map(lambda x: x * ones if jnp.ndim(x) == 0 else x, vehicle), speed, gd  # scalar leaves per column
 
 
 def column_metrics(problem: Problem, names, theta):
@@ -150,8 +157,9 @@ def column_metrics(problem: Problem, names, theta):
 
 
 @eqx.filter_jit
-def jacobian(problem: Problem, names: tuple[str, ...], outputs: tuple, mode: str):
-    """Values (O, n), per-column derivatives d y / d ln p (O, P, n) and finite flags (n,)."""
+def jacobian(problem: Problem, names: tuple[str, ...], outputs: tuple, mode: str, quadratic: bool = False):
+    """Values (O, n), per-column derivatives d y / d ln p (O, P, n) and finite flags (n,)
+    (``quadratic``: RMS axle points as quadratic means, ``reduce_outputs``)."""
     n = problem.keys.shape[-1]
     full = isinstance(problem.vehicle, FullCar)
     n_p, n_o = len(names), len(outputs)
@@ -159,7 +167,7 @@ def jacobian(problem: Problem, names: tuple[str, ...], outputs: tuple, mode: str
 
     def f(theta):
         m, finite = column_metrics(problem, names, theta)
-        return reduce_outputs(m, outputs, full), finite
+        return reduce_outputs(m, outputs, full, quadratic), finite
 
     if mode == "reverse":  # one backward pass per output, every column at once
         y, vjp, finite = jax.vjp(f, jnp.zeros((n_p, n), dtype), has_aux=True)
@@ -180,8 +188,9 @@ def jacobian(problem: Problem, names: tuple[str, ...], outputs: tuple, mode: str
     return y, jnp.moveaxis(dy, 0, 1), finite
 
 
-def evaluate(vehicle, speed, gd, names, outputs, mode, *, seeds, seed, spec: RunSpec):
-    """(seed ids, values (O, N), derivatives (O, P, N), failures (N,)) over all seeds, in batches."""
+def evaluate(vehicle, speed, gd, names, outputs, mode, *, seeds, seed, spec: RunSpec, quadratic: bool = False):
+    """(seed ids, values (O, N), derivatives (O, P, N), failures (N,)) over all seeds, in batches
+    (``quadratic``: RMS axle points as quadratic means)."""
     check_choice("mode", mode, MODES)
     setup = set_up(vehicle, speed, gd, seeds=seeds, seed=seed, spec=spec, tangents=len(names) if mode == "forward" else 0,
                    reverse=mode != "forward")
@@ -191,7 +200,7 @@ def evaluate(vehicle, speed, gd, names, outputs, mode, *, seeds, seed, spec: Run
     starts = list(range(0, n, width))
     with jax.enable_x64(spec.dtype == "float64"):
         batches = [setup.problem(vehicle, speed, gd, ids[np.arange(s, s + width).clip(max=n - 1)]) for s in starts]
-        static = (tuple(names), tuple(outputs), mode)
+        static = (tuple(names), tuple(outputs), mode, bool(quadratic))
         compiled = jacobian.lower(batches[0], *static).compile(compiler_options())
 
         def run(i):

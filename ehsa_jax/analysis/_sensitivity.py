@@ -25,11 +25,13 @@ from collections.abc import Sequence
 import jax
 import numpy as np
 
+from .._control_variate import AbstractControlVariate, as_control_variate
 from .._stats import mean_sem
 from .._validate import InputError, check_choice
 from ..road import classify
 from ..solve import RunSpec
 from ..vehicle import FullCar, QuarterCar
+from ._cv_gradients import GradientControlVariate, evaluate_with_control_variate
 from ._parameters import DEFAULT_METRICS, leaf_names, output_points, parameter_names
 from ._problem import MODES, analysis_spec, check_point, elasticity, evaluate
 
@@ -47,7 +49,8 @@ class SensitivityResult:
     ``derivatives[o, p, s]`` its derivative d value / d ln(parameter p) (same units as the
     metric). ``elasticity`` / ``elasticity_sem`` (O, P) are seed-averaged with standard errors;
     seeds in ``failed`` are left out. ``nominal`` holds each parameter's value (SI; NaN for a
-    whole damper table).
+    whole damper table). With ``control_variate``, read the elasticities there (the plain ones
+    here are kept).
     """
 
     parameters: tuple[str, ...]
@@ -60,6 +63,10 @@ class SensitivityResult:
     inputs: dict
     mode: str
     seconds: float
+    control_variate: GradientControlVariate | None = None
+    """The control-variate estimates (``sensitivity(control_variate=...)``), else None; with it,
+    ``values`` / ``derivatives`` of an RMS metric at an axle point are the per-seed quadratic
+    mean of its two corners."""
 
     @property
     def mean(self) -> np.ndarray:
@@ -105,31 +112,50 @@ class SensitivityResult:
             "elasticity": {f"{m}[{pt}]": {p: {"value": float(e[o, j]), "sem": float(s[o, j])}
                                           for j, p in enumerate(self.parameters)}
                            for o, (m, pt) in enumerate(self.outputs)},
+            "control_variate": None if self.control_variate is None else self.control_variate.to_json(),
         }
 
     def rows(self) -> list[dict]:
-        """One row per parameter: its nominal value and every output's elasticity +- sem."""
+        """One row per parameter: its nominal value and every output's elasticity +- sem (with a
+        control variate also its estimate, ``..._cv`` and ``..._cv_sem``)."""
         e, s = self.elasticity, self.elasticity_sem
+        cv = self.control_variate
         out = []
         for j, p in enumerate(self.parameters):
             row = {"parameter": p, "nominal": float(self.nominal[j])}
             for o, (m, pt) in enumerate(self.outputs):
                 row[f"{m}[{pt}]"] = float(e[o, j])
                 row[f"{m}[{pt}]_sem"] = float(s[o, j])
+                if cv is not None:
+                    row[f"{m}[{pt}]_cv"] = float(cv.elasticity[o, j])
+                    row[f"{m}[{pt}]_cv_sem"] = float(cv.elasticity_sem[o, j])
             out.append(row)
         return out
 
     def table(self) -> str:
-        """A fixed-width text table of the elasticities (rows parameters, columns outputs)."""
-        e, s = self.elasticity, self.elasticity_sem
+        """A fixed-width text table of the elasticities (rows parameters, columns outputs): the
+        control-variate estimates when there are any."""
+        cv = self.control_variate
+        e, s = (self.elasticity, self.elasticity_sem) if cv is None else (cv.elasticity, cv.elasticity_sem)
         heads = [f"{_SHORT.get(m, m)}[{pt}]" for m, pt in self.outputs]
         w = max(len(p) for p in self.parameters) + 2
         col = max(18, max(len(h) for h in heads) + 2)
-        lines = ["d ln(metric) / d ln(parameter), mean +- sem over seeds",
+        title = "d ln(metric) / d ln(parameter), mean +- sem over seeds"
+        if cv is not None:
+            title += (" (control variate: exact linear companion on the same seeds; RMS metrics: RMS over seeds and "
+                      "corners)")
+        lines = [title,
                  "parameter".ljust(w) + "".join(h.rjust(col) for h in heads)]
         for j, p in enumerate(self.parameters):
             lines.append(p.ljust(w) + "".join(f"{e[o, j]:+.3f}±{s[o, j]:.3f}".rjust(col) for o in range(len(heads))))
-        lines.append("value".ljust(w) + "".join(f"{m:.4g}".rjust(col) for m in self.mean))
+        lines.append("value".ljust(w) + "".join(f"{m:.4g}".rjust(col) for m in (self.mean if cv is None else cv.value)))
+        if cv is not None:
+            def reduction(o):  # the median over the parameters of the variance reduction
+                r = cv.reduction[o][np.isfinite(cv.reduction[o])]
+                return {"plain": "plain", "control variate": f"1/{np.median(r):.3g}" if r.size else "-"}.get(
+                    cv.method[o], "exact")
+
+            lines.append("var/plain".ljust(w) + "".join(reduction(o).rjust(col) for o in range(len(heads))))
         return "\n".join(lines)
 
 
@@ -150,6 +176,7 @@ def sensitivity(
     seed: int = 0,
     duration: float | None = None,
     spec: RunSpec | None = None,
+    control_variate: bool | AbstractControlVariate | None = None,
     **kw,
 ) -> SensitivityResult:
     """Elasticities d ln(metric) / d ln(parameter) of the seed-averaged metrics, by AD.
@@ -161,7 +188,11 @@ def sensitivity(
     output) or "auto" (default: the cheaper of the two for the requested parameters and
     outputs, from the costs measured in benchmarks/bench_gradients.py); ``seeds``, ``seed``;
     ``spec`` (a ``solve.RunSpec``) and/or its fields as keywords, as ``ehsa_jax.simulate``
-    takes them (``duration`` default 50 s).
+    takes them (``duration`` default 50 s); ``control_variate``: None / False (default) plain,
+    True (``EquivalentLinear()``, a pilot of 8 seeds) or a strategy: the linear companion is
+    differentiated on the same seeds and ``result.control_variate`` holds the control-variate
+    elasticities (``analysis._cv_gradients``: the exact spectral gradient of the companion
+    corrects the per-seed AD gradients; RMS metrics as RMS over seeds and corners).
 
     Memory is bounded by one chunk of steps whatever the duration (the chunks are
     checkpointed and recomputed in the backward pass).
@@ -182,7 +213,13 @@ def sensitivity(
     if mode == "auto":
         mode = auto_mode(len(names), len(outputs))
     t0 = time.perf_counter()
-    seed_ids, y, jac, failed = evaluate(vehicle, speed, gd, names, outputs, mode, seeds=seeds, seed=seed, spec=run)
+    strategy = as_control_variate(control_variate)
+    cv = None
+    if strategy is None:
+        seed_ids, y, jac, failed = evaluate(vehicle, speed, gd, names, outputs, mode, seeds=seeds, seed=seed, spec=run)
+    else:
+        seed_ids, y, jac, failed, cv = evaluate_with_control_variate(strategy, vehicle, speed, gd, names, outputs, mode,
+                                                                     seeds=seeds, seed=seed, spec=run)
     nominal = np.array([{"speed": float(speed), "gd": float(gd)}.get(p, np.nan) for p in names])
     leaf = dict(zip(leaf_names(vehicle), jax.tree.leaves(vehicle)))
     for j, p in enumerate(names):
@@ -194,7 +231,7 @@ def sensitivity(
                   **{k: v for k, v in kw.items() if isinstance(v, (int, float, str, bool))})
     return SensitivityResult(parameters=names, nominal=nominal, outputs=outputs, values=y, derivatives=jac,
                              seeds=seed_ids, failed=failed, inputs=inputs, mode=mode,
-                             seconds=time.perf_counter() - t0)
+                             seconds=time.perf_counter() - t0, control_variate=cv)
 
 
 def auto_mode(n_parameters: int, n_outputs: int) -> str:

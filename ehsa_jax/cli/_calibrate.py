@@ -3,6 +3,7 @@ value (Newton on ln Gd with the AD slope; the report's section 8.3)."""
 
 from __future__ import annotations
 
+import argparse
 import time
 
 from .._constants import SUMMARY_POINTS
@@ -32,6 +33,11 @@ def add_parser(sub) -> None:
                    help="stop when |simulated / value - 1| < R, dimensionless (default 1e-4)")
     p.add_argument("--max-iter", metavar="N", type=iterations(1), default=12, help="Newton iterations at most (default 12)")
     p.add_argument("--float64", action="store_true", help="integrate in double precision (default off: float32)")
+    p.add_argument("--control-variate", action=argparse.BooleanOptionalAction, default=False,
+                   help="estimate every iterate's seed mean and slope with the exact linear car as control variate "
+                   "(a pilot of 8 seeds at --gd0 gives c_eq per axle; the companion runs on the same seeds): a smaller "
+                   "Gd standard error at equal seeds; an RMS target at an axle is then the RMS over seeds and both "
+                   "corners (default off; needs --seeds >= 3)")
     p.add_argument("--json", metavar="PATH", help="also write the result as JSON, written atomically (default: none)")
     p.set_defaults(func=run)
 
@@ -43,6 +49,8 @@ def prepare(args) -> dict:
     valid = SUMMARY_POINTS if args.target == "awz_m_s2" else SUMMARY_POINTS[:2]
     if args.corner not in valid:
         raise CliError(f"--corner {args.corner}: {args.target} is reported at {', '.join(valid)}")
+    if args.control_variate and args.seeds < 3:
+        raise CliError(f"--control-variate needs --seeds >= 3 (a regression on the seeds); got {args.seeds}")
     spec = run_spec(args, wk=args.wk, dtype=dtype(args))
     car = load_vehicle(args.vehicle, damper=args.damper)
     summary = [(f"calibrate {args.target}[{args.corner}] = {args.value:g}: at most {args.max_iter} Newton steps from Gd "
@@ -67,7 +75,7 @@ def run(args) -> int:
     try:
         res = calibrate(car, args.speed_kmh / 3.6, args.value, metric=args.target, point=args.corner, gd0=args.gd0,
                         seeds=args.seeds, seed=args.seed, duration=args.duration, tol=args.tol,
-                        max_iter=args.max_iter, **run_keywords(args))
+                        max_iter=args.max_iter, control_variate=bool(args.control_variate), **run_keywords(args))
     except ValueError as e:
         raise with_option(e, GRADIENT_OPTION_NAMES) from None
     elapsed = time.perf_counter() - t0
@@ -77,7 +85,9 @@ def run(args) -> int:
     pr = res.predicted
     print(f"calibrate {args.target}[{args.corner}] = {args.value:g} {unit} at {args.speed_kmh:g} km/h, vehicle {args.vehicle} "
           f"({args.damper} dampers), {res.inputs['seeds']} seeds x {args.duration:g} s")
-    print(f"Gd(n0)     {res.gd_m3:.6g} m^3 ± {res.gd_sem_m3:.3g} (sem over seeds), ISO 8608 class {res.iso_class}")
+    cv = res.inputs.get("control_variate")
+    print(f"Gd(n0)     {res.gd_m3:.6g} m^3 ± {res.gd_sem_m3:.3g} (sem over seeds"
+          + (f"; control variate, plain ± {cv['plain_gd_sem_m3']:.3g}" if cv else "") + f"), ISO 8608 class {res.iso_class}")
     print(f"simulated  {res.simulated:.6g} ± {res.simulated_sem:.3g} {unit} (target {res.target:g}); "
           f"d ln/d ln Gd = {res.elasticity:.4f}")
     print(f"iterations {res.iterations} (Newton on ln Gd; Gd: " + ", ".join(f"{g:.4g}" for g, _ in res.history) + ")")

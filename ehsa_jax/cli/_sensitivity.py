@@ -3,6 +3,7 @@ the report's one-at-a-time sweeps of Figs. 23-27 against its quoted ratios (sect
 
 from __future__ import annotations
 
+import argparse
 import time
 
 from .._constants import DEFAULT_GRADIENT_METRICS, GRADIENT_MODES, REPORT_SWEEP_FIGURES
@@ -34,6 +35,11 @@ def add_parser(sub) -> None:
     p.add_argument("--metrics", metavar="NAME", nargs="+", choices=METRIC_NAMES, default=list(DEFAULT_GRADIENT_METRICS),
                    help=f"metrics to differentiate, of {', '.join(METRIC_NAMES)} (default {' '.join(DEFAULT_GRADIENT_METRICS)})")
     p.add_argument("--float64", action="store_true", help="integrate in double precision (default off: float32)")
+    p.add_argument("--control-variate", action=argparse.BooleanOptionalAction, default=False,
+                   help="also estimate every elasticity with the exact linear car as control variate (a pilot of 8 "
+                   "seeds gives c_eq per axle; the companion is differentiated on the same seeds and corrected by its "
+                   "exact spectral gradient): the table then shows those estimates and the variance reduction, the "
+                   "JSON and CSV both (default off; needs --seeds >= 3)")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder, required (created if missing; files in it are replaced)")
     p.add_argument("--sweeps", metavar="FIG", nargs="*", choices=REPORT_SWEEP_FIGURES, default=None,
                    help="also run the report's one-at-a-time sweeps (no value: all of fig23 ... fig27; or name some) "
@@ -61,6 +67,8 @@ def prepare(args) -> dict:
     gd, letter = roughness(args)
     check_distinct("--metrics", args.metrics, "metric")
     check_distinct("--sweeps", args.sweeps, "figure")
+    if args.control_variate and args.seeds < 3:
+        raise CliError(f"--control-variate needs --seeds >= 3 (a regression on the seeds); got {args.seeds}")
     if args.sweep_seeds is not None and args.sweeps is None:
         raise CliError(f"--sweep-seeds {args.sweep_seeds}: only with --sweeps (it sets the sweeps' seeds)")
     spec = run_spec(args, wk=args.wk, dtype=dtype(args))
@@ -81,7 +89,9 @@ def prepare(args) -> dict:
             cars.setdefault(d, car if d == args.damper else load_vehicle(args.vehicle, damper=d))
     summary = [f"sensitivity of {', '.join(args.metrics)} to {len(args.parameters) if args.parameters else 'all'} parameters, "
                f"{args.seeds} seeds from {args.seed}, {spec.n_steps} + {spec.warm_steps} steps of dt {spec.dt:g} s, {spec.dtype}"
-               + (f"; sweeps {', '.join(args.sweeps or REPORT_SWEEP_FIGURES)}" if args.sweeps is not None else ""),
+               + (f"; sweeps {', '.join(args.sweeps or REPORT_SWEEP_FIGURES)}" if args.sweeps is not None else "")
+               + ("; control variate: a pilot of 8 seeds, the linear companion on the same seeds" if args.control_variate
+                  else ""),
                f"vehicle {args.vehicle} ({args.damper} dampers) at {args.speed_kmh:g} km/h, Gd(n0) {gd:.4g} m^3; folder {out}"]
     return {"out": out, "gd": gd, "letter": letter, "car": car, "cars": cars, "spec": spec, "summary": summary}
 
@@ -101,7 +111,8 @@ def run(args) -> int:
     t0 = time.perf_counter()
     try:
         res = sensitivity(car, speed, gd, parameters=args.parameters, metrics=args.metrics, mode=args.mode,
-                          seeds=args.seeds, seed=args.seed, duration=args.duration, **kw)
+                          seeds=args.seeds, seed=args.seed, duration=args.duration,
+                          control_variate=bool(args.control_variate), **kw)
     except ValueError as e:
         raise with_option(e, GRADIENT_OPTION_NAMES) from None
     elapsed = time.perf_counter() - t0
