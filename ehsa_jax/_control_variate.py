@@ -468,6 +468,7 @@ def run_with_control_variate(strategy: AbstractControlVariate, run, vehicle, spe
     if single:
         res, est, coeffs = res[0], one(est), coeffs[0]
         x, exact = {k: v[0] for k, v in x.items()}, {k: v[0] for k, v in exact.items()}
-    how = "table dampers replaced by c_eq v" + (", run without contact loss" if spec.contact_loss else "")
+    how = ("dampers replaced by linear ones (a table by c_eq v, a generator by itself without inductance)"
+           + (", run without contact loss" if spec.contact_loss else ""))
     return res, ControlVariateEstimate(est, res.corners, coeffs, f"{type(strategy).__name__}: {how}, same seeds", x,
                                        exact)

@@ -172,6 +172,30 @@ def pseudo_values(d, y, ok):
     return r[:, None] + (d - r[:, None] * y) / ybar
 
 
+def cv_values(outputs, y, x, mu, failed) -> dict:
+    """Control-variate estimates of the outputs (``outputs`` (metric, point)) from per-seed values
+    y (O, N) of the car and x (O, N) of its companion (RMS axle points as quadratic means), with
+    the companion's exact mu (O,): ``mean``, ``sem``, ``plain_mean``, ``plain_sem``, ``beta`` (O,)
+    on the metric's scale (RMS metrics regressed on mean squares, then sqrt by the delta method;
+    extrema plain)."""
+    ok = ~np.asarray(failed, bool)
+    out = {k: np.full((len(outputs),), np.nan) for k in ("mean", "sem", "plain_mean", "plain_sem", "beta")}
+    for o, (name, _) in enumerate(outputs):
+        sq = BY_NAME[name].kind == "rms"
+        f = (lambda a: a**2) if sq else (lambda a: a)  # noqa: E731
+        spectral = BY_NAME[name].spectral
+        est = cv_host(f(y[o]), f(x[o]) if spectral else f(y[o]), f(mu[o]) if spectral else 0.0, ok)
+        if not spectral:
+            est.update(mean=est["plain_mean"], sem=est["plain_sem"], beta=0.0)
+        if sq:
+            for m, e in (("mean", "sem"), ("plain_mean", "plain_sem")):
+                root = math.sqrt(max(float(est[m]), 0.0))
+                est[e], est[m] = (float(est[e]) / (2 * root) if root > 0 else 0.0), root
+        for k in out:
+            out[k][o] = float(est[k])
+    return out
+
+
 def combine(parameters, outputs, y, dy, x, dx, mu, dmu, failed, coefficients, how: str) -> GradientControlVariate:
     """The estimates from per-seed values y (O, N) and derivatives dy (O, P, N) of the car, x
     and dx of its companion (None: the car is linear, its own companion), and the companion's

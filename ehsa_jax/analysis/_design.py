@@ -33,7 +33,10 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
+from .._control_variate import AbstractControlVariate, FixedLinear, as_control_variate, companion, pilot_ids
+from .._metrics import BY_NAME
 from .._simulate import simulate
+from .._spectral import spectral_metrics
 from .._stats import mean_sem
 from .._constants import MAX_ITERATIONS, MAX_SCAN_POINTS
 from .._limits import seed_count
@@ -44,7 +47,8 @@ from ..road import classify
 from ..solve import RunSpec, batch_width, check_dt, compiler_options, run_spec
 from ..vehicle import FullCar, corner_model
 from ._parameters import leaf_names, reduce_outputs
-from ._problem import check_point, column_metrics, set_up
+from ._cv_gradients import cv_values, linear_form, load_fractions
+from ._problem import check_point, column_metrics, scale_parameters, set_up
 
 VARIABLES = ("external_resistance", "transmission_ratio")
 XI_RMS_MAX = 1.0 / 3.0
@@ -118,6 +122,47 @@ def _optimum_run(car, speed, gd, ids, spec: RunSpec):
     return simulate([car], np.full(1, speed), np.full(1, gd), seeds=ids, spec=_one_set(spec, ids))[0]
 
 
+def _companion_design(strategy, vehicle, r_start, speed, gd, ids, spec: RunSpec):
+    """(the linear companion of ``vehicle`` for the design, its c_eq at the start): c_eq from the
+    strategy at the starting resistance ``r_start`` (ohm, a pilot on other seeds), as the
+    generators without inductance with torque constants scaled so their low-speed coefficient
+    is c_eq there; at ``vehicle``'s own resistances, so the design's factors move both alike."""
+    fields = lambda c: (c.damper_front.external_resistance, c.damper_rear.external_resistance)  # noqa: E731
+    start = eqx.tree_at(fields, vehicle, (jnp.asarray(r_start, float), jnp.asarray(r_start, float)))
+    coefficients = strategy.coefficients(start, lambda k: simulate(start, speed, gd, seeds=pilot_ids(ids, k), spec=spec))
+    sim, _ = companion(start, coefficients)
+    return eqx.tree_at(fields, sim, fields(vehicle)), dict(coefficients)
+
+
+def _optimum_with_control_variate(optimum_car, companion_car, names, values, speed, gd, ids, spec: RunSpec, outs):
+    """The optimum's outputs with control-variate errors: (means (O,), sems (O,), total(a, b)
+    -> (mean, sem) of the four dampers' sum of outputs a and b, inputs) from one run of the
+    optimum and its companion (the design's, at the optimum's resistances: no new pilot)."""
+    flat, treedef = jax.tree.flatten(companion_car)
+    leaves = leaf_names(companion_car)
+    for name, val in zip(names, values):
+        flat[leaves.index(name)] = jnp.asarray(val, float)
+    comp = jax.tree.unflatten(treedef, flat)
+    c = {n: float(getattr(comp, n).low_speed_coefficient) for n in ("damper_front", "damper_rear")}
+    res = simulate([optimum_car], np.full(1, speed), np.full(1, gd), seeds=ids, spec=_one_set(spec, ids),
+                   control_variate=FixedLinear(c["damper_front"], c["damper_rear"]))[0]
+    cv = res.control_variate
+    cols = lambda d: {k: np.moveaxis(np.asarray(v), -1, 0) for k, v in d.items()}  # noqa: E731  (points, N)
+    y = np.asarray(reduce_outputs(cols(res.metrics), outs, True, True))
+    x = np.asarray(reduce_outputs(cols(cv.companion_metrics), outs, True, True))
+    mu = np.asarray(reduce_outputs({k: np.asarray(v) for k, v in cv.exact.items()}, outs, True, True))
+    est = cv_values(outs, y, x, mu, res.failed)
+
+    def total(a, b):  # two dampers per axle
+        both = cv_values(outs[:1], 2.0 * (y[a] + y[b])[None], 2.0 * (x[a] + x[b])[None], 2.0 * (mu[a] + mu[b])[None],
+                         res.failed)
+        return both["mean"][0], both["sem"][0]
+
+    inputs = {"companion": cv.companion, "coefficients_at_optimum": c,
+              "plain_sem": dict(zip([f"{m}[{p}]" for m, p in outs], est["plain_sem"].tolist()))}
+    return est["mean"], est["sem"], total, inputs
+
+
 def _check_box_dt(vehicle, variables, resistance_range, ratio_range, dt, wk):
     """The stiffest design in the box (least resistance, largest ratio) must be RK4-stable."""
     r = jnp.asarray(resistance_range[0], float)
@@ -154,6 +199,7 @@ def optimise_ehsa(
     max_steps: int = 60,
     dtype: str = "float64",
     spec: RunSpec | None = None,
+    control_variate: bool | AbstractControlVariate | None = None,
     **kw,
 ) -> DesignResult:
     """Maximise the electrical power of the generator dampers (``damper="ehsa"``) of a full car
@@ -168,6 +214,15 @@ def optimise_ehsa(
     ``duration`` s are shared by every evaluation; ``n_scan`` resistances are scanned first.
     ``spec`` (a ``solve.RunSpec``) and/or its fields as keywords (dt, warmup, wk, cutoff,
     chunk, ...) set the simulator's run (``duration`` and ``dtype`` as given here).
+
+    ``control_variate``: None / False (default) plain sample averages; True (``EquivalentLinear()``)
+    or a strategy: every seed mean of the objective and the constraints is a control-variate
+    estimate with the linear companion (the generators without inductance, torque constants
+    scaled to c_eq from a pilot of the scan's best feasible point, so the companion follows the
+    design variables as the car does) on the same seeds, its exact mean from the spectral engine
+    inside the optimisation (differentiated with it), beta fitted once at the starting point; the
+    optimum is reported with control-variate standard errors (RMS constraints as RMS over seeds
+    and the axle's corners). Fewer seeds reach the same error bars (docs/control_variate.md).
     """
     check_point("optimise_ehsa", vehicle, speed, gd, seeds, seed)
     check_choice("dtype", dtype, ("float32", "float64"))
@@ -203,6 +258,9 @@ def optimise_ehsa(
     constraints = tuple(("awz_m_s2", p) for p in awz_points) + (("xi_rms", "front"), ("xi_rms", "rear"))
     check_positive("xi_rms_max", xi_rms_max)
     _check_box_dt(vehicle, variables, resistance_range, ratio_range, spec.dt, spec.wk)
+    strategy = as_control_variate(control_variate)
+    if strategy is not None and seed_count(seeds, seed) < 3:
+        raise InputError(f"control_variate needs seeds >= 3 (a regression on the seeds); got {seeds!r}")
 
     # 1. resistance scan (nominal transmission ratio): the figure and a feasible start
     rs = np.geomspace(*resistance_range, n_scan)
@@ -237,9 +295,13 @@ def optimise_ehsa(
 
     outs = (("power_electrical_W", "front"), ("power_electrical_W", "rear"),
             ("power_mean_W", "front"), ("power_mean_W", "rear")) + constraints
-    setup = set_up(vehicle, speed, gd, seeds=seeds, seed=seed, spec=spec.replace(contact_loss=False, envelope=False))
+    run = spec.replace(contact_loss=False, envelope=False)
+    setup = set_up(vehicle, speed, gd, seeds=seeds, seed=seed, spec=run)
     ids, jdt = setup.ids, setup.jdt
     n = ids.size
+    if strategy is not None:
+        companion_car, coefficients = _companion_design(strategy, vehicle, rs[i0], speed, gd, ids, run)
+    sq = np.array([BY_NAME[m].kind == "rms" for m, _ in outs])
     with jax.enable_x64(dtype == "float64"):
         problem = setup.problem(vehicle, speed, gd)
         tie_j, off_j, lo_j, hi_j, lim_j = (jnp.asarray(x, jdt) for x in (tie, offset, lo_d, hi_d, limits))
@@ -247,10 +309,37 @@ def optimise_ehsa(
         def to_d(w):
             return lo_j + (hi_j - lo_j) * jax.nn.sigmoid(w)
 
-        def means(w, problem):
+        def per_seed(w, problem, quadratic=False):
             theta = jnp.broadcast_to((tie_j @ to_d(w) + off_j)[:, None], (len(names), n))
             m, _ = column_metrics(problem, names, theta)
-            return jnp.mean(reduce_outputs(m, outs, True), axis=-1)
+            return reduce_outputs(m, outs, True, quadratic)
+
+        def exact(w, car):  # the linear companion's exact outputs at design w (spectral engine)
+            scaled_car, u, g = scale_parameters(car, jnp.asarray(speed, jdt), jnp.asarray(gd, jdt), names,
+                                                jnp.exp(tie_j @ to_d(w) + off_j))
+            m = spectral_metrics(linear_form(scaled_car), u, g, wk=run.wk, cutoff=run.road_cutoff, dtype=jdt)
+            m["power_electrical_W"] = load_fractions(scaled_car) * m["power_mean_W"]
+            return reduce_outputs(m, outs, True, True)
+
+        sq_j = jnp.asarray(sq)
+
+        def means(w, data):
+            if strategy is None:
+                return jnp.mean(per_seed(w, data), axis=-1)
+            car_problem, companion_problem, beta = data  # seed means of the control-variate estimates
+            y, x, mu = per_seed(w, car_problem, True), per_seed(w, companion_problem, True), exact(w, companion_problem.vehicle)
+            Y, X = (jnp.mean(jnp.where(sq_j[:, None], a * a, a), axis=-1) for a in (y, x))
+            m = Y - beta * (X - jnp.where(sq_j, mu * mu, mu))
+            return jnp.where(sq_j, jnp.sqrt(jnp.maximum(m, 0.0)), m)
+
+        data = problem
+        if strategy is not None:
+            companion_problem = setup.problem(companion_car, speed, gd)
+            w_start = jnp.asarray(np.log((start_d - lo_d) / (hi_d - start_d)), jdt)
+            fit = eqx.filter_jit(lambda w, a, b: (per_seed(w, a, True), per_seed(w, b, True), exact(w, b.vehicle)))
+            y0, x0, mu0 = (np.asarray(v, float) for v in fit(w_start, problem, companion_problem))
+            beta = cv_values(outs, y0, x0, mu0, np.zeros(n, bool))["beta"]
+            data = (problem, companion_problem, jnp.asarray(np.nan_to_num(beta), jdt))
 
         def objective(w, args):
             problem, mu = args
@@ -268,9 +357,9 @@ def optimise_ehsa(
 
         w = jnp.asarray(np.log((start_d - lo_d) / (hi_d - start_d)), jdt)  # inverse sigmoid
         history = []
-        compiled = solve.lower(w, problem, jnp.asarray(barrier[0], jdt)).compile(compiler_options())
+        compiled = solve.lower(w, data, jnp.asarray(barrier[0], jdt)).compile(compiler_options())
         for mu in barrier:
-            w_new, steps, ok, y = compiled(w, problem, jnp.asarray(mu, jdt))
+            w_new, steps, ok, y = compiled(w, data, jnp.asarray(mu, jdt))
             y = np.asarray(y)
             if np.all(np.isfinite(y)) and np.all(y[4:] < limits):
                 w = w_new
@@ -289,11 +378,17 @@ def optimise_ehsa(
     for name, val in zip(names, values):
         flat[leaves.index(name)] = jnp.asarray(val, float)
     optimum_car = jax.tree.unflatten(treedef, flat)
-    res = _optimum_run(optimum_car, speed, gd, ids, spec)
-    cols = {k: np.moveaxis(v, -1, 0) for k, v in res.metrics.items()}  # (points, N)
-    y = np.asarray(reduce_outputs(cols, outs, True))
-    total = lambda a, b: mean_sem(2.0 * (y[a] + y[b]), res.failed)  # noqa: E731  (two dampers per axle)
-    mu_y, se_y = mean_sem(y, res.failed)
+    if strategy is None:
+        res = _optimum_run(optimum_car, speed, gd, ids, spec)
+        cols = {k: np.moveaxis(v, -1, 0) for k, v in res.metrics.items()}  # (points, N)
+        y = np.asarray(reduce_outputs(cols, outs, True))
+        total = lambda a, b: mean_sem(2.0 * (y[a] + y[b]), res.failed)  # noqa: E731  (two dampers per axle)
+        mu_y, se_y = mean_sem(y, res.failed)
+        cv_inputs = None
+    else:
+        mu_y, se_y, total, cv_inputs = _optimum_with_control_variate(optimum_car, companion_car, names, values, speed, gd,
+                                                                     ids, spec, outs)
+        cv_inputs["coefficients_at_start"] = coefficients
     cons = {f"{m}[{p}]": {"value": float(mu_y[4 + i]), "sem": float(se_y[4 + i]), "limit": float(limits[i])}
             for i, (m, p) in enumerate(constraints)}
     if "transmission_ratio" in variables:  # the figure at the optimum's transmission ratio
@@ -301,7 +396,8 @@ def optimise_ehsa(
     inputs = dict(speed_m_s=float(speed), gd_m3=float(gd), iso_class=classify(float(gd)), seeds=int(n), seed=int(seed),
                   duration_s=float(duration), variables=list(variables), per_axle=bool(per_axle),
                   resistance_range_ohm=list(resistance_range), ratio_range_rad_m=list(ratio_range),
-                  awz_limit_m_s2=float(awz_limit), awz_points=list(awz_points), xi_rms_max=float(xi_rms_max), dtype=dtype)
+                  awz_limit_m_s2=float(awz_limit), awz_points=list(awz_points), xi_rms_max=float(xi_rms_max), dtype=dtype,
+                  control_variate=cv_inputs)
     return DesignResult(
         optimum=optimum,
         power_electrical_W=dict(zip(("mean", "sem"), map(float, total(0, 1)))),

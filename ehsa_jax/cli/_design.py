@@ -3,6 +3,7 @@ electrical power within comfort and road-holding limits."""
 
 from __future__ import annotations
 
+import argparse
 import math
 import time
 
@@ -41,6 +42,10 @@ def add_parser(sub) -> None:
     p.add_argument("--n-scan", metavar="N", type=scan_count, default=12,
                    help=f"resistances in the scan, 2 to {MAX_SCAN_POINTS} (default 12)")
     p.add_argument("--float32", action="store_true", help="integrate in single precision (default off: float64, smoother for the optimiser)")
+    p.add_argument("--control-variate", action=argparse.BooleanOptionalAction, default=False,
+                   help="optimise the control-variate estimates of the seed means, with the exact linear car as "
+                   "companion on the same seeds (a pilot of 8 seeds at the best feasible scan point gives c_eq): far "
+                   "smaller error bars at equal seeds, twice the simulation per step (default off; needs --seeds >= 3)")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder, required (created if missing; files in it are replaced)")
     p.set_defaults(func=run)
 
@@ -60,6 +65,8 @@ def prepare(args) -> dict:
         raise CliError("--ratio-range: only with --variables transmission_ratio (it bounds the transmission ratio)")
     if args.ratio_range is None:
         args.ratio_range = RATIO_RANGE
+    if args.control_variate and args.seeds < 3:
+        raise CliError(f"--control-variate needs --seeds >= 3 (a regression on the seeds); got {args.seeds}")
     spec = run_spec(args, wk=args.wk, dtype=dtype(args))
     car = load_vehicle(args.vehicle, damper="ehsa")
     summary = [(f"design {', '.join(args.variables)}{' per axle' if args.per_axle else ''}: a scan of {args.n_scan} resistances "
@@ -86,7 +93,7 @@ def run(args) -> int:
                             resistance_range=tuple(args.resistance_range), ratio_range=tuple(args.ratio_range),
                             awz_limit=args.awz_limit, awz_points=tuple(args.awz_points), xi_rms_max=args.xi_rms_max,
                             seeds=args.seeds, seed=args.seed, duration=args.duration, n_scan=args.n_scan,
-                            **run_keywords(args))
+                            control_variate=bool(args.control_variate), **run_keywords(args))
     except ValueError as e:
         raise with_option(e, GRADIENT_OPTION_NAMES) from None
     elapsed = time.perf_counter() - t0
@@ -100,8 +107,9 @@ def run(args) -> int:
         unit = "ohm" if k.endswith("_ohm") else "rad/m"
         print(f"optimum     {k[: -len('_ohm') if unit == 'ohm' else -len('_rad_m')]} = {v:.6g} {unit}")
     pe, pm = res.power_electrical_W, res.power_mechanical_W
+    cv = res.inputs.get("control_variate")
     print(f"power       electrical {format_pm(pe['mean'], pe['sem'])} W, mechanical {format_pm(pm['mean'], pm['sem'])} W "
-          f"(total of 4 dampers)")
+          f"(total of 4 dampers{'; control-variate estimates and sems, linear companion on the same seeds' if cv else ''})")
     for k, c in res.constraints.items():
         unit = "m/s^2" if k.startswith("awz") else "-"
         ok = "ok" if c["value"] <= c["limit"] else "BROKEN"

@@ -137,6 +137,7 @@ def test_cli_sensitivity_control_variate(tmp_path):
 @pytest.mark.parametrize("command", [
     ["sensitivity", "--speed-kmh", "60", "--iso-class", "B", "--out", "{d}/x"],
     ["calibrate", "--speed-kmh", "55", "--value", "0.03"],
+    ["design", "--speed-kmh", "60", "--iso-class", "B", "--out", "{d}/x"],
 ])
 def test_cli_control_variate_needs_three_seeds(command, tmp_path, capsys):
     argv = [a.replace("{d}", str(tmp_path)) for a in command] + ["--seeds", "2", "--control-variate"]
@@ -150,3 +151,5 @@ def test_api_bad_control_variate(table_quarter):
         ej.sensitivity(table_quarter, U, GD, parameters=("gd",), seeds=4, control_variate="yes", **RUN)
     with pytest.raises(ej.InputError, match="control_variate needs seeds >= 3"):
         ej.calibrate(table_quarter, U, 20.0, metric="power_mean_W", point="Q", seeds=2, control_variate=True, **RUN)
+    with pytest.raises(ej.InputError, match="control_variate must be True, False, None"):
+        ej.optimise_ehsa(ej.sunswift_vii("ehsa"), U, GD, seeds=4, control_variate=1.5, duration=2.0, n_scan=2)

@@ -135,6 +135,30 @@ def test_optimum_is_one_common_resistance(design):
     assert design.constraints["xi_rms[front]"]["value"] == pytest.approx(xi_front, rel=1e-9)
 
 
+@pytest.fixture(scope="module")
+def cv_design():
+    return ej.optimise_ehsa(EHSA, SPEED, GD, xi_rms_max=XI_MAX, resistance_range=R_RANGE, control_variate=True, **KW)
+
+
+def test_control_variate_design(design, cv_design):
+    """The same problem with the linear companion as control variate (issue 17): the optimum
+    still presses against road holding, its error bars are a small fraction of plain Monte
+    Carlo's on the same 4 seeds (the generator is nearly linear: measured 250x smaller sems),
+    and it agrees with the plain design within the plain one's error."""
+    cons, cv = cv_design.constraints, cv_design.inputs["control_variate"]
+    assert cv_design.feasible and max(c["value"] / c["limit"] for c in cons.values()) > 0.97, cons
+    assert set(cv["coefficients_at_start"]) == {"damper_front", "damper_rear"}
+    for key, c in cons.items():
+        assert 0 < c["sem"] < cv["plain_sem"][key] / 10, key
+    p_cv, p_plain = cv_design.power_electrical_W, design.power_electrical_W
+    assert 0 < p_cv["sem"] < p_plain["sem"] / 10
+    assert abs(p_cv["mean"] - p_plain["mean"]) < 3 * p_plain["sem"]
+    r_cv, r_plain = (d.optimum["external_resistance_ohm"] for d in (cv_design, design))
+    assert abs(np.log(r_cv / r_plain)) < 0.15
+    # the scan (plain, the figure) is the same in both
+    assert cv_design.scan == design.scan
+
+
 @pytest.mark.parametrize("limits, tightest", [(dict(xi_rms_max=0.05), r"xi_rms\[front\]"),
                                              (dict(awz_limit=0.05), r"awz_m_s2\[CoG\]")])
 def test_infeasible_limits_are_an_input_error(limits, tightest):
