@@ -133,7 +133,7 @@ def _update_wk(x, stages, args: StepArgs):
 def _monitor(t, ride: RideState, x, f, args: StepArgs):
     """Step-end outputs folded into the run statistics by ``MonitoredRK4``."""
     model = args.model
-    p = f["fd"] * f["vd"]
+    p = f["pd"]  # fd vd, less the inerters' kinetic-energy rate (vehicle.ride_forces)
     aw = args.wk.output(x)  # (nb, n) weighted heave, pitch, roll accelerations
     lim_c, lim_e = model.stroke_compression_limit, model.stroke_extension_limit
     out = {
@@ -145,6 +145,7 @@ def _monitor(t, ride: RideState, x, f, args: StepArgs):
             stroke_sq=f["stroke"] ** 2,
             tyre_power=f["ft"] * ride.v[1],
             aw=aw[:, None] * aw[None, :],
+            **({"power_load": f["fv"] * f["vd"]} if model.has_inerter else {}),
         ),
         "max": dict(xi=f["xi"], stroke=f["stroke"]),
         "min": dict(stroke=f["stroke"]),
@@ -172,7 +173,7 @@ def _make_recorder(evaluate):
         _, f = evaluate(t, ride, args)
         whole = ride.joined()
         return dict(
-            stroke=f["stroke"], xi=f["xi"], vd=f["vd"], fd=f["fd"], power=f["fd"] * f["vd"], zg=args.road.at(t),
+            stroke=f["stroke"], xi=f["xi"], vd=f["vd"], fd=f["fd"], power=f["pd"], zg=args.road.at(t),
             ft=f["ft"], body_acc=f["u"], wheel_acc=f["au"], aw=args.wk.output(x), q=whole.q, v=whole.v,
         )
 
@@ -304,7 +305,10 @@ def _metrics(model: CornerModel, stats: _Stats, n_steps) -> dict:
     out = {
         "power_mean_W": a["power"],
         "power_rms_W": rms(a["power_sq"]),
-        "power_electrical_W": a["power"] * model.per_corner(lambda d: d.load_fraction()),
+        # with inerters the load sees the force laws' power alone (not the rotor's kinetic
+        # energy, nor the transmission's loss on it)
+        "power_electrical_W": a["power_load" if model.has_inerter else "power"] * model.per_corner(
+            lambda d: d.load_fraction()),
         "tyre_power_W": a["tyre_power"],
         "damper_velocity_rms_m_s": rms(a["vd_sq"]),
         "stroke_rms_m": rms(a["stroke_sq"]),

@@ -1,7 +1,8 @@
 """Exact stationary statistics of the linear ride models, in the frequency domain.
 
 With linear dampers and linear tyres the full car and the quarter car are linear
-time-invariant systems M q'' + C q' + K q = B z_g(t) (``vehicle.linear_matrices``) driven by
+time-invariant systems M q'' + C q' + K q = B z_g(t) (``vehicle.linear_matrices``; M with the
+inerters of ``LinearDamper(c, inerter=b)``, ``vehicle.mass_matrix``) driven by
 two independent ISO 8608 tracks (left = track 0, right = track 1). Every output y used by the
 simulator's ``ride_forces`` is a linear functional of the state and the input, with frequency
 response H_{y,c}(f) to the road height under corner c. A rear corner sees its track delayed by
@@ -65,7 +66,7 @@ from .comfort import WK_KINDS, wk_response
 from .road import DEFAULT_CUTOFF, shape_filter
 from ._constants import MAX_FREQ_POINTS
 from ._validate import InputError, check_host_level, check_speed, check_choice, check_int, check_nonnegative, check_roughness
-from .vehicle import FullCar, PointMetrics, QuarterCar, check_vehicle, corner_model, linear_matrices
+from .vehicle import FullCar, PointMetrics, QuarterCar, check_vehicle, corner_model, linear_matrices, mass_matrix
 
 __all__ = [
     "N_FREQ",
@@ -245,14 +246,15 @@ def _state_response(model, w, cdt):
     corner: (K - w^2 M + j w C) H = B.
 
     The wheels couple only to the body (their block of the dynamic stiffness Z is diagonal,
-    d_c = k_w + k_t - w^2 m_u + j w c_w) and the road acts on the wheels only (B = [0; diag
+    d_c = k_w + k_t - w^2 (m_u + b_w) + j w c_w, b_w = b / MR^2 an inerter at the wheel) and the road acts on the wheels only (B = [0; diag
     k_t]), so the wheels are eliminated exactly: (Z_bb - Z_bu D^-1 Z_ub) H_b = -Z_bu D^-1 k_t,
     H_u = D^-1 (k_t - Z_ub H_b), a 3x3 (full car) or 1x1 (quarter car) solve per frequency.
     """
     m, c, k, b = (_first(x) for x in linear_matrices(model))
     nb = model.n_body
     w2 = (w**2)[:, None, None]
-    z = (k[None] - w2 * jnp.diag(m)[None]).astype(cdt) + (1j * w)[:, None, None] * c[None]
+    mass = _first(mass_matrix(model)) if model.has_inerter else jnp.diag(m)  # inerters: -w^2 b terms
+    z = (k[None] - w2 * mass[None]).astype(cdt) + (1j * w)[:, None, None] * c[None]
     zbb, zbu = z[:, :nb, :nb], z[:, :nb, nb:]
     d = jnp.diagonal(z[:, nb:, nb:], axis1=1, axis2=2)  # (nf, nc)
     kt = jnp.diagonal(b[nb:]).astype(cdt)  # (nc,)

@@ -33,6 +33,21 @@ class AbstractDamper(eqx.Module):
         velocity ``v`` (m/s, compression positive), elementwise over any batch."""
 
     @abc.abstractmethod
+    def inertance(self) -> Float[Array, "*b"] | None:
+        """Inertance b (kg, at the damper) of the parts that turn with the damper travel (a
+        generator's rotor and screw: J r^2), acting in parallel with the force law: a force b a
+        for a damper acceleration a (m/s^2, compression positive). None: no inerter (the
+        equations of motion are then exactly those of the force law alone)."""
+
+    @abc.abstractmethod
+    def inertial_force(
+        self, v: Float[Array, "..."], a: Float[Array, "..."]
+    ) -> tuple[Float[Array, "..."], Float[Array, "..."]]:
+        """(F, dF/da): the damper force (N) at damper velocity ``v`` (m/s) and damper
+        acceleration ``a`` (m/s^2), the inerter included, and its derivative with respect to
+        ``a`` (kg, the effective inertance), elementwise. Without an inerter: (force(v), 0)."""
+
+    @abc.abstractmethod
     def load_fraction(self) -> Float[Array, "*b"]:
         """Fraction of the mechanical power F v that reaches an electrical load (0: passive)."""
 

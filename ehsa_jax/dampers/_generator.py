@@ -1,17 +1,34 @@
 """The electromagnetic energy-harvesting (EHSA) damper: a rotary PM generator behind a
-transmission (the report's eq. (1))."""
+transmission (the report's eq. (1)), with the rotor's inertia and a transmission efficiency
+that depends on the direction of power flow (``docs/harvester.md``)."""
 
 from __future__ import annotations
 
 import typing
 from typing import ClassVar
 
+import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from .._validate import check_nonnegative, check_positive, check_range
+from .._validate import InputError, check_nonnegative, check_positive, check_range
 from ._base import AbstractDamper, columns
+
+DEFAULT_POWER_SCALE = 1.0
+"""Sharpness of the direction-dependent efficiency, W (``GeneratorDamper.power_scale``)."""
+
+
+def backdrive_share(x, exact: bool):
+    """(s, ds') of the direction law at x = -P / P_s (P the power the rotor side draws):
+    s = psi(x) / x with psi the Huber ramp (0 for x <= 0, x^2/2 for x < 1, x - 1/2 beyond),
+    i.e. 0, x/2, 1 - 1/(2x); ds' = d(x s)/dx = psi'(x) = clip(x, 0, 1). ``exact``: the step
+    [x > 0] and its own d(x s)/dx (P_s = 0)."""
+    if exact:
+        s = (x > 0).astype(x.dtype)
+        return s, s
+    s = jnp.where(x <= 0, 0.0, jnp.where(x < 1, 0.5 * x, 1.0 - 0.5 / jnp.maximum(x, 1.0)))
+    return s.astype(x.dtype), jnp.clip(x, 0.0, 1.0)
 
 
 @typing.final
@@ -25,6 +42,19 @@ class GeneratorDamper(AbstractDamper):
     transmission has mechanical efficiency eta, so the force at the damper is
     F = ratio T / eta and the electrical power delivered to the external load is
     eta Re / (Ri + Re) F v.
+
+    With ``rotor_inertia`` J (kg m^2, rotor and screw/gear together, at the rotor) the rotor
+    side demands the force R = r T + b a at the damper, b = J r^2 the inertance (kg) and a the
+    damper acceleration. The transmission carries R: when the rotor side draws power
+    (P = R v >= 0) the damper force is F = R / eta, when it returns power (P < 0: the rotor's
+    kinetic energy driving the suspension) F = eta R. The switch is smooth over the power
+    scale P_s = ``power_scale`` (W): F = R / eta - (1/eta - eta) R s(-P / P_s) with s the
+    Huber-ramp share of ``backdrive_share`` (exactly 0 for P >= 0, so the electrical torque
+    alone, whose power is never negative, is divided by eta exactly as without inertia);
+    P_s = 0 is the exact (non-smooth) law. The smooth law differs from the exact one only for
+    P < 0, by at most (1/eta - eta) P_s / 2 in power; F is monotone in R with slope in
+    [eta, 1/eta]. Without ``rotor_inertia`` (None, the default: no leaf) the damper is the
+    force law alone, bit for bit as before.
     """
 
     is_linear: ClassVar[bool] = False
@@ -43,7 +73,11 @@ class GeneratorDamper(AbstractDamper):
     transmission_ratio: Float[Array, "*b"]
     """Rotor speed per damper velocity, rad/m."""
     efficiency: Float[Array, "*b"]
-    """Mechanical efficiency eta of the transmission, (0, 1]."""
+    """Mechanical efficiency eta of the transmission, (0, 1], both directions of power flow."""
+    rotor_inertia: Float[Array, "*b"] | None = None
+    """J of the rotor and screw/gear about the rotor axis, kg m^2 (None: no inertia)."""
+    power_scale: float = eqx.field(static=True, default=DEFAULT_POWER_SCALE)
+    """Sharpness P_s (W) of the direction-dependent efficiency (0: the exact law)."""
 
     def __init__(
         self,
@@ -55,6 +89,8 @@ class GeneratorDamper(AbstractDamper):
         pole_pairs=4.0,
         transmission_ratio=2 * np.pi / 0.01,
         efficiency=0.9,
+        rotor_inertia=None,
+        power_scale=DEFAULT_POWER_SCALE,
     ):
         check_positive("generator torque_constant", torque_constant, "N m/A")
         check_positive("generator emf_constant", emf_constant, "V s/rad")
@@ -64,6 +100,9 @@ class GeneratorDamper(AbstractDamper):
         check_nonnegative("generator pole_pairs", pole_pairs)
         check_positive("generator transmission_ratio", transmission_ratio, "rad/m")
         check_range("generator efficiency", efficiency, 1e-6, 1.0)
+        check_nonnegative("generator power_scale", power_scale, "W")
+        if np.ndim(power_scale):
+            raise InputError(f"generator power_scale must be a single number (W); got shape {np.shape(power_scale)}")
         self.torque_constant = jnp.asarray(torque_constant, dtype=float)
         self.emf_constant = jnp.asarray(emf_constant, dtype=float)
         self.internal_resistance = jnp.asarray(internal_resistance, dtype=float)
@@ -72,6 +111,10 @@ class GeneratorDamper(AbstractDamper):
         self.pole_pairs = jnp.asarray(pole_pairs, dtype=float)
         self.transmission_ratio = jnp.asarray(transmission_ratio, dtype=float)
         self.efficiency = jnp.asarray(efficiency, dtype=float)
+        if rotor_inertia is not None:
+            check_nonnegative("generator rotor_inertia", rotor_inertia, "kg m^2")
+            self.rotor_inertia = jnp.asarray(rotor_inertia, dtype=float)
+        self.power_scale = float(power_scale)
 
     @property
     def resistance(self):
@@ -85,15 +128,44 @@ class GeneratorDamper(AbstractDamper):
             self.resistance * self.efficiency
         )
 
-    def force(self, v):
+    def rotor_force(self, v):
+        """The electrical torque referred to the damper, r T (N): the force the generator
+        demands before the transmission's loss (its power r T v is never negative)."""
         omega = self.transmission_ratio * v
         x = self.pole_pairs * omega * self.inductance / self.resistance  # p Omega / wp
         torque = self.torque_constant * self.emf_constant * omega / (self.resistance * (1.0 + x**2))
-        return self.transmission_ratio * torque / self.efficiency
+        return self.transmission_ratio * torque
+
+    def force(self, v):
+        return self.rotor_force(v) / self.efficiency
+
+    def inertance(self):
+        if self.rotor_inertia is None:
+            return None
+        return self.rotor_inertia * self.transmission_ratio**2
+
+    def inertial_force(self, v, a):
+        b = self.inertance()
+        if b is None:
+            return self.force(v), jnp.zeros_like(self.force(v) * a)
+        demand = self.rotor_force(v) + b * a  # R = r (T + J Omega'), N
+        eta = self.efficiency
+        gap = 1.0 / eta - eta
+        exact = self.power_scale == 0.0
+        x = -(demand * v) / (1.0 if exact else self.power_scale)
+        s, ds = backdrive_share(x, exact)
+        return demand / eta - gap * demand * s, b * (1.0 / eta - gap * ds)
+
+    def transmission_loss(self, v, a):
+        """Power lost in the transmission (W): F v - R v, the damper's mechanical power less
+        what reaches the rotor side (electrical torque and rotor inertia)."""
+        f, _ = self.inertial_force(v, a)
+        b = self.inertance()
+        demand = self.rotor_force(v) + (0.0 if b is None else b * a)
+        return (f - demand) * v
 
     def load_fraction(self):
         return self.efficiency * self.external_resistance / self.resistance
-
 
     def max_slope(self):
         return self.low_speed_coefficient  # F = c v / (1 + x^2) is steepest at v = 0
@@ -105,4 +177,6 @@ class GeneratorDamper(AbstractDamper):
         return columns(self, dtype)
 
     def check(self, name: str) -> None:
-        """Checked when built (``__init__``)."""
+        """Checked when built (``__init__``); the rotor inertia again (it may be replaced)."""
+        if self.rotor_inertia is not None:
+            check_nonnegative(f"{name}.rotor_inertia", self.rotor_inertia, "kg m^2")

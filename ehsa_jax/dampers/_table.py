@@ -66,6 +66,12 @@ class TableDamper(AbstractDamper):
     def force(self, v):
         return self.for_integration().force(v)
 
+    def inertance(self) -> None:
+        return None
+
+    def inertial_force(self, v, a):
+        return self.force(v), jnp.zeros_like(jnp.asarray(v) * jnp.asarray(a))
+
     def load_fraction(self):
         return passive()
 
@@ -112,6 +118,12 @@ class HingeDamper(AbstractDamper):
             expand = lambda x: x.reshape(x.shape[:1] + (1,) * (jnp.ndim(v) - (x.ndim - 1)) + x.shape[1:])  # noqa: E731
             out = out + jnp.sum(expand(self.kinks) * jnp.maximum(v[None] - expand(self.knots), 0.0), axis=0)
         return out
+
+    def inertance(self) -> None:
+        return None
+
+    def inertial_force(self, v, a):
+        return self.force(v), jnp.zeros_like(jnp.asarray(v) * jnp.asarray(a))
 
     def load_fraction(self):
         return passive()

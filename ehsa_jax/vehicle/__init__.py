@@ -20,6 +20,7 @@ from ._equations import stored_energy as stored_energy
 from ._equations import static_equilibrium as static_equilibrium
 from ._equations import equilibrium as equilibrium
 from ._linear import linear_matrices as linear_matrices
+from ._linear import mass_matrix as mass_matrix
 from ._toml import vehicle_from_dict as vehicle_from_dict
 from ._toml import preset_text as preset_text
 from ._toml import load_vehicle as load_vehicle

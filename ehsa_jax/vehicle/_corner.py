@@ -33,6 +33,9 @@ class CornerModel(eqx.Module):
     stroke_compression_limit: Float[Array, "nc n"]
     stroke_extension_limit: Float[Array, "nc n"]
     dampers: tuple[AbstractDamper, ...]
+    inertance: Float[Array, "nc n"] | None
+    """Inertance b (kg, at the damper) of each corner's damper, or None when no damper has an
+    inerter (``AbstractDamper.inertance``): then the mass matrix is diagonal."""
     damper_corners: tuple[tuple[int, int], ...] = eqx.field(static=True)
     tracks: tuple[int, ...] = eqx.field(static=True)
     rear: tuple[bool, ...] = eqx.field(static=True)
@@ -66,6 +69,18 @@ class CornerModel(eqx.Module):
             axis=0,
         )
 
+    @property
+    def has_inerter(self) -> bool:
+        """True when some damper has an inerter: the mass matrix couples body and wheels."""
+        return self.inertance is not None
+
+    def inertial_damper_forces(self, vd, ad):
+        """(F, dF/da) (each (nc, n)) of every corner's damper at damper velocities ``vd`` (m/s)
+        and accelerations ``ad`` (m/s^2), the inerters included
+        (``AbstractDamper.inertial_force``)."""
+        parts = [d.inertial_force(vd[a:b], ad[a:b]) for d, (a, b) in zip(self.dampers, self.damper_corners)]
+        return tuple(jnp.concatenate([p[i] for p in parts], axis=0) for i in (0, 1))
+
     def is_linear(self) -> bool:
         """True when every damper is linear (the spectral engine applies)."""
         return all(d.is_linear for d in self.dampers)
@@ -93,6 +108,16 @@ class CornerModel(eqx.Module):
 def _col(x, dtype):
     """Leaf -> batch-last column array: () -> (1,), (n,) stays (n,)."""
     return jnp.reshape(jnp.asarray(x, dtype), (-1,))
+
+
+def _inertance(dampers, corners, dtype):
+    """(nc, n) inertance per corner from dampers covering ``corners`` [(lo, hi)], or None."""
+    values = [d.inertance() for d in dampers]
+    if all(b is None for b in values):
+        return None
+    cols = [jnp.zeros((1,), dtype) if b is None else _col(b, dtype) for b in values]
+    width = max(x.shape[0] for x in cols)
+    return jnp.concatenate([jnp.broadcast_to(x[None], (hi - lo, width)) for x, (lo, hi) in zip(cols, corners)], axis=0)
 
 
 def corner_model(vehicle: Vehicle, dtype=jnp.float32) -> CornerModel:
@@ -126,6 +151,7 @@ def corner_model(vehicle: Vehicle, dtype=jnp.float32) -> CornerModel:
             stroke_compression_limit=axle(v.stroke_compression_limit, v.stroke_compression_limit),
             stroke_extension_limit=axle(v.stroke_extension_limit, v.stroke_extension_limit),
             dampers=(v.damper_front.batch_last(dtype), v.damper_rear.batch_last(dtype)),
+            inertance=_inertance((v.damper_front, v.damper_rear), ((0, 2), (2, 4)), dtype),
             damper_corners=((0, 2), (2, 4)),
             tracks=(0, 1, 0, 1),
             rear=(False, False, True, True),
@@ -146,6 +172,7 @@ def corner_model(vehicle: Vehicle, dtype=jnp.float32) -> CornerModel:
             stroke_compression_limit=one(v.stroke_compression_limit),
             stroke_extension_limit=one(v.stroke_extension_limit),
             dampers=(v.damper.batch_last(dtype),),
+            inertance=_inertance((v.damper,), ((0, 1),), dtype),
             damper_corners=((0, 1),),
             tracks=(0,),
             rear=(False,),

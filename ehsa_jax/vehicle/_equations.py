@@ -7,10 +7,22 @@ the body above a corner moves by z_B + gx theta + gy phi with gx = -L_F (front),
 gy = +L_L (left), -L_R (right). Corners are ordered FL, FR, RL, RR (a quarter car has one
 corner, "Q"). Suspension deflection is positive in compression; the damper sees the wheel
 deflection divided by the motion ratio MR and the wheel sees the spring rate K / MR^2.
+
+Inerters (``AbstractDamper.inertance``, b in kg at the damper: a generator's rotor and screw,
+J r^2) add a force that depends on the damper acceleration a_d = (a_u - a_c) / MR, so the mass
+matrix couples body and wheels (``docs/harvester.md``). The damper forces are then solved for
+first, per column: with f0 the spring forces and F_t the tyre forces, the damper
+accelerations without damper forces are a_d0 = ((F_t - f0) / m_u - G I^-1 G^T f0) / MR and each
+unit of damper force changes them by -W, W = MR^-1 (m_u^-1 + G I^-1 G^T) MR^-1 (nc x nc,
+symmetric positive definite; G the corner kinematics, I the body inertias); the forces solve
+a_d = a_d0 - W F(v_d, a_d) by Newton's method (``NEWTON_STEPS`` steps from a_d = 0, exact after
+one for dampers linear in a_d) with an explicit nc x nc elimination. The body and wheel
+accelerations then follow from the forces as without inerters.
 """
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array
 
@@ -21,12 +33,20 @@ from ._parameters import Vehicle
 from ._state import RideState, body_wheel
 
 
+NEWTON_STEPS = 4
+"""Newton steps of the damper-force solve with inerters whose force is nonlinear in the
+acceleration (the direction-dependent efficiency); one step is exact for linear ones."""
+
+
 def ride_forces(model: CornerModel, state: RideState, zg, contact_loss: bool = False):
     """Suspension and tyre quantities of every corner (each (nc, n)) for road heights zg (m).
 
     Returns a dict with ``stroke`` (m, at the damper, compression +), ``vd`` (damper
     velocity, m/s), ``fd`` (damper force, N), ``ft`` (tyre force on the wheel, N, dynamic
-    part), ``fc`` (suspension force on the body at the corner, N), ``xi`` (eq. 20).
+    part), ``fc`` (suspension force on the body at the corner, N), ``xi`` (eq. 20), and the
+    damper power ``pd`` (W: fd vd, less the rate of change of the inerters' kinetic energy,
+    1/2 b vd^2, with inerters). With inerters also ``ad`` (damper acceleration, m/s^2) and
+    ``fv`` (the force laws alone at vd, N: what the electrical load sees).
     """
     (qb, zu), (vb, vu) = body_wheel(state.q, model.n_body), body_wheel(state.v, model.n_body)
     zc = model.corner_motion(qb)
@@ -34,10 +54,68 @@ def ride_forces(model: CornerModel, state: RideState, zg, contact_loss: bool = F
     mr = model.motion_ratio
     stroke = (zu - zc) / mr
     vd = (vu - vc) / mr
-    fd = model.damper_forces(vd)
-    fc = model.wheel_rate * (zu - zc) + fd / mr
+    if not model.has_inerter:
+        fd = model.damper_forces(vd)
+        fc = model.wheel_rate * (zu - zc) + fd / mr
+        ft, xi = tyre_forces(model.tyre_rate, model.static_load, zg, zu, contact_loss)
+        return dict(stroke=stroke, vd=vd, fd=fd, fc=fc, ft=ft, xi=xi, pd=fd * vd)
     ft, xi = tyre_forces(model.tyre_rate, model.static_load, zg, zu, contact_loss)
-    return dict(stroke=stroke, vd=vd, fd=fd, fc=fc, ft=ft, xi=xi)
+    f0 = model.wheel_rate * (zu - zc)
+    fd, ad = _inerter_forces(model, vd, f0, ft)
+    fc = f0 + fd / mr
+    pd = (fd - model.inertance * ad) * vd
+    return dict(stroke=stroke, vd=vd, fd=fd, fc=fc, ft=ft, xi=xi, pd=pd, ad=ad, fv=model.damper_forces(vd))
+
+
+def _solve_small(a, r):
+    """x with a x = r for batch-last a (k, k, n) and r (k, n): Gaussian elimination written
+    out (k <= 4 here), no pivoting (a = I + W K with W symmetric positive definite and K >= 0
+    diagonal has the pivots of a scaled SPD matrix)."""
+    k = a.shape[0]
+    if k == 1:
+        return r / a[0]
+    a = [[a[i, j] for j in range(k)] for i in range(k)]
+    r = [r[i] for i in range(k)]
+    for p in range(k):
+        for i in range(p + 1, k):
+            m = a[i][p] / a[p][p]
+            a[i] = [a[i][j] - m * a[p][j] if j > p else a[i][j] for j in range(k)]
+            r[i] = r[i] - m * r[p]
+    x = [None] * k
+    for i in reversed(range(k)):
+        acc = r[i]
+        for j in range(i + 1, k):
+            acc = acc - a[i][j] * x[j]
+        x[i] = acc / a[i][i]
+    return jnp.stack(x)
+
+
+def _inerter_forces(model: CornerModel, vd, f0, ft):
+    """(damper forces F, damper accelerations a_d), each (nc, n), with inerters: the solution
+    of a_d = a_d0 - W F(vd, a_d) (the module docstring)."""
+    mr, g, inv = model.motion_ratio, model.kinematics, 1.0 / model.body_inertia
+    body0 = jnp.sum(g * f0[:, None], axis=0) * inv  # body accelerations from the springs alone
+    ad0 = ((ft - f0) / model.unsprung_mass - model.corner_motion(body0)) / mr
+    nc = model.n_corners
+    w = jnp.sum(g[:, None] * (inv * g)[None], axis=2) + jnp.eye(nc, dtype=vd.dtype)[:, :, None] / model.unsprung_mass[None]
+    w = w / (mr[:, None] * mr[None, :])
+    eye = jnp.eye(nc, dtype=vd.dtype)[:, :, None]
+
+    def newton(_, carry):
+        ad, _ = carry
+        f, slope = model.inertial_damper_forces(vd, ad)
+        residual = ad - ad0 + jnp.sum(w * f[None], axis=1)
+        step = _solve_small(eye + w * slope[None], residual)
+        return ad - step, f - slope * step  # the forces at the new point, to first order
+
+    carry = (jnp.zeros_like(vd), jnp.zeros_like(vd))
+    if any(d.inertance() is not None and not d.is_linear for d in model.dampers):
+        # a loop, not unrolled (compiles faster); the last step's first-order force update
+        # is exact to the square of a converged Newton step
+        ad, fd = jax.lax.fori_loop(0, NEWTON_STEPS, newton, carry)
+    else:
+        ad, fd = newton(0, carry)  # one step is exact for dampers linear in the acceleration
+    return fd, ad
 
 
 def ride_accelerations(model: CornerModel, f: dict):
@@ -51,12 +129,16 @@ def ride_accelerations(model: CornerModel, f: dict):
 
 
 def stored_energy(model: CornerModel, state: RideState):
-    """Kinetic energy plus suspension-spring energy (J, per column); tyre springs excluded."""
+    """Kinetic energy plus suspension-spring energy (J, per column); tyre springs excluded.
+    The kinetic energy includes the inerters' 1/2 b vd^2 (a rotor's 1/2 J Omega^2)."""
     nb = model.n_body
     zc = model.corner_motion(state.q[:nb])
     inertia = jnp.concatenate([model.body_inertia, model.unsprung_mass], axis=0)
     ke = 0.5 * jnp.sum(inertia * state.v**2, axis=0)
     pe = 0.5 * jnp.sum(model.wheel_rate * (state.q[nb:] - zc) ** 2, axis=0)
+    if model.has_inerter:
+        vd = (state.v[nb:] - model.corner_motion(state.v[:nb])) / model.motion_ratio
+        ke = ke + 0.5 * jnp.sum(model.inertance * vd**2, axis=0)
     return ke + pe
 
 

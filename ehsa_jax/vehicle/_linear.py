@@ -38,3 +38,17 @@ def linear_matrices(model: CornerModel, bound: bool = False):
     c_damper = model.per_corner(lambda d: d.linear_rate(bound))
     c, _ = _corner_matrices(model, c_damper / model.motion_ratio**2, jnp.zeros_like(model.tyre_rate))
     return mass, c, k, b
+
+
+def mass_matrix(model: CornerModel):
+    """Full mass matrix (nq, nq, n): the diagonal masses of ``linear_matrices`` plus the
+    inerters between body and wheels, b / MR^2 at the wheel, which couple body heave, pitch and
+    roll with the wheels as a damper's rate does (kg; kg m^2 and kg m in the rotational rows and
+    columns). Without inerters it is diagonal."""
+    mass = jnp.concatenate([model.body_inertia, model.unsprung_mass], axis=0)
+    diag = jax.vmap(jnp.diag, in_axes=1, out_axes=2)(mass)
+    if not model.has_inerter:
+        return diag
+    inerter, _ = _corner_matrices(model, model.inertance / model.motion_ratio**2, jnp.zeros_like(model.tyre_rate))
+    n = max(diag.shape[-1], inerter.shape[-1])
+    return jnp.broadcast_to(diag, diag.shape[:2] + (n,)) + jnp.broadcast_to(inerter, inerter.shape[:2] + (n,))

@@ -138,6 +138,8 @@ AXLE = Table(
                 "linear": Table("viscous damper F = c v", {
                     "coefficient": Number("N s/m", "damping coefficient at the damper", ge=0.0,
                                           field="damper_{0}.coefficient"),
+                    "inerter": Number("kg", "inertance b of an inerter in parallel, F = c v + b a "
+                                      "(absent: none)", default=None, ge=0.0, field="damper_{0}.inerter"),
                 }),
                 "ehsa": Table("rotary PM generator behind a transmission, the report's eqs. (1)-(4)", {
                     "torque_constant": Number("N m/A", "Kt", default=0.1, gt=0.0, field="damper_{0}.torque_constant"),
@@ -152,8 +154,15 @@ AXLE = Table(
                     "transmission_ratio": Number("rad/m", "rotor angle per damper travel (2 pi / lead)",
                                                  default=2 * math.pi / 0.01, gt=0.0,
                                                  field="damper_{0}.transmission_ratio"),
-                    "efficiency": Number("", "mechanical efficiency of the transmission", default=0.9,
-                                         ge=1e-6, le=1.0, field="damper_{0}.efficiency"),
+                    "efficiency": Number("", "mechanical efficiency of the transmission, both directions "
+                                         "of power flow", default=0.9, ge=1e-6, le=1.0,
+                                         field="damper_{0}.efficiency"),
+                    "rotor_inertia": Number("kg m^2", "J of rotor and screw/gear at the rotor: an inerter "
+                                            "b = J ratio^2 (absent: none)", default=None, ge=0.0,
+                                            field="damper_{0}.rotor_inertia"),
+                    "power_scale": Number("W", "sharpness of the direction-dependent efficiency "
+                                          "(0: the exact switch)", default=1.0, ge=0.0,
+                                          field="damper_{0}.power_scale"),
                 }),
             },
         ),

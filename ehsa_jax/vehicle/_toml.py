@@ -16,7 +16,7 @@ from ._schema import VEHICLE, check_document, toml_key
 
 _BUILD = {
     "table": lambda d: TableDamper(d["velocity_m_s"], d["force_n"]),
-    "linear": lambda d: LinearDamper(d["coefficient"]),
+    "linear": lambda d: LinearDamper(d["coefficient"], d["inerter"]),
     "ehsa": lambda d: GeneratorDamper(**d),
 }
 """How each damper kind of the schema (``AXLE``'s ``damper`` entry) is built from its checked table."""
