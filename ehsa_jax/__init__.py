@@ -22,12 +22,13 @@ _EXPORTS = {
     "._simulate": ("SimResult", "simulate"),
     "._spectral": ("SpectralResult", "spectral", "spectral_metrics"),
     "._validate": ("InputError",),
-    ".analysis": ("CalibrationResult", "DesignResult", "OneAtATimeResult", "SensitivityResult", "calibrate",
-                  "one_at_a_time", "optimise_ehsa", "parameter_names", "sensitivity"),
+    ".analysis": ("AddedMass", "CalibrationResult", "DesignResult", "OneAtATimeResult", "SensitivityResult", "TripResult",
+                  "calibrate", "one_at_a_time", "optimise_ehsa", "parameter_names", "sensitivity", "trip"),
     ".comfort": ("COMFORT_LIMIT_M_S2", "WK_KINDS", "DiscreteWk", "WkFilter", "comfort_rating", "wk_discrete",
                  "wk_filter", "wk_response"),
     ".dampers": ("GeneratorDamper", "LinearDamper", "TableDamper", "sunswift_damper"),
-    ".road": ("ISO_CLASSES", "N0", "classify", "gd_from_iri", "iri_from_gd", "iso_class_gd", "iso_psd", "profile"),
+    ".road": ("ISO_CLASSES", "N0", "Route", "Segment", "classify", "gd_from_iri", "iri_from_gd", "iso_class_gd", "iso_psd",
+              "profile", "read_route"),
     ".solve": ("RK4", "RunSpec"),
     ".vehicle": ("FullCar", "QuarterCar", "load_vehicle", "preset_text", "static_equilibrium", "sunswift_vii"),
 }
@@ -45,6 +46,7 @@ if TYPE_CHECKING:  # the same names for type checkers and IDEs (imported lazily 
     from ._spectral import spectral as spectral
     from ._spectral import spectral_metrics as spectral_metrics
     from ._validate import InputError as InputError
+    from .analysis import AddedMass as AddedMass
     from .analysis import CalibrationResult as CalibrationResult
     from .analysis import DesignResult as DesignResult
     from .analysis import OneAtATimeResult as OneAtATimeResult
@@ -54,6 +56,8 @@ if TYPE_CHECKING:  # the same names for type checkers and IDEs (imported lazily 
     from .analysis import optimise_ehsa as optimise_ehsa
     from .analysis import parameter_names as parameter_names
     from .analysis import sensitivity as sensitivity
+    from .analysis import TripResult as TripResult
+    from .analysis import trip as trip
     from .comfort import COMFORT_LIMIT_M_S2 as COMFORT_LIMIT_M_S2
     from .comfort import WK_KINDS as WK_KINDS
     from .comfort import DiscreteWk as DiscreteWk
@@ -74,6 +78,9 @@ if TYPE_CHECKING:  # the same names for type checkers and IDEs (imported lazily 
     from .road import iso_class_gd as iso_class_gd
     from .road import iso_psd as iso_psd
     from .road import profile as profile
+    from .road import Route as Route
+    from .road import Segment as Segment
+    from .road import read_route as read_route
     from .solve import RK4 as RK4
     from .solve import RunSpec as RunSpec
     from .vehicle import FullCar as FullCar

@@ -31,3 +31,7 @@ from ._sensitivity import SensitivityResult as SensitivityResult
 from ._sensitivity import sensitivity as sensitivity
 from ._sweeps import OneAtATimeResult as OneAtATimeResult
 from ._sweeps import one_at_a_time as one_at_a_time
+from ._trip import ROLLING_RESISTANCE as ROLLING_RESISTANCE
+from ._trip import AddedMass as AddedMass
+from ._trip import TripResult as TripResult
+from ._trip import trip as trip

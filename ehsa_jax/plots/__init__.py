@@ -1,5 +1,5 @@
 """Figures (matplotlib, Agg backend): one style and saver (``_style``), then one module per
-family: PSD estimates, road, comfort (Wk), studies, sensitivity, design, logged data."""
+family: PSD estimates, road, comfort (Wk), studies, sensitivity, design, logged data, trips."""
 
 from ._comfort import WK_PLOT_RANGE_HZ as WK_PLOT_RANGE_HZ
 from ._comfort import plot_wk as plot_wk
@@ -20,3 +20,4 @@ from ._style import DPI as DPI
 from ._style import dress as dress
 from ._style import save_figure as save_figure
 from ._style import subplots as subplots
+from ._trip import plot_trip as plot_trip

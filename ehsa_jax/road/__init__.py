@@ -19,3 +19,8 @@ from ._generator import Road as Road
 from ._generator import history_length as history_length
 from ._generator import envelope_steps as envelope_steps
 from ._generator import profile as profile
+from ._route import ROUTES as ROUTES
+from ._route import Route as Route
+from ._route import Segment as Segment
+from ._route import read_route as read_route
+from ._route import route_from_dict as route_from_dict

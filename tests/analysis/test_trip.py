@@ -1,0 +1,149 @@
+"""Trips (issue 18, item 4): a route of stationary segments summed to energy, net of the
+harvester's mass (``ehsa_jax/analysis/_trip.py``, ``ehsa_jax/road/_route.py``).
+
+Oracles: the quarter-car law (mean damper power pi^2 n0^2 Gd u k_t for any passive damper), the
+generator's exact electrical share (load fraction x mechanical power, per seed), the sum of the
+segments run alone, the spectral engine for a linear car, and the closed form of the mass cost."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+
+import numpy as np
+import pytest
+from helpers import quarter, quarter_car_power
+
+import ehsa_jax as ej
+from ehsa_jax.cli import main
+
+KT = 262300.0
+RUN = dict(duration=2.0, warmup=1.0, dtype="float64")
+ROUTE = ej.Route("test", (ej.Segment(2000.0, ej.kmh(60), 64e-6, "B at 60"), ej.Segment(500.0, ej.kmh(30), 16e-6, "A at 30")))
+MASS = ej.AddedMass(sprung=2.0, unsprung=1.5)
+
+
+@pytest.fixture(scope="module")
+def generator_quarter():
+    return quarter(damper=ej.sunswift_vii("ehsa").damper_front)
+
+
+@pytest.fixture(scope="module")
+def whole(generator_quarter):
+    return ej.trip(generator_quarter, ROUTE, seeds=8, added_mass=MASS, **RUN)
+
+
+def test_the_quarter_car_law_and_the_generator_share(whole, generator_quarter):
+    lf = float(generator_quarter.damper.load_fraction())
+    for seg, row in zip(ROUTE.segments, whole.segments):
+        law = quarter_car_power(seg.speed, seg.gd, KT)  # the added mass does not move it
+        assert abs(row["power_mechanical_W"] - law) < 3.5 * row["power_mechanical_sem_W"] + 3e-3 * law, row
+        assert row["power_electrical_W"] == pytest.approx(lf * row["power_mechanical_W"], rel=1e-9)
+        assert row["energy_electrical_Wh"] == pytest.approx(row["power_electrical_W"] * seg.duration / 3600, rel=1e-12)
+        assert 0 < row["power_electrical_sem_W"] < 0.01 * row["power_electrical_W"]  # the control variate
+    total = sum(quarter_car_power(s.speed, s.gd, KT) * s.duration for s in ROUTE.segments)
+    assert abs(whole.mechanical[0] - total) < 3.5 * whole.mechanical[1] + 3e-3 * total
+    assert whole.inputs["estimator"] == "control variate"
+
+
+def test_the_total_is_the_sum_of_the_segments_run_alone(whole, generator_quarter):
+    alone = [ej.trip(generator_quarter, ej.Route("one", (s,)), seeds=8, added_mass=MASS, **RUN) for s in ROUTE.segments]
+    for row, one in zip(whole.segments, alone):
+        for key in ("energy_electrical_Wh", "energy_mechanical_Wh", "awz_m_s2", "awz_change_m_s2"):
+            assert one.segments[0][key] == pytest.approx(row[key], rel=1e-8, abs=1e-12), key
+    assert whole.harvested[0] == pytest.approx(sum(a.harvested[0] for a in alone), rel=1e-8)
+    # the segments share seeds: the total's sem is not the root sum of squares of the parts', but
+    # both are of the same size here (a positively correlated sum: at least the larger part's)
+    parts = [a.harvested[1] for a in alone]
+    assert max(parts) * 0.9 < whole.harvested[1] < 1.1 * sum(parts)
+
+
+def test_mass_cost_and_net(whole):
+    length = ROUTE.length
+    cost = 0.005 * 9.80665 * 4 * (MASS.sprung + MASS.unsprung) * length
+    assert whole.mass_cost == pytest.approx(cost, rel=1e-12)
+    assert whole.net[0] == pytest.approx(whole.harvested[0] - cost, rel=1e-12) and whole.net[1] == whole.harvested[1]
+    assert sum(r["mass_cost_Wh"] for r in whole.segments) == pytest.approx(cost / 3600, rel=1e-12)
+    doc = whole.to_json()
+    assert doc["route"]["length_km"] == pytest.approx(2.5) and doc["net"]["mean_Wh"] == pytest.approx(whole.net[0] / 3600)
+    assert "net" in whole.table()
+
+
+def test_the_added_mass_changes_the_ride(whole, generator_quarter):
+    base = ej.trip(generator_quarter, ROUTE, seeds=8, **RUN)
+    for row, b in zip(whole.segments, base.segments):
+        assert row["awz_m_s2"] - b["awz_m_s2"] == pytest.approx(row["awz_change_m_s2"], rel=1e-6, abs=1e-12)
+        assert b["awz_change_m_s2"] == 0.0
+    assert base.mass_cost == 0.0 and base.net == base.harvested
+
+
+def test_a_linear_car_is_exact():
+    car = quarter()
+    res = ej.trip(car, ROUTE, seeds=4, **RUN)
+    assert res.inputs["estimator"] == "exact (linear car)" and res.mechanical[1] == 0.0 and res.harvested == (0.0, 0.0)
+    exact = sum(float(ej.spectral(car, s.speed, s.gd).metrics["power_mean_W"][0]) * s.duration for s in ROUTE.segments)
+    assert res.mechanical[0] == pytest.approx(exact, rel=1e-12)
+
+
+def test_the_shipped_route():
+    r = ej.read_route("darwin-adelaide")
+    assert len(r.segments) == 7 and 2900e3 < r.length < 3100e3
+    assert "ASSUMPTION" in r.note
+    by_class = {}
+    for s in r.segments:
+        by_class[ej.classify(s.gd)] = by_class.get(ej.classify(s.gd), 0.0) + s.length
+    assert set(by_class) == {"A", "B"} and by_class["A"] > 0.7 * r.length  # mostly class A (report, section 4.3)
+    assert max(s.gd for s in r.segments) < ej.ISO_CLASSES["B"][2]  # the worst at the top of class B
+
+
+BAD_ROUTES = [
+    ("", "has no segments"),
+    ('name = "x"\nlanes = 2\n[[segment]]\nlength_km = 1\nspeed_kmh = 50\niso_class = "A"\n', "unknown key 'lanes'"),
+    ("[[segment]]\nlength_km = 0\nspeed_kmh = 50\niso_class = \"A\"\n", "segment 1: length_km must be > 0 km; got 0"),
+    ("[[segment]]\nlength_km = 1\nspeed_kmh = 50\n", "give exactly one of iso_class (A-H) and gd_m3"),
+    ("[[segment]]\nlength_km = 1\nspeed_kmh = 50\niso_class = \"Z\"\ngd_m3 = 1e-6\n", "give exactly one of"),
+    ("[[segment]]\nlength_km = 1\nspeed_kmh = 50\niso_class = \"Z\"\n", "iso_class must be one of A, B"),
+    ("[[segment]]\nlength_km = 1\nspeed_kmh = -5\ngd_m3 = 1e-6\n", "speed_kmh must be > 0 km/h"),
+    ("[[segment]]\nlength_km = 1\nspeed_kmh = 50\ngd_m3 = 1e-6\nwidth = 3\n", "segment 1: unknown key 'width'"),
+    ("[[segment]]\nspeed_kmh = 50\ngd_m3 = 1e-6\n", "segment 1: length_km is missing"),
+]
+
+
+@pytest.mark.parametrize("text, message", BAD_ROUTES)
+def test_bad_routes(tmp_path, text, message):
+    path = tmp_path / "route.toml"
+    path.write_text(text)
+    with pytest.raises(ej.InputError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        ej.read_route(path)
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main(["trip", str(path), "--out", str(tmp_path / "o")])
+    assert rc == 2 and message in err.getvalue() and err.getvalue().count("\n") == 1
+
+
+def test_api_bad_input(generator_quarter):
+    with pytest.raises(ej.InputError, match="added_mass.unsprung must be"):
+        ej.AddedMass(unsprung=-1.0)
+    with pytest.raises(ej.InputError, match="route must be a road.Route"):
+        ej.trip(generator_quarter, [ROUTE.segments[0]])
+    with pytest.raises(ej.InputError, match="rolling_resistance"):
+        ej.trip(generator_quarter, ROUTE, rolling_resistance=0.5)
+    with pytest.raises(ej.InputError, match="length must be a number in"):
+        ej.Segment(0.0, 10.0, 1e-6)
+
+
+def test_cli_trip(tmp_path):
+    route = tmp_path / "r.toml"
+    route.write_text('name = "short"\n[[segment]]\nname = "one"\nlength_km = 1.5\nspeed_kmh = 60\niso_class = "B"\n')
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main(["trip", str(route), "--seeds", "4", "--duration", "1", "--warmup", "0.5", "--added-unsprung-kg", "2",
+                   "--out", str(tmp_path / "o")])
+    assert rc == 0, err.getvalue()
+    doc = json.loads((tmp_path / "o" / "trip.json").read_text())
+    assert doc["route"]["length_km"] == 1.5 and doc["segments"][0]["iso_class"] == "B"
+    assert doc["mass_cost_Wh"] == pytest.approx(0.005 * 9.80665 * 8 * 1500 / 3600)
+    assert doc["harvested"]["mean_Wh"] > 0 and "net" in out.getvalue()
+    assert (tmp_path / "o" / "trip.png").stat().st_size > 10_000
+    assert (tmp_path / "o" / "trip.csv").read_text().splitlines()[0].startswith("name,length_km")
