@@ -19,7 +19,8 @@ def test_quarter_car_law_any_linear_parameters():
         quarter(ms=250, mu=30, k=60000, kt=300000, c=8000, mr=1.3),
     ]
     kt = np.array([262300.0, 200000.0, 300000.0])
-    r = ej.simulate(cars, U, 64e-6, seeds=64, duration=50.0, cutoff=1e-3, dtype="float64")
+    with optimised():  # a long Monte-Carlo run (3 cars x 64 seeds x 50 s): XLA's default level (conftest.py)
+        r = ej.simulate(cars, U, 64e-6, seeds=64, duration=50.0, cutoff=1e-3, dtype="float64")
     target = quarter_car_power(U, 64e-6, kt)
     p, s = r.mean("power_mean_W")[:, 0], r.sem("power_mean_W")[:, 0]
     assert within(p, target, 0.02, s), (p / target, s / target)

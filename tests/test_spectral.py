@@ -349,6 +349,12 @@ def jacobian():
     return car, u, gd, jac
 
 
+_PROBE = jax.jit(_probe)
+"""The probe's one compiled program for every finite difference below: the perturbed leaf is a
+strong float64 array, as in the float64 car (``jnp.asarray(x)`` of a Python float is weakly
+typed: a program per perturbed leaf; the values are the same, bit for bit)."""
+
+
 def _fd(fn, x, rel=1e-4):
     d = rel * x
     return (np.asarray(fn(x + d)) - np.asarray(fn(x - d))) / (2 * d)
@@ -359,16 +365,14 @@ def test_gradient_matches_finite_differences_vehicle(jacobian, name):
     """Front mean power, front xi_rms, CoG a_wz, rear stroke and rear tyre power."""
     car, u, gd, jac = jacobian
     get = GRAD_PARAMS[name]
-    probe = jax.jit(_probe)
-    fd = _fd(lambda x: probe(eqx.tree_at(get, car, jnp.asarray(x)), u, gd), float(get(car)))
+    fd = _fd(lambda x: _PROBE(eqx.tree_at(get, car, jnp.asarray(x, jnp.float64)), u, gd), float(get(car)))
     np.testing.assert_allclose(np.asarray(get(jac[0])), fd, rtol=1e-5)
 
 
 def test_gradient_matches_finite_differences_speed_gd(jacobian):
     car, u, gd, jac = jacobian
-    probe = jax.jit(_probe)
-    np.testing.assert_allclose(np.asarray(jac[1]), _fd(lambda x: probe(car, x, gd), u), rtol=1e-5)
-    np.testing.assert_allclose(np.asarray(jac[2]), _fd(lambda x: probe(car, u, x), gd), rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(jac[1]), _fd(lambda x: _PROBE(car, x, gd), u), rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(jac[2]), _fd(lambda x: _PROBE(car, u, x), gd), rtol=1e-5)
 
 
 def test_gradient_with_respect_to_every_leaf_is_finite():

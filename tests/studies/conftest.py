@@ -1,5 +1,12 @@
 """Session-scoped fixtures of the study tests: each xdist worker builds them at most once,
-and every in-process run compiles one program (batches of 16 columns: ``WIDTH`` in whole lanes)."""
+and every in-process run compiles one program (batches of 16 columns: ``WIDTH`` in whole lanes).
+
+The cut-off study of ``study`` and every run compared with it (``study_helpers.margin``, the
+sweeps and re-runs in test_cutoff_study.py, test_margin.py and test_study_store.py) compile at
+XLA's default level (``helpers.optimised``): run time dominated them at the suite's level 0
+(test_cutoff_study.py: ~23 s of its 31 s simulating). All of them alike, so the comparisons of
+the search's numbers with independent runs (rtol 1e-12, bit for bit) compare programs compiled
+alike, as before."""
 
 import fcntl
 import json
@@ -7,6 +14,7 @@ import os
 from pathlib import Path
 
 import pytest
+from helpers import optimised
 from study_helpers import SMALL, SPEEDS, python, result
 
 import ehsa_jax as ej
@@ -32,7 +40,8 @@ def study(table_car, tmp_path_factory, worker_id):
     out = root / "cutoff_study"
     with open(root / "cutoff_study.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        res = studies.cutoff_study(table_car, SPEEDS, seeds=8, chunk_seeds=4, out=out, **SMALL)
+        with optimised():  # run-time bound (module docstring)
+            res = studies.cutoff_study(table_car, SPEEDS, seeds=8, chunk_seeds=4, out=out, **SMALL)
     return res, out
 
 

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from helpers import default_codegen_env
+from helpers import default_codegen_env, optimised
 
 import ehsa_jax as ej
 from ehsa_jax import studies
@@ -20,9 +20,11 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 def margin(car, speeds, gds, seeds, **kw):
-    """m and the constraint simulate reports for columns (speed_i m/s, gd_i m^3, seed_i)."""
+    """m and the constraint simulate reports for columns (speed_i m/s, gd_i m^3, seed_i), compiled
+    as the session's ``study`` (XLA's default level, tests/studies/conftest.py)."""
     spec = ej.solve.run_spec(**{k: v for k, v in dict(SMALL, **kw).items() if k != "progress"})
-    metrics, violation, _ = studies.simulate_columns(car, speeds, gds, seeds, spec, WIDTH)
+    with optimised():
+        metrics, violation, _ = studies.simulate_columns(car, speeds, gds, seeds, spec, WIDTH)
     return np.max(studies.margins(metrics, car), axis=-1), violation
 
 

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import optimised
 from study_helpers import PNG_MAGIC, SMALL, SPEEDS, margin
 
 import ehsa_jax as ej
@@ -51,7 +52,8 @@ def test_cutoff_brackets_each_seed(table_car, study):
 def test_linear_vehicle_converges_in_three_simulations_to_the_sqrt_law():
     car = ej.sunswift_vii("linear")
     g0 = 64e-6
-    res = studies.cutoff_study(car, SPEEDS, seeds=8, chunk_seeds=4, gd_start=g0, **SMALL)
+    with optimised():  # as ``margin`` (tests/studies/conftest.py)
+        res = studies.cutoff_study(car, SPEEDS, seeds=8, chunk_seeds=4, gd_start=g0, **SMALL)
     assert np.all(res.valid) and np.all(res.n_sims <= 3)
     sp = np.repeat(SPEEDS, 8)
     m0, _ = margin(car, sp, np.full(sp.size, g0), np.tile(res.seeds, 3))
@@ -73,7 +75,8 @@ def test_break_probability_is_the_distribution_of_cutoffs(table_car, study):
     assert np.all((lo <= p) & (p <= hi))
     # the same seeds simulated directly on a grid break exactly as the cut-offs say
     gds = np.array([20e-6, 35e-6, 60e-6, 90e-6, 150e-6, 250e-6])
-    sweep = studies.sweep_study(table_car, SPEEDS, gds, seeds=8, chunk_seeds=8, **SMALL)
+    with optimised():  # compiled as ``study`` (tests/studies/conftest.py)
+        sweep = studies.sweep_study(table_car, SPEEDS, gds, seeds=8, chunk_seeds=8, **SMALL)
     direct, *_ = sweep.break_probability()
     from_cutoffs, *_ = res.break_probability(gds)
     inside = np.any((res.gd_cutoff[..., None] < gds) & (gds <= res.gd_broken[..., None]), axis=1)
@@ -105,7 +108,8 @@ def test_run_spec_and_old_keywords_give_one_study(table_car, study):
     """``spec=RunSpec(...)`` and the older keywords (duration=, dtype=, ...) are the same run."""
     res, _ = study
     spec = ej.solve.RunSpec(duration=5.0, dtype="float64", batch_size=12)
-    again = studies.cutoff_study(table_car, SPEEDS, seeds=4, chunk_seeds=4, spec=spec, progress=False)
+    with optimised():  # compiled as ``study`` (tests/studies/conftest.py)
+        again = studies.cutoff_study(table_car, SPEEDS, seeds=4, chunk_seeds=4, spec=spec, progress=False)
     # the same searches, bit for bit (a seed's numbers do not depend on the batch layout)
     np.testing.assert_array_equal(again.n_sims, res.n_sims[:, :4])
     np.testing.assert_array_equal(again.gd_cutoff, res.gd_cutoff[:, :4])

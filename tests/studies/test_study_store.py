@@ -8,6 +8,7 @@ import shutil
 
 import numpy as np
 import pytest
+from helpers import optimised
 from study_helpers import SMALL, SPEEDS
 
 import ehsa_jax as ej
@@ -17,7 +18,8 @@ from ehsa_jax.studies._store import StudyFolder
 
 
 def _run(car, out, **kw):
-    return studies.cutoff_study(car, SPEEDS, out=out, **dict(dict(seeds=8, chunk_seeds=4), **SMALL, **kw))
+    with optimised():  # compiled as ``study`` (tests/studies/conftest.py), should it simulate
+        return studies.cutoff_study(car, SPEEDS, out=out, **dict(dict(seeds=8, chunk_seeds=4), **SMALL, **kw))
 
 
 def test_study_folder_resume_and_mismatch(table_car, study, tmp_path):
