@@ -217,8 +217,9 @@ def companion(car, coefficients: dict[str, float]):
     table's velocity points (the pytree structure and leaf shapes of ``car``, so the two stack
     as parameter sets of one ``simulate`` call); ``exact`` has ``LinearDamper(c_eq)`` (what the
     spectral engine takes). A generator damper becomes the same generator without inductance
-    (F = c v exactly: its eq. (1) with L = 0), Kt scaled to c = c_eq, same load fraction.
-    Linear dampers are kept."""
+    (F = c v exactly: its eq. (1) with L = 0), Kt scaled to c = c_eq, same load fraction; with a
+    rotor inertia also with efficiency 1 (the direction-dependent transmission off: F = c v + b a,
+    exactly ``LinearDamper(c, inerter=b)``). Linear dampers are kept."""
     sim, exact = {}, {}
     for name, d in _dampers(car).items():
         if isinstance(d, TableDamper):
@@ -228,9 +229,15 @@ def companion(car, coefficients: dict[str, float]):
             exact[name] = LinearDamper(c)
         elif isinstance(d, GeneratorDamper):
             c = float(coefficients[name])
-            kt = d.torque_constant * (c / d.low_speed_coefficient)
-            sim[name] = eqx.tree_at(lambda g: (g.torque_constant, g.inductance), d, (kt, jnp.zeros_like(d.inductance)))
-            exact[name] = LinearDamper(c)
+            if d.rotor_inertia is None:
+                kt = d.torque_constant * (c / d.low_speed_coefficient)
+                sim[name] = eqx.tree_at(lambda g: (g.torque_constant, g.inductance), d, (kt, jnp.zeros_like(d.inductance)))
+                exact[name] = LinearDamper(c)
+            else:  # efficiency 1 as well: no direction switch, F = c v + b a exactly (b the rotor's inertance)
+                kt = d.torque_constant * (c / (d.low_speed_coefficient * d.efficiency))
+                sim[name] = eqx.tree_at(lambda g: (g.torque_constant, g.inductance, g.efficiency), d,
+                                        (kt, jnp.zeros_like(d.inductance), jnp.ones_like(d.efficiency)))
+                exact[name] = LinearDamper(c, inerter=sim[name].inertance())
         else:
             sim[name] = exact[name] = d
     return dataclasses.replace(car, **sim), dataclasses.replace(car, **exact)

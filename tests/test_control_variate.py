@@ -5,6 +5,7 @@ command line."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import jax
@@ -309,6 +310,28 @@ def test_generator_damper_companion():
     assert np.all(e["mean"] > 0) and np.all(e["sem"] < e["plain_sem"]), e
     np.testing.assert_allclose(e["mean"] / res.control_variate.mean("power_mean_W"),
                                np.asarray(car.damper.load_fraction()), rtol=1e-10)
+
+
+def test_generator_with_rotor_inertia_companion():
+    """With a rotor inertia J the companion keeps the inerter b = J r^2 and runs at efficiency 1
+    (the direction-dependent transmission switched off), so its force is exactly c v + b a and
+    its exact form is ``LinearDamper(c, inerter=b)``; the control-variate mean then agrees with
+    the plain one."""
+    full = ej.sunswift_vii("ehsa")
+    car = ej.QuarterCar.from_full(full, "front")
+    car = dataclasses.replace(car, damper=dataclasses.replace(car.damper, rotor_inertia=1.27e-4, efficiency=0.8))
+    sim, exact_car = CV.companion(car, {"damper": 3000.0})
+    b = float(car.damper.inertance())
+    assert b > 10.0 and float(sim.damper.efficiency) == 1.0 and float(exact_car.damper.inerter) == pytest.approx(b)
+    v, a = np.linspace(-1.0, 1.0, 9), np.linspace(20.0, -20.0, 9)
+    force, slope = sim.damper.inertial_force(v, a)
+    np.testing.assert_allclose(np.asarray(force), 3000.0 * v + b * a, rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(slope), b, rtol=1e-12)
+    res = ej.simulate(car, U, GD, seeds=8, control_variate=True, **RUN)
+    for name in ("power_mean_W", "xi_rms"):
+        e = res.control_variate.estimates[name]
+        assert e["method"] == "control variate" and np.all(e["rho"] > 0.9), (name, e["rho"])
+        assert np.all(np.abs(e["mean"] - e["plain_mean"]) < 4 * e["plain_sem"]), (name, e)
 
 
 def test_parameter_sets():

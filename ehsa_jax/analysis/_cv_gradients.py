@@ -124,9 +124,11 @@ class GradientControlVariate:
 
 def linear_form(car):
     """The spectral engine's form of a linear companion: every damper as ``LinearDamper`` of its
-    slope (a table c v: c; a generator without inductance: its low-speed coefficient), so the
-    exact metrics stay differentiable in the companion's leaves."""
-    return dataclasses.replace(car, **{n: LinearDamper(getattr(car, n).max_slope()) for n in _DAMPERS if hasattr(car, n)})
+    slope (a table c v: c; a generator without inductance: its low-speed coefficient) and its
+    inertance (a rotor's J r^2), so the exact metrics stay differentiable in the companion's
+    leaves."""
+    return dataclasses.replace(car, **{n: LinearDamper(getattr(car, n).max_slope(), inerter=getattr(car, n).inertance())
+                                       for n in _DAMPERS if hasattr(car, n)})
 
 
 def load_fractions(car):
@@ -194,6 +196,16 @@ def cv_values(outputs, y, x, mu, failed) -> dict:
         for k in out:
             out[k][o] = float(est[k])
     return out
+
+
+def adjusted_values(y, x, mu, ok):
+    """(per-seed values of the control-variate estimate y - beta (x - mu), its mean, its
+    regression sem) for y, x (n,) and the exact mu; x None: the plain values, mean and sem."""
+    if x is None:
+        est = cv_host(y, y, 0.0, ok)
+        return np.asarray(y, float), float(est["plain_mean"]), float(est["plain_sem"])
+    est = cv_host(y, x, mu, ok)
+    return np.asarray(y, float) - float(est["beta"]) * (np.asarray(x, float) - mu), float(est["mean"]), float(est["sem"])
 
 
 def combine(parameters, outputs, y, dy, x, dx, mu, dmu, failed, coefficients, how: str) -> GradientControlVariate:

@@ -43,11 +43,11 @@ from .._limits import seed_count
 from .._validate import InputError, check_choice, check_finite, check_int, check_positive, check_range
 from ..comfort import COMFORT_LIMIT_M_S2, wk_filter
 from ..dampers import GeneratorDamper
-from ..road import classify
+from ..road import Route, classify
 from ..solve import RunSpec, batch_width, check_dt, compiler_options, run_spec
 from ..vehicle import FullCar, corner_model
 from ._parameters import leaf_names, reduce_outputs
-from ._cv_gradients import cv_values, linear_form, load_fractions
+from ._cv_gradients import adjusted_values, cv_values, linear_form, load_fractions
 from ._problem import check_point, column_metrics, scale_parameters, set_up
 
 VARIABLES = ("external_resistance", "transmission_ratio")
@@ -93,19 +93,23 @@ class DesignResult:
         return dataclasses.asdict(self)
 
 
-def _scan(vehicle, speed, gd, resistances, seeds, seed, spec: RunSpec):
-    """Total electrical / mechanical power and the constraint metrics vs external resistance."""
+def _scan(vehicle, speeds, gds, weights, resistances, seeds, seed, spec: RunSpec):
+    """Total electrical / mechanical power (weighted over the operating points ``speeds``,
+    ``gds`` (P,) with ``weights``) and the constraint metrics (the largest over the points) vs
+    external resistance."""
+    n_p = len(speeds)
     cars = [eqx.tree_at(lambda c: (c.damper_front.external_resistance, c.damper_rear.external_resistance), vehicle,
-                        (jnp.asarray(r, float), jnp.asarray(r, float))) for r in resistances]
-    res = simulate(cars, np.full(len(cars), speed), np.full(len(cars), gd), seeds=seeds, seed=seed, spec=_one_set(spec, seeds))
+                        (jnp.asarray(r, float), jnp.asarray(r, float))) for r in resistances for _ in range(n_p)]
+    res = simulate(cars, np.tile(speeds, len(resistances)), np.tile(gds, len(resistances)), seeds=seeds, seed=seed,
+                   spec=_one_set(spec, seeds), control_variate=False)
+    total = lambda k: np.sum(res.mean(k), axis=-1).reshape(len(resistances), n_p) @ weights  # noqa: E731
     out = {"external_resistance_ohm": [float(r) for r in resistances],
-           "power_electrical_W": np.sum(res.mean("power_electrical_W"), axis=-1).tolist(),
-           "power_mechanical_W": np.sum(res.mean("power_mean_W"), axis=-1).tolist()}
+           "power_electrical_W": total("power_electrical_W").tolist(), "power_mechanical_W": total("power_mean_W").tolist()}
     cols = {k: np.moveaxis(v, -1, 0).reshape(v.shape[-1], -1) for k, v in res.metrics.items()}
-    y = np.asarray(reduce_outputs(cols, _SCAN, True)).reshape(len(_SCAN), len(cars), -1)
+    y = np.asarray(reduce_outputs(cols, _SCAN, True)).reshape(len(_SCAN), len(resistances), n_p, -1)
     ok = ~np.any(res.failed, axis=0)
     for (m, p), row in zip(_SCAN, y):
-        out[f"{m}[{p}]"] = row[:, ok].mean(axis=1).tolist()
+        out[f"{m}[{p}]"] = row[..., ok].mean(axis=-1).max(axis=-1).tolist()
     return out
 
 
@@ -117,9 +121,55 @@ def _one_set(spec: RunSpec, seeds) -> RunSpec:
     return spec.replace(batch_size=batch_width(n, spec.batch_size) // len(jax.local_devices()))
 
 
-def _optimum_run(car, speed, gd, ids, spec: RunSpec):
-    """``simulate`` of the optimum on the design's seeds, as a one-set batch like the scan's."""
-    return simulate([car], np.full(1, speed), np.full(1, gd), seeds=ids, spec=_one_set(spec, ids))[0]
+def _optimum_outputs(car, speeds, gds, weights, ids, spec: RunSpec, outs, companion_car=None, names=(), values=()):
+    """The optimum's outputs on the design's seeds, one set per operating point (batches like the
+    scan's): (means (O, P), sems (O, P), total(a, b) -> (mean, sem) of the four dampers' sum of
+    outputs a and b weighted over the points, control-variate inputs or None). With
+    ``companion_car`` (the design's, moved to the optimum's ``values`` of ``names``: no new
+    pilot) every estimate is the control-variate one (RMS outputs as quadratic axle means)."""
+    n_p, n = len(speeds), len(ids)
+    strategy, cv_inputs = False, None
+    if companion_car is not None:
+        flat, treedef = jax.tree.flatten(companion_car)
+        leaves = leaf_names(companion_car)
+        for name, val in zip(names, values):
+            flat[leaves.index(name)] = jnp.asarray(val, float)
+        comp = jax.tree.unflatten(treedef, flat)
+        c = {k: float(getattr(comp, k).low_speed_coefficient) for k in ("damper_front", "damper_rear")}
+        strategy = FixedLinear(c["damper_front"], c["damper_rear"])
+    res = simulate([car] * n_p, np.asarray(speeds, float), np.asarray(gds, float), seeds=ids, spec=_one_set(spec, ids),
+                   control_variate=strategy)
+    quadratic = companion_car is not None
+    cols = lambda d: {k: np.moveaxis(np.asarray(v), -1, 0).reshape(np.shape(v)[-1], -1) for k, v in d.items()}  # noqa: E731
+    y = np.asarray(reduce_outputs(cols(res.metrics), outs, True, quadratic)).reshape(len(outs), n_p, n)
+    ok = ~np.any(res.failed, axis=0)
+    if companion_car is None:
+        x = mu = None
+        mean, sem = mean_sem(y, ~ok)
+    else:
+        cv = res.control_variate
+        ok &= np.all(np.isfinite(cv.companion_metrics["power_mean_W"]), axis=(0, 2))
+        x = np.asarray(reduce_outputs(cols(cv.companion_metrics), outs, True, True)).reshape(len(outs), n_p, n)
+        mu = np.asarray(reduce_outputs({k: np.moveaxis(np.asarray(v), -1, 0) for k, v in cv.exact.items()}, outs, True, True))
+        est = [cv_values(outs, y[:, i], x[:, i], mu[:, i], ~ok) for i in range(n_p)]
+        mean, sem = (np.stack([e[k] for e in est], axis=-1) for k in ("mean", "sem"))
+        plain = np.stack([e["plain_sem"] for e in est], axis=-1)
+        cv_inputs = {"companion": cv.companion, "coefficients_at_optimum": c,
+                     "plain_sem": {f"{m}[{p}]": (plain[o, 0] if n_p == 1 else plain[o].tolist())
+                                   for o, (m, p) in enumerate(outs)}}
+
+    def total(a, b):  # two dampers per axle, weighted over the points, per seed (common seeds)
+        per_seed = np.zeros(n)
+        for i, w in enumerate(weights):
+            yt = 2.0 * (y[a, i] + y[b, i])
+            xt = None if x is None else 2.0 * (x[a, i] + x[b, i])
+            adj = adjusted_values(yt, xt, None if mu is None else 2.0 * (mu[a, i] + mu[b, i]), ok)[0]
+            per_seed += w * adj
+        m, s_ = mean_sem(per_seed, ~ok)
+        k = int(ok.sum())
+        return m, s_ * (math.sqrt((k - 1) / (k - 2)) if x is not None and k > 2 else 1.0)
+
+    return mean, sem, total, cv_inputs
 
 
 def _companion_design(strategy, vehicle, r_start, speed, gd, ids, spec: RunSpec):
@@ -129,38 +179,19 @@ def _companion_design(strategy, vehicle, r_start, speed, gd, ids, spec: RunSpec)
     is c_eq there; at ``vehicle``'s own resistances, so the design's factors move both alike."""
     fields = lambda c: (c.damper_front.external_resistance, c.damper_rear.external_resistance)  # noqa: E731
     start = eqx.tree_at(fields, vehicle, (jnp.asarray(r_start, float), jnp.asarray(r_start, float)))
-    coefficients = strategy.coefficients(start, lambda k: simulate(start, speed, gd, seeds=pilot_ids(ids, k), spec=spec))
+    coefficients = strategy.coefficients(start, lambda k: simulate(start, speed, gd, seeds=pilot_ids(ids, k), spec=spec,
+                                                                   control_variate=False))
     sim, _ = companion(start, coefficients)
     return eqx.tree_at(fields, sim, fields(vehicle)), dict(coefficients)
 
 
-def _optimum_with_control_variate(optimum_car, companion_car, names, values, speed, gd, ids, spec: RunSpec, outs):
-    """The optimum's outputs with control-variate errors: (means (O,), sems (O,), total(a, b)
-    -> (mean, sem) of the four dampers' sum of outputs a and b, inputs) from one run of the
-    optimum and its companion (the design's, at the optimum's resistances: no new pilot)."""
-    flat, treedef = jax.tree.flatten(companion_car)
-    leaves = leaf_names(companion_car)
-    for name, val in zip(names, values):
-        flat[leaves.index(name)] = jnp.asarray(val, float)
-    comp = jax.tree.unflatten(treedef, flat)
-    c = {n: float(getattr(comp, n).low_speed_coefficient) for n in ("damper_front", "damper_rear")}
-    res = simulate([optimum_car], np.full(1, speed), np.full(1, gd), seeds=ids, spec=_one_set(spec, ids),
-                   control_variate=FixedLinear(c["damper_front"], c["damper_rear"]))[0]
-    cv = res.control_variate
-    cols = lambda d: {k: np.moveaxis(np.asarray(v), -1, 0) for k, v in d.items()}  # noqa: E731  (points, N)
-    y = np.asarray(reduce_outputs(cols(res.metrics), outs, True, True))
-    x = np.asarray(reduce_outputs(cols(cv.companion_metrics), outs, True, True))
-    mu = np.asarray(reduce_outputs({k: np.asarray(v) for k, v in cv.exact.items()}, outs, True, True))
-    est = cv_values(outs, y, x, mu, res.failed)
-
-    def total(a, b):  # two dampers per axle
-        both = cv_values(outs[:1], 2.0 * (y[a] + y[b])[None], 2.0 * (x[a] + x[b])[None], 2.0 * (mu[a] + mu[b])[None],
-                         res.failed)
-        return both["mean"][0], both["sem"][0]
-
-    inputs = {"companion": cv.companion, "coefficients_at_optimum": c,
-              "plain_sem": dict(zip([f"{m}[{p}]" for m, p in outs], est["plain_sem"].tolist()))}
-    return est["mean"], est["sem"], total, inputs
+def _power(estimate, route) -> dict:
+    """{"mean", "sem"} of a total power (W; over a route: time-weighted, with "energy_Wh" and
+    "energy_sem_Wh" over its driving time)."""
+    out = dict(zip(("mean", "sem"), map(float, estimate)))
+    if route is not None:
+        out.update(energy_Wh=out["mean"] * route.duration / 3600.0, energy_sem_Wh=out["sem"] * route.duration / 3600.0)
+    return out
 
 
 def _check_box_dt(vehicle, variables, resistance_range, ratio_range, dt, wk):
@@ -180,9 +211,10 @@ def _check_box_dt(vehicle, variables, resistance_range, ratio_range, dt, wk):
 
 def optimise_ehsa(
     vehicle: FullCar,
-    speed: float,
-    gd: float,
+    speed: float | None = None,
+    gd: float | None = None,
     *,
+    route: Route | None = None,
     variables: Sequence[str] = ("external_resistance",),
     per_axle: bool = False,
     resistance_range: tuple[float, float] = (0.05, 20.0),
@@ -207,6 +239,13 @@ def optimise_ehsa(
     ``awz_points`` (default the CoG, as in the cut-off study; "front"/"rear": above the axles)
     and RMS xi <= ``xi_rms_max`` at both axles.
 
+    ``route`` (a ``road.Route``, instead of ``speed`` and ``gd``): maximise the electrical
+    energy over the route, sum_i t_i P_el,i (t_i the segment's driving time: the power weighted
+    by the time shares), with the constraints on every segment; all segments' seeds run as one
+    batch (the same seeds on every segment). ``power_electrical_W`` is then the time-weighted
+    mean power, with the route's energy (``energy_Wh``), and each constraint is reported per
+    segment (``"xi_rms[front] @ <segment name>"``).
+
     ``variables``: any of "external_resistance" (ohm, within ``resistance_range``) and
     "transmission_ratio" (rad/m of damper travel, within ``ratio_range``; default ball-screw
     leads of 10-40 mm: a finer lead with the least resistance would need dt < 1 ms; the stiffest
@@ -224,7 +263,25 @@ def optimise_ehsa(
     optimum is reported with control-variate standard errors (RMS constraints as RMS over seeds
     and the axle's corners). Fewer seeds reach the same error bars (docs/control_variate.md).
     """
-    check_point("optimise_ehsa", vehicle, speed, gd, seeds, seed)
+    if route is not None:
+        if speed is not None or gd is not None:
+            raise InputError("give speed and gd (one operating point) or route, not both")
+        if not isinstance(route, Route):
+            raise InputError(f"route must be a road.Route (road.read_route reads a file); got {type(route).__name__}")
+        speeds, gds = np.array([x.speed for x in route.segments]), np.array([x.gd for x in route.segments])
+        times = np.array([x.duration for x in route.segments])
+        labels = [x.name or f"segment {i + 1}" for i, x in enumerate(route.segments)]
+        if len(set(labels)) != len(labels):
+            labels = [f"{i + 1}. {lab}" for i, lab in enumerate(labels)]
+    else:
+        if speed is None or gd is None:
+            raise InputError("give speed (m/s) and gd (m^3), or a route")
+        check_point("optimise_ehsa", vehicle, speed, gd, seeds, seed)
+        speeds, gds, times, labels = np.array([float(speed)]), np.array([float(gd)]), np.ones(1), None
+    for u_i, g_i in zip(speeds, gds):
+        check_point("optimise_ehsa", vehicle, float(u_i), float(g_i), seeds, seed)
+    weights = times / times.sum()
+    n_p = speeds.size
     check_choice("dtype", dtype, ("float32", "float64"))
     spec = run_spec(spec, duration=duration, dtype=dtype, **kw)
     if isinstance(variables, str):
@@ -264,7 +321,7 @@ def optimise_ehsa(
 
     # 1. resistance scan (nominal transmission ratio): the figure and a feasible start
     rs = np.geomspace(*resistance_range, n_scan)
-    scan = _scan(vehicle, speed, gd, rs, seeds, seed, spec)
+    scan = _scan(vehicle, speeds, gds, weights, rs, seeds, seed, spec)
     limits = np.array([awz_limit] * len(awz_points) + [xi_rms_max] * 2)
     g = np.array([scan[f"{m}[{p}]"] for m, p in constraints]).T  # (n_scan, n_constraints)
     feasible = np.all(g < limits, axis=1)
@@ -296,30 +353,35 @@ def optimise_ehsa(
     outs = (("power_electrical_W", "front"), ("power_electrical_W", "rear"),
             ("power_mean_W", "front"), ("power_mean_W", "rear")) + constraints
     run = spec.replace(contact_loss=False, envelope=False)
-    setup = set_up(vehicle, speed, gd, seeds=seeds, seed=seed, spec=run)
+    setup = set_up(vehicle, float(speeds.min()), float(gds.max()), seeds=seeds, seed=seed, spec=run, n_sets=n_p)
     ids, jdt = setup.ids, setup.jdt
     n = ids.size
-    if strategy is not None:
-        companion_car, coefficients = _companion_design(strategy, vehicle, rs[i0], speed, gd, ids, run)
+    if strategy is not None:  # the companion's c_eq from a pilot at the point of the largest time share
+        k = int(np.argmax(weights))
+        companion_car, coefficients = _companion_design(strategy, vehicle, rs[i0], float(speeds[k]), float(gds[k]), ids,
+                                                        run)
     sq = np.array([BY_NAME[m].kind == "rms" for m, _ in outs])
     with jax.enable_x64(dtype == "float64"):
-        problem = setup.problem(vehicle, speed, gd)
+        problem = setup.problem(vehicle, speeds, gds)
         tie_j, off_j, lo_j, hi_j, lim_j = (jnp.asarray(x, jdt) for x in (tie, offset, lo_d, hi_d, limits))
+        weights_j, speeds_j, gds_j = (jnp.asarray(x, jdt) for x in (weights, speeds, gds))
 
         def to_d(w):
             return lo_j + (hi_j - lo_j) * jax.nn.sigmoid(w)
 
-        def per_seed(w, problem, quadratic=False):
-            theta = jnp.broadcast_to((tie_j @ to_d(w) + off_j)[:, None], (len(names), n))
+        def per_seed(w, problem, quadratic=False):  # (O, P, n)
+            theta = jnp.broadcast_to((tie_j @ to_d(w) + off_j)[:, None], (len(names), n_p * n))
             m, _ = column_metrics(problem, names, theta)
-            return reduce_outputs(m, outs, True, quadratic)
+            return reduce_outputs(m, outs, True, quadratic).reshape(len(outs), n_p, n)
 
-        def exact(w, car):  # the linear companion's exact outputs at design w (spectral engine)
-            scaled_car, u, g = scale_parameters(car, jnp.asarray(speed, jdt), jnp.asarray(gd, jdt), names,
-                                                jnp.exp(tie_j @ to_d(w) + off_j))
-            m = spectral_metrics(linear_form(scaled_car), u, g, wk=run.wk, cutoff=run.road_cutoff, dtype=jdt)
-            m["power_electrical_W"] = load_fractions(scaled_car) * m["power_mean_W"]
-            return reduce_outputs(m, outs, True, True)
+        def exact(w, car):  # the linear companion's exact outputs (O, P) at design w (spectral engine)
+            def one(u, g):
+                scaled_car, u, g = scale_parameters(car, u, g, names, jnp.exp(tie_j @ to_d(w) + off_j))
+                m = spectral_metrics(linear_form(scaled_car), u, g, wk=run.wk, cutoff=run.road_cutoff, dtype=jdt)
+                m["power_electrical_W"] = load_fractions(scaled_car) * m["power_mean_W"]
+                return reduce_outputs(m, outs, True, True)
+
+            return jax.vmap(one, out_axes=1)(speeds_j, gds_j)
 
         sq_j = jnp.asarray(sq)
 
@@ -328,24 +390,25 @@ def optimise_ehsa(
                 return jnp.mean(per_seed(w, data), axis=-1)
             car_problem, companion_problem, beta = data  # seed means of the control-variate estimates
             y, x, mu = per_seed(w, car_problem, True), per_seed(w, companion_problem, True), exact(w, companion_problem.vehicle)
-            Y, X = (jnp.mean(jnp.where(sq_j[:, None], a * a, a), axis=-1) for a in (y, x))
-            m = Y - beta * (X - jnp.where(sq_j, mu * mu, mu))
-            return jnp.where(sq_j, jnp.sqrt(jnp.maximum(m, 0.0)), m)
+            Y, X = (jnp.mean(jnp.where(sq_j[:, None, None], a * a, a), axis=-1) for a in (y, x))
+            m = Y - beta * (X - jnp.where(sq_j[:, None], mu * mu, mu))
+            return jnp.where(sq_j[:, None], jnp.sqrt(jnp.maximum(m, 0.0)), m)
 
         data = problem
         if strategy is not None:
-            companion_problem = setup.problem(companion_car, speed, gd)
+            companion_problem = setup.problem(companion_car, speeds, gds)
             w_start = jnp.asarray(np.log((start_d - lo_d) / (hi_d - start_d)), jdt)
             fit = eqx.filter_jit(lambda w, a, b: (per_seed(w, a, True), per_seed(w, b, True), exact(w, b.vehicle)))
             y0, x0, mu0 = (np.asarray(v, float) for v in fit(w_start, problem, companion_problem))
-            beta = cv_values(outs, y0, x0, mu0, np.zeros(n, bool))["beta"]
+            beta = np.stack([cv_values(outs, y0[:, i], x0[:, i], mu0[:, i], np.zeros(n, bool))["beta"]
+                             for i in range(n_p)], axis=-1)
             data = (problem, companion_problem, jnp.asarray(np.nan_to_num(beta), jdt))
 
         def objective(w, args):
             problem, mu = args
-            y = means(w, problem)
-            p_el = 2.0 * (y[0] + y[1])  # two dampers per axle
-            slack = 1.0 - y[4:] / lim_j
+            y = means(w, problem)  # (O, P)
+            p_el = weights_j @ (2.0 * (y[0] + y[1]))  # two dampers per axle, time-weighted over the points
+            slack = 1.0 - y[4:] / lim_j[:, None]
             return -jnp.log(p_el) - mu * jnp.sum(jnp.log(jnp.where(slack > 0, slack, jnp.nan)))
 
         solver = optx.BFGS(rtol=rtol, atol=rtol)
@@ -361,7 +424,7 @@ def optimise_ehsa(
         for mu in barrier:
             w_new, steps, ok, y = compiled(w, data, jnp.asarray(mu, jdt))
             y = np.asarray(y)
-            if np.all(np.isfinite(y)) and np.all(y[4:] < limits):
+            if np.all(np.isfinite(y)) and np.all(y[4:] < limits[:, None]):
                 w = w_new
             history.append({"barrier": float(mu), "steps": int(steps), "converged": bool(ok),
                             "design": dict(zip([lab for lab, _ in design], (base[np.argmax(tie, 0)] * np.exp(np.asarray(to_d(w)))).tolist()))})
@@ -378,30 +441,30 @@ def optimise_ehsa(
     for name, val in zip(names, values):
         flat[leaves.index(name)] = jnp.asarray(val, float)
     optimum_car = jax.tree.unflatten(treedef, flat)
-    if strategy is None:
-        res = _optimum_run(optimum_car, speed, gd, ids, spec)
-        cols = {k: np.moveaxis(v, -1, 0) for k, v in res.metrics.items()}  # (points, N)
-        y = np.asarray(reduce_outputs(cols, outs, True))
-        total = lambda a, b: mean_sem(2.0 * (y[a] + y[b]), res.failed)  # noqa: E731  (two dampers per axle)
-        mu_y, se_y = mean_sem(y, res.failed)
-        cv_inputs = None
-    else:
-        mu_y, se_y, total, cv_inputs = _optimum_with_control_variate(optimum_car, companion_car, names, values, speed, gd,
-                                                                     ids, spec, outs)
+    mu_y, se_y, total, cv_inputs = _optimum_outputs(optimum_car, speeds, gds, weights, ids, spec, outs,
+                                                    companion_car if strategy is not None else None, names, values)
+    if cv_inputs is not None:
         cv_inputs["coefficients_at_start"] = coefficients
-    cons = {f"{m}[{p}]": {"value": float(mu_y[4 + i]), "sem": float(se_y[4 + i]), "limit": float(limits[i])}
-            for i, (m, p) in enumerate(constraints)}
+    cons = {}
+    for i, (m, p) in enumerate(constraints):
+        for j in range(n_p):
+            key = f"{m}[{p}]" if labels is None else f"{m}[{p}] @ {labels[j]}"
+            cons[key] = {"value": float(mu_y[4 + i, j]), "sem": float(se_y[4 + i, j]), "limit": float(limits[i])}
     if "transmission_ratio" in variables:  # the figure at the optimum's transmission ratio
-        scan = _scan(optimum_car, speed, gd, rs, seeds, seed, spec)
-    inputs = dict(speed_m_s=float(speed), gd_m3=float(gd), iso_class=classify(float(gd)), seeds=int(n), seed=int(seed),
+        scan = _scan(optimum_car, speeds, gds, weights, rs, seeds, seed, spec)
+    point = (dict(speed_m_s=float(speeds[0]), gd_m3=float(gds[0]), iso_class=classify(float(gds[0]))) if route is None else
+             dict(route={"name": route.name, "length_km": route.length / 1000.0, "duration_h": route.duration / 3600.0,
+                         "segments": labels, "speed_m_s": speeds.tolist(), "gd_m3": gds.tolist(),
+                         "time_share": weights.tolist()}))
+    inputs = dict(**point, seeds=int(n), seed=int(seed),
                   duration_s=float(duration), variables=list(variables), per_axle=bool(per_axle),
                   resistance_range_ohm=list(resistance_range), ratio_range_rad_m=list(ratio_range),
                   awz_limit_m_s2=float(awz_limit), awz_points=list(awz_points), xi_rms_max=float(xi_rms_max), dtype=dtype,
                   control_variate=cv_inputs)
     return DesignResult(
         optimum=optimum,
-        power_electrical_W=dict(zip(("mean", "sem"), map(float, total(0, 1)))),
-        power_mechanical_W=dict(zip(("mean", "sem"), map(float, total(2, 3)))),
+        power_electrical_W=_power(total(0, 1), route),
+        power_mechanical_W=_power(total(2, 3), route),
         constraints=cons,
         feasible=bool(all(c["value"] <= c["limit"] for c in cons.values())),
         scan=scan,

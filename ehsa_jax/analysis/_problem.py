@@ -83,24 +83,30 @@ class Setup:
     contact: float
     spec: RunSpec
 
-    def problem(self, vehicle, speed: float, gd: float, ids=None) -> Problem:
-        """The column problem of the seeds ``ids`` (default all)."""
+    def problem(self, vehicle, speed, gd, ids=None) -> Problem:
+        """The column problem of the seeds ``ids`` (default all) at one operating point (scalar
+        ``speed`` m/s and ``gd`` m^3), or at P of them ((P,) each: P x n columns, point-major,
+        the same seeds at every point)."""
         ids = self.ids if ids is None else ids
         n, jdt = len(ids), self.jdt
-        return Problem(vehicle=jax.tree.map(lambda x: jnp.asarray(x, jdt), vehicle), speed=jnp.full((n,), speed, jdt),
-                       gd=jnp.full((n,), gd, jdt), keys=seed_keys(ids), contact=jnp.full((n,), self.contact, jdt),
-                       cutoff=jnp.asarray(self.spec.road_cutoff, jdt), wk=self.wk, cfg=self.cfg, env=self.env)
+        u, g = np.atleast_1d(np.asarray(speed, float)), np.atleast_1d(np.asarray(gd, float))
+        keys = seed_keys(ids)
+        return Problem(vehicle=jax.tree.map(lambda x: jnp.asarray(x, jdt), vehicle), speed=jnp.asarray(np.repeat(u, n), jdt),
+                       gd=jnp.asarray(np.repeat(g, n), jdt), keys=jnp.concatenate([keys] * u.size, axis=-1),
+                       contact=jnp.full((n * u.size,), self.contact, jdt), cutoff=jnp.asarray(self.spec.road_cutoff, jdt),
+                       wk=self.wk, cfg=self.cfg, env=self.env)
 
 
 def set_up(vehicle, speed, gd, *, seeds, seed, spec: RunSpec, integration: AbstractIntegration = CheckpointedScan(),
-           tangents: int = 0, reverse: bool = True, entry: str = "the differentiated run") -> Setup:
+           tangents: int = 0, reverse: bool = True, entry: str = "the differentiated run", n_sets: int = 1) -> Setup:
     """Check the inputs of a differentiated run at one operating point, and its memory
-    (``tangents`` forward tangents, ``reverse``: the chunk checkpoints of a reverse pass)."""
+    (``tangents`` forward tangents, ``reverse``: the chunk checkpoints of a reverse pass;
+    ``n_sets`` operating points of the same seeds in one batch, ``speed`` then the slowest)."""
     check_point(entry, vehicle, speed, gd)
     n_seeds = seed_count(seeds, seed)
     wheelbase = float(np.asarray(vehicle.wheelbase))
     env_f = float(np.asarray(vehicle.contact_length)) / float(speed) / spec.dt + 1 if spec.envelope else 0
-    check_run(entry, spec, n_seeds=n_seeds, n_sets=1, n_points=4 if isinstance(vehicle, FullCar) else 1,
+    check_run(entry, spec, n_seeds=n_seeds, n_sets=n_sets, n_points=4 if isinstance(vehicle, FullCar) else 1,
               delay_max_s=1.05 * wheelbase / float(speed), envelope_steps=env_f, checkpoints=reverse,
               tangents=tangents, speed_min=float(speed))
     ids = seed_ids(seeds, seed, minimum=2)

@@ -28,13 +28,14 @@ import math
 import numpy as np
 
 from .._constants import GRAVITY
-from .._control_variate import AbstractControlVariate, as_control_variate, cv_host
+from .._control_variate import AbstractControlVariate, as_control_variate
 from .._simulate import simulate
 from .._stats import mean_sem
 from .._validate import InputError, check_range
 from ..road import Route, classify
 from ..solve import RunSpec
 from ..vehicle import FullCar, QuarterCar, check_vehicle
+from ._cv_gradients import adjusted_values
 from ._problem import analysis_spec
 
 ROLLING_RESISTANCE = 0.005
@@ -136,16 +137,6 @@ def _pm(m, s) -> str:
     return format_pm(m, s)
 
 
-def _adjusted(y, x, mu, ok):
-    """Per-seed values of the control-variate estimate, y - beta (x - mu) (x None: y), and its
-    regression sem; y, x (n,), mu scalar."""
-    if x is None:
-        est = cv_host(y, y, 0.0, ok)
-        return y, float(est["plain_mean"]), float(est["plain_sem"])
-    est = cv_host(y, x, mu, ok)
-    return y - est["beta"] * (x - mu), float(est["mean"]), float(est["sem"])
-
-
 def trip(
     vehicle: FullCar | QuarterCar,
     route: Route,
@@ -211,7 +202,7 @@ def trip(
                 else:
                     x, mu = np.sum(cv.companion_metrics[name][i], axis=-1), float(np.sum(cv.exact[name][i]))
             if cv is None or cv.companion_metrics is not None:
-                adj, mean, sem = _adjusted(y, x, mu, ok)
+                adj, mean, sem = adjusted_values(y, x, mu, ok)
             per_seed[name] = per_seed[name] + t[i] * np.where(ok, adj, 0.0)
             row[f"power_{label}_W"], row[f"power_{label}_sem_W"] = mean, sem
             row[f"energy_{label}_Wh"], row[f"energy_{label}_sem_Wh"] = mean * t[i] / 3600.0, sem * t[i] / 3600.0

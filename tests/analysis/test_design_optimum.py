@@ -135,28 +135,48 @@ def test_optimum_is_one_common_resistance(design):
     assert design.constraints["xi_rms[front]"]["value"] == pytest.approx(xi_front, rel=1e-9)
 
 
+ROUTE = ej.Route("two segments", (ej.Segment(20e3, SPEED, GD, "B at 60"), ej.Segment(60e3, 90 / 3.6, 16e-6, "A at 90")))
+
+
 @pytest.fixture(scope="module")
-def cv_design():
-    return ej.optimise_ehsa(EHSA, SPEED, GD, xi_rms_max=XI_MAX, resistance_range=R_RANGE, control_variate=True, **KW)
+def cv_route_design():
+    """A route (issue 18): the fixture's operating point for 1/3 of the time, class A at 90 km/h
+    for 2/3, with the linear companion as control variate (issue 17): 4 seeds x 5 s."""
+    return ej.optimise_ehsa(EHSA, route=ROUTE, xi_rms_max=XI_MAX, resistance_range=R_RANGE, control_variate=True,
+                            seeds=4, duration=5.0, n_scan=KW["n_scan"])
 
 
-def test_control_variate_design(design, cv_design):
-    """The same problem with the linear companion as control variate (issue 17): the optimum
-    still presses against road holding, its error bars are a small fraction of plain Monte
-    Carlo's on the same 4 seeds (the generator is nearly linear: measured 250x smaller sems),
-    and it agrees with the plain design within the plain one's error."""
-    cons, cv = cv_design.constraints, cv_design.inputs["control_variate"]
-    assert cv_design.feasible and max(c["value"] / c["limit"] for c in cons.values()) > 0.97, cons
-    assert set(cv["coefficients_at_start"]) == {"damper_front", "damper_rear"}
+def test_route_design_with_the_control_variate(design, cv_route_design):
+    """The route's optimum presses against road holding on its rough segment (the class-A one
+    at 90 km/h has room: xi_rms 0.14-0.16), so it is the single-point design's resistance
+    within the plain one's error; the control variate's error bars are a small fraction of plain
+    Monte Carlo's on the same seeds (the generator is nearly linear: measured 30-250x smaller
+    sems); the power is the time-weighted mean and the energy that times the driving time."""
+    des, cv = cv_route_design, cv_route_design.inputs["control_variate"]
+    cons = des.constraints
+    assert set(cons) == {f"{m} @ {s.name}" for m in ("awz_m_s2[CoG]", "xi_rms[front]", "xi_rms[rear]")
+                         for s in ROUTE.segments}
+    assert des.feasible
+    rough = max(cons[f"xi_rms[{a}] @ B at 60"]["value"] for a in ("front", "rear"))
+    assert rough > 0.97 * XI_MAX and max(cons[f"xi_rms[{a}] @ A at 90"]["value"] for a in ("front", "rear")) < 0.8 * XI_MAX
     for key, c in cons.items():
-        assert 0 < c["sem"] < cv["plain_sem"][key] / 10, key
-    p_cv, p_plain = cv_design.power_electrical_W, design.power_electrical_W
-    assert 0 < p_cv["sem"] < p_plain["sem"] / 10
-    assert abs(p_cv["mean"] - p_plain["mean"]) < 3 * p_plain["sem"]
-    r_cv, r_plain = (d.optimum["external_resistance_ohm"] for d in (cv_design, design))
-    assert abs(np.log(r_cv / r_plain)) < 0.15
-    # the scan (plain, the figure) is the same in both
-    assert cv_design.scan == design.scan
+        metric, segment = key.split(" @ ")
+        plain = cv["plain_sem"][metric][[s.name for s in ROUTE.segments].index(segment)]
+        assert 0 < c["sem"] < plain / 10, key
+    r_route, r_plain = des.optimum["external_resistance_ohm"], design.optimum["external_resistance_ohm"]
+    assert abs(np.log(r_route / r_plain)) < 0.15
+    pe = des.power_electrical_W
+    assert pe["energy_Wh"] == pytest.approx(pe["mean"] * ROUTE.duration / 3600, rel=1e-12) and 0 < pe["sem"] < 0.01 * pe["mean"]
+    assert des.inputs["route"]["time_share"] == pytest.approx([1 / 3, 2 / 3])
+    # the scan's power is the time-weighted total over the segments, its constraints the worst
+    assert len(des.scan["power_electrical_W"]) == KW["n_scan"]
+
+
+def test_design_needs_one_point_or_a_route():
+    with pytest.raises(ej.InputError, match="give speed and gd .* or route, not both"):
+        ej.optimise_ehsa(EHSA, SPEED, GD, route=ROUTE)
+    with pytest.raises(ej.InputError, match="give speed .* and gd .*, or a route"):
+        ej.optimise_ehsa(EHSA)
 
 
 @pytest.mark.parametrize("limits, tightest", [(dict(xi_rms_max=0.05), r"xi_rms\[front\]"),
