@@ -21,10 +21,15 @@ def add_parser(sub) -> None:
         "a_wz <= --awz-limit and RMS xi <= --xi-rms-max at both axles, on common road seeds (a log-barrier BFGS "
         "with AD gradients, started from the best feasible point of a resistance scan). Writes design.json and "
         "design.png (power, a_wz and xi against the resistance) into --out. "
-        "Example: ehsa-jax design --speed-kmh 60 --iso-class B --awz-limit 1.6 --out out/design",
+        "Example: ehsa-jax design --speed-kmh 60 --iso-class B --awz-limit 1.6 --out out/design; over a route: "
+        "ehsa-jax design --route darwin-adelaide --seeds 4 --control-variate --out out/design-trip",
     )
-    add_roughness(p, gd_alias=True)
-    add_run_options(p, seeds_default=16, duration_default=30.0, damper=False)
+    add_roughness(p, gd_alias=True, required=False)
+    add_run_options(p, seeds_default=16, duration_default=30.0, damper=False, speed_required=False)
+    p.add_argument("--route", metavar="ROUTE", default=None,
+                   help="instead of --speed-kmh and --gd/--iso-class: a route (a TOML file of segments, or darwin-adelaide; "
+                   "see ehsa-jax trip): maximise the electrical energy over it with the constraints on every segment "
+                   "(default: one operating point)")
     p.add_argument("--awz-limit", metavar="A", type=positive("m/s^2"), default=COMFORT_LIMIT_M_S2,
                    help=f"comfort limit on a_wz, m/s^2 (default {COMFORT_LIMIT_M_S2:g})")
     p.add_argument("--awz-points", metavar="POINT", nargs="+", choices=SUMMARY_POINTS[::-1], default=["CoG"],
@@ -58,7 +63,21 @@ def prepare(args) -> dict:
     """Check the request before any work: ``out``, ``gd``, ``letter``, ``car``, ``spec``, ``summary``."""
     out = check_out(args.out)
     check_run(args)
-    gd, letter = roughness(args)
+    route = None
+    if args.route is not None:
+        if args.speed_kmh is not None or args.roughness is not None or args.iso_class is not None:
+            raise CliError("--route: give either --route or --speed-kmh with --gd/--iso-class, not both")
+        from ..road import read_route
+
+        try:
+            route = read_route(args.route)
+        except ValueError as e:
+            raise CliError(f"--route: {e}") from None
+        gd, letter = None, None
+    elif args.speed_kmh is None or (args.roughness is None and args.iso_class is None):
+        raise CliError("--speed-kmh and one of --gd / --iso-class are required (or --route)")
+    else:
+        gd, letter = roughness(args)
     check_distinct("--variables", args.variables, "variable")
     check_distinct("--awz-points", args.awz_points, "point")
     if args.ratio_range is not None and "transmission_ratio" not in args.variables:
@@ -69,16 +88,18 @@ def prepare(args) -> dict:
         raise CliError(f"--control-variate needs --seeds >= 3 (a regression on the seeds); got {args.seeds}")
     spec = run_spec(args, wk=args.wk, dtype=dtype(args))
     car = load_vehicle(args.vehicle, damper="ehsa")
+    where = (f"route {route.name} ({len(route.segments)} segments, {route.length / 1000:.0f} km)" if route is not None
+             else f"{args.speed_kmh:g} km/h, Gd(n0) {gd:.4g} m^3")
     summary = [(f"design {', '.join(args.variables)}{' per axle' if args.per_axle else ''}: a scan of {args.n_scan} resistances "
                 f"in {args.resistance_range[0]:g}-{args.resistance_range[1]:g} ohm, then BFGS; {args.seeds} seeds from "
                 f"{args.seed}, {spec.n_steps} + {spec.warm_steps} steps of dt {spec.dt:g} s, {spec.dtype}"),
-               f"vehicle {args.vehicle} (generator dampers) at {args.speed_kmh:g} km/h, Gd(n0) {gd:.4g} m^3; folder {out}"]
-    return {"out": out, "gd": gd, "letter": letter, "car": car, "spec": spec, "summary": summary}
+               f"vehicle {args.vehicle} (generator dampers) at {where}; folder {out}"]
+    return {"out": out, "gd": gd, "letter": letter, "car": car, "spec": spec, "summary": summary, "route": route}
 
 
 def run(args) -> int:
     plan = prepare(args)
-    out, gd, letter, car = (plan[k] for k in ("out", "gd", "letter", "car"))
+    out, gd, letter, car, route = (plan[k] for k in ("out", "gd", "letter", "car", "route"))
     from .._cache import enable_compilation_cache
 
     enable_compilation_cache()
@@ -89,7 +110,8 @@ def run(args) -> int:
 
     t0 = time.perf_counter()
     try:
-        res = optimise_ehsa(car, args.speed_kmh / 3.6, gd, variables=tuple(args.variables), per_axle=args.per_axle,
+        point = dict(route=route) if route is not None else dict(speed=args.speed_kmh / 3.6, gd=gd)
+        res = optimise_ehsa(car, **point, variables=tuple(args.variables), per_axle=args.per_axle,
                             resistance_range=tuple(args.resistance_range), ratio_range=tuple(args.ratio_range),
                             awz_limit=args.awz_limit, awz_points=tuple(args.awz_points), xi_rms_max=args.xi_rms_max,
                             seeds=args.seeds, seed=args.seed, duration=args.duration, n_scan=args.n_scan,
@@ -98,18 +120,24 @@ def run(args) -> int:
         raise with_option(e, GRADIENT_OPTION_NAMES) from None
     elapsed = time.perf_counter() - t0
     out.mkdir(exist_ok=True)
-    doc = dict(res.to_json(), cli=cli_inputs(args, gd, letter), seconds=elapsed)
+    cli = cli_inputs(args, gd, letter) if route is None else dict(vehicle=args.vehicle, damper="ehsa", route=args.route)
+    doc = dict(res.to_json(), cli=cli, seconds=elapsed)
     written = [write_output("--out", out / "design.json", lambda q: write_json(q, doc)),
                save_plot("--out", out / "design.png", lambda f: plot_design(res, f))]
-    print(f"EHSA design at {args.speed_kmh:g} km/h, Gd(n0) = {gd:.4g} m^3 (class {res.inputs['iso_class']}), vehicle "
-          f"{args.vehicle} (generator dampers), {args.seeds} seeds x {args.duration:g} s, {elapsed:.1f} s")
+    where = (f"over route {route.name} ({route.length / 1000:.0f} km, {route.duration / 3600:.1f} h)" if route is not None
+             else f"at {args.speed_kmh:g} km/h, Gd(n0) = {gd:.4g} m^3 (class {res.inputs['iso_class']})")
+    print(f"EHSA design {where}, vehicle {args.vehicle} (generator dampers), {args.seeds} seeds x {args.duration:g} s, "
+          f"{elapsed:.1f} s")
     for k, v in res.optimum.items():
         unit = "ohm" if k.endswith("_ohm") else "rad/m"
         print(f"optimum     {k[: -len('_ohm') if unit == 'ohm' else -len('_rad_m')]} = {v:.6g} {unit}")
     pe, pm = res.power_electrical_W, res.power_mechanical_W
     cv = res.inputs.get("control_variate")
     print(f"power       electrical {format_pm(pe['mean'], pe['sem'])} W, mechanical {format_pm(pm['mean'], pm['sem'])} W "
-          f"(total of 4 dampers{'; control-variate estimates and sems, linear companion on the same seeds' if cv else ''})")
+          f"(total of 4 dampers{', time-weighted over the route' if route is not None else ''}"
+          f"{'; control-variate estimates and sems, linear companion on the same seeds' if cv else ''})")
+    if route is not None:
+        print(f"energy      electrical {format_pm(pe['energy_Wh'], pe['energy_sem_Wh'])} Wh over the route")
     for k, c in res.constraints.items():
         unit = "m/s^2" if k.startswith("awz") else "-"
         ok = "ok" if c["value"] <= c["limit"] else "BROKEN"

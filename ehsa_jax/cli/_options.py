@@ -184,9 +184,10 @@ def lo_hi(desc: str):
 # option groups
 
 
-def add_roughness(p, *, gd_alias: bool = False) -> None:
-    """--roughness (also --gd with ``gd_alias``) or --iso-class, one of them required."""
-    g = p.add_mutually_exclusive_group(required=True)
+def add_roughness(p, *, gd_alias: bool = False, required: bool = True) -> None:
+    """--roughness (also --gd with ``gd_alias``) or --iso-class, one of them required (unless
+    not ``required``: the command checks it)."""
+    g = p.add_mutually_exclusive_group(required=required)
     if gd_alias:
         g.add_argument("--gd", "--roughness", dest="roughness", metavar="GD", type=positive("m^3"),
                        help="ISO 8608 roughness Gd(n0) at n0 = 0.1 cycles/m, m^3 (give --gd or --iso-class)")
@@ -234,8 +235,10 @@ def add_tyre(p) -> None:
                    help="average the road over the tyre contact patch, the vehicle's contact_length in m (default off)")
 
 
-def add_speed(p) -> None:
-    p.add_argument("--speed-kmh", metavar="U", type=positive("km/h"), required=True, help="vehicle speed, km/h (required)")
+def add_speed(p, required: bool = True) -> None:
+    p.add_argument("--speed-kmh", metavar="U", type=positive("km/h"), required=required,
+                   help="vehicle speed, km/h (required)" if required else "vehicle speed, km/h (give --speed-kmh with "
+                   "--gd or --iso-class, or --route)")
 
 
 def add_simulate_options(p, *, damper: str = "table", float64_help: str = "integrate in double precision (default off: float32)") -> None:
@@ -515,9 +518,10 @@ def run_study(study, args, out, *positional, **keywords):
     return None, elapsed
 
 
-def add_run_options(p, *, seeds_default: int, duration_default: float, damper: bool = True) -> None:
+def add_run_options(p, *, seeds_default: int, duration_default: float, damper: bool = True,
+                    speed_required: bool = True) -> None:
     """Speed, common seeds (>= 2), time, Wk and vehicle of the gradient commands."""
-    add_speed(p)
+    add_speed(p, required=speed_required)
     add_seeds(p, default=seeds_default, kind=seeds_count2, what="number of common road seeds, >= 2")
     add_time(p, duration=duration_default)
     add_wk(p)

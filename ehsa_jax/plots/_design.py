@@ -26,11 +26,13 @@ def plot_design(result, path):
     for ax, m, unit in ((a2, "awz_m_s2", "a_wz (m/s$^2$)"), (a3, "xi_rms", "RMS xi (-)")):
         for k, pt in enumerate(("CoG", "front", "rear")):
             key = f"{m}[{pt}]"
+            # over a route the constraints are per segment ("key @ segment"): the worst one is drawn
+            per = [c for k2, c in result.constraints.items() if k2 == key or k2.startswith(key + " @ ")]
             if key in sc:
-                bound = key in result.constraints
+                bound = bool(per)
                 ax.semilogx(rs, sc[key], "o-" if bound else ".:", ms=4 if bound else 3, color=POINT_COLOURS[pt],
                             lw=1.5 if bound else 0.8, label=f"{pt}" + (" (constrained)" if bound else ""))
-            c = result.constraints.get(key)
+            c = max(per, key=lambda c: c["value"]) if per else None
             if c is not None and opt_r:
                 ax.errorbar([opt_r[0]], [c["value"]], yerr=[c["sem"]], fmt="*", ms=11, color=POINT_COLOURS[pt], mec="k")
         if lims[m] is not None:
@@ -49,7 +51,10 @@ def plot_design(result, path):
     a3.legend(fontsize=8)
     a3.set_xlabel("external load resistance R_e (ohm)")
     opt = ", ".join(f"{k} = {v:.4g}" for k, v in result.optimum.items())
-    a1.set_title(f"EHSA design at {inp.get('speed_m_s', math.nan) * 3.6:.4g} km/h, Gd(n0) = {inp.get('gd_m3', math.nan):.3g} m$^3$ "
-                 f"(class {inp.get('iso_class', '?')}), {inp.get('seeds', '?')} seeds x {inp.get('duration_s', math.nan):g} s\n"
+    route = inp.get("route")
+    where = (f"over route {route['name']} ({route['length_km']:.0f} km; time-weighted power, worst segment's a_wz and xi)"
+             if route else f"at {inp.get('speed_m_s', math.nan) * 3.6:.4g} km/h, Gd(n0) = {inp.get('gd_m3', math.nan):.3g} m$^3$ "
+             f"(class {inp.get('iso_class', '?')})")
+    a1.set_title(f"EHSA design {where}, {inp.get('seeds', '?')} seeds x {inp.get('duration_s', math.nan):g} s\n"
                  f"optimum {opt}", fontsize=9)
     return save_figure(fig, path)

@@ -203,3 +203,17 @@ def test_infeasible_limits_are_an_input_error(limits, tightest):
 def test_design_input_errors(car, kw, match):
     with pytest.raises(ej.InputError, match=match):
         ej.optimise_ehsa(car(), SPEED, GD, seeds=2, duration=1.0, **kw)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--route", "darwin-adelaide", "--speed-kmh", "50"], "--route: give either --route or --speed-kmh with --gd/--iso-class"),
+    ([], "--speed-kmh and one of --gd / --iso-class are required (or --route)"),
+    (["--speed-kmh", "50"], "--speed-kmh and one of --gd / --iso-class are required (or --route)"),
+    (["--route", "nowhere.toml"], "--route: route 'nowhere.toml': no such file"),
+])
+def test_cli_design_route_bad_input(argv, message, tmp_path, capsys):
+    from ehsa_jax.cli import main
+
+    assert main(["design", *argv, "--out", str(tmp_path / "d")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err
