@@ -40,6 +40,7 @@ elasticities (the spectral engine's), sem 0, from one run.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import jax
@@ -54,7 +55,7 @@ from .._simulate import simulate
 from .._spectral import spectral_metrics
 from .._validate import InputError
 from ..dampers import LinearDamper
-from ..solve import RunSpec
+from ..solve import RunSpec, seed_ids
 from ..vehicle import FullCar, QuarterCar
 from ._parameters import reduce_outputs
 from ._problem import evaluate, scale_parameters
@@ -143,26 +144,30 @@ def exact_outputs(sim, speed: float, gd: float, names: tuple[str, ...], outputs,
     """The linear ``sim``'s exact outputs (O,) and their derivatives d / d ln p (O, P) (float64,
     forward-mode AD through the spectral engine); RMS axle points as quadratic means; NaN for
     the outputs the spectral engine does not give (extrema)."""
-    full = isinstance(sim, FullCar)
     rows = [o for o, (m, _) in enumerate(outputs) if BY_NAME[m].spectral]
     value, deriv = np.full((len(outputs),), np.nan), np.full((len(outputs), len(names)), np.nan)
     if not rows:
         return value, deriv
-    outputs = tuple(outputs[o] for o in rows)
     with jax.enable_x64(True):
         sim64 = jax.tree.map(lambda v: jnp.asarray(v, jnp.float64), sim)
-
-        @jax.jit
-        def f(theta):
-            car, u, g = scale_parameters(sim64, jnp.float64(speed), jnp.float64(gd), names, jnp.exp(theta))
-            m = spectral_metrics(linear_form(car), u, g, wk=spec.wk, cutoff=spec.road_cutoff, envelope=spec.envelope,
-                                 dtype=jnp.float64)
-            m["power_electrical_W"] = load_fractions(car) * m["power_mean_W"]
-            return reduce_outputs(m, outputs, full, quadratic=True)
-
-        zero = jnp.zeros((len(names),), jnp.float64)
-        value[rows], deriv[rows] = np.asarray(f(zero), float), np.asarray(jax.jit(jax.jacfwd(f))(zero), float)
+        v, d = _exact(sim64, jnp.float64(speed), jnp.float64(gd), tuple(names), tuple(outputs[o] for o in rows), spec.wk,
+                      spec.envelope, jnp.float64(spec.road_cutoff))
+        value[rows], deriv[rows] = np.asarray(v, float), np.asarray(d, float)
     return value, deriv
+
+
+@functools.partial(jax.jit, static_argnums=(3, 4, 5, 6))
+def _exact(sim, speed, gd, names, outputs, wk, envelope, cutoff):
+    full = isinstance(sim, FullCar)
+
+    def f(theta):
+        car, u, g = scale_parameters(sim, speed, gd, names, jnp.exp(theta))
+        m = spectral_metrics(linear_form(car), u, g, wk=wk, cutoff=cutoff, envelope=envelope, dtype=jnp.float64)
+        m["power_electrical_W"] = load_fractions(car) * m["power_mean_W"]
+        return reduce_outputs(m, outputs, full, quadratic=True)
+
+    zero = jnp.zeros((len(names),), jnp.float64)
+    return f(zero), jax.jacfwd(f)(zero)
 
 
 def pseudo_values(d, y, ok):
@@ -271,18 +276,26 @@ def evaluate_with_control_variate(strategy: AbstractControlVariate, vehicle, spe
     if seed_count(seeds, seed) < 3:
         raise InputError(f"control_variate needs seeds >= 3 (a regression on the seeds); got {seeds!r}")
     names, outputs = tuple(names), tuple(outputs)
-    ids, y, dy, failed = evaluate(vehicle, speed, gd, names, outputs, mode, seeds=seeds, seed=seed, spec=spec,
-                                  quadratic=True)
+    ids = seed_ids(seeds, seed, minimum=2)
     if is_linear_car(vehicle) and not spec.contact_loss:
+        ids, y, dy, failed = evaluate(vehicle, speed, gd, names, outputs, mode, seeds=seeds, seed=seed, spec=spec,
+                                      quadratic=True)
         mu, dmu = exact_outputs(vehicle, speed, gd, names, outputs, spec)
         est = combine(names, outputs, y, dy, None, None, mu, dmu, failed, None, "the car itself (linear: exact, sem 0)")
         return ids, y, dy, failed, est
+    if spec.contact_loss:
+        ids, y, dy, failed = evaluate(vehicle, speed, gd, names, outputs, mode, seeds=seeds, seed=seed, spec=spec,
+                                      quadratic=True)
     if coefficients is None:
         coefficients = {} if is_linear_car(vehicle) else strategy.coefficients(
             vehicle, lambda k: simulate(vehicle, speed, gd, seeds=pilot_ids(ids, k), spec=spec))
     sim, _ = companion(vehicle, coefficients)
-    _, x, dx, failed_x = evaluate(sim, speed, gd, names, outputs, mode, seeds=ids, seed=seed,
-                                  spec=spec.replace(contact_loss=False), quadratic=True)
+    if spec.contact_loss:  # the companion keeps its linear tyre: another program
+        _, x, dx, failed_x = evaluate(sim, speed, gd, names, outputs, mode, seeds=ids, seed=seed,
+                                      spec=spec.replace(contact_loss=False), quadratic=True)
+    else:  # the same program: the companion's batches run beside the car's (see above for the car's)
+        ids, y, dy, failed, [(x, dx, failed_x)] = evaluate(vehicle, speed, gd, names, outputs, mode, seeds=seeds,
+                                                           seed=seed, spec=spec, quadratic=True, others=(sim,))
     mu, dmu = exact_outputs(sim, speed, gd, names, outputs, spec)
     how = (f"{type(strategy).__name__}: dampers replaced by c_eq v"
            + (", run without contact loss" if spec.contact_loss else "") + ", same seeds")

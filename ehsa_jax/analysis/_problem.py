@@ -194,29 +194,59 @@ def jacobian(problem: Problem, names: tuple[str, ...], outputs: tuple, mode: str
     return y, jnp.moveaxis(dy, 0, 1), finite
 
 
-def evaluate(vehicle, speed, gd, names, outputs, mode, *, seeds, seed, spec: RunSpec, quadratic: bool = False):
+_COMPILED: dict = {}
+"""Compiled ``jacobian`` programs by batch signature, static arguments and XLA options: the
+iterations of a calibration and a car's control-variate companion (the same pytree and
+shapes) reuse one program instead of compiling it again."""
+
+
+def _compiled(batch: Problem, static: tuple):
+    options = compiler_options()
+    leaves, treedef = jax.tree.flatten(batch)
+    key = (treedef, tuple((np.shape(x), str(np.asarray(x).dtype) if not hasattr(x, "dtype") else str(x.dtype))
+                          for x in leaves), static, tuple(sorted((options or {}).items())))
+    if key not in _COMPILED:
+        if len(_COMPILED) > 16:
+            _COMPILED.clear()
+        _COMPILED[key] = jacobian.lower(batch, *static).compile(options)
+    return _COMPILED[key]
+
+
+def evaluate(vehicle, speed, gd, names, outputs, mode, *, seeds, seed, spec: RunSpec, quadratic: bool = False,
+             others: tuple = ()):
     """(seed ids, values (O, N), derivatives (O, P, N), failures (N,)) over all seeds, in batches
-    (``quadratic``: RMS axle points as quadratic means)."""
+    (``quadratic``: RMS axle points as quadratic means). ``others``: more vehicles of the same
+    pytree structure and leaf shapes (a control-variate companion), evaluated on the same seeds
+    by the same compiled program, their batches run beside the first's; then a list of
+    (values, derivatives, failures) follows for them: (ids, y, jac, failed, [(y, jac, failed), ...])."""
     check_choice("mode", mode, MODES)
     setup = set_up(vehicle, speed, gd, seeds=seeds, seed=seed, spec=spec, tangents=len(names) if mode == "forward" else 0,
-                   reverse=mode != "forward")
+                   reverse=mode != "forward", n_sets=1 + len(others))
     ids = setup.ids
     n = ids.size
     width = lane_width(min(spec.batch_size, n))  # whole lanes: a seed's numbers do not depend on the batch
     starts = list(range(0, n, width))
+    cars = (vehicle,) + tuple(others)
     with jax.enable_x64(spec.dtype == "float64"):
-        batches = [setup.problem(vehicle, speed, gd, ids[np.arange(s, s + width).clip(max=n - 1)]) for s in starts]
+        batches = [setup.problem(car, speed, gd, ids[np.arange(s, s + width).clip(max=n - 1)]) for car in cars
+                   for s in starts]
         static = (tuple(names), tuple(outputs), mode, bool(quadratic))
-        compiled = jacobian.lower(batches[0], *static).compile(compiler_options())
+        compiled = _compiled(batches[0], static)
 
         def run(i):
-            take = slice(0, min(width, n - starts[i]))
+            take = slice(0, min(width, n - starts[i % len(starts)]))
             return [np.asarray(x)[..., take] for x in compiled(batches[i], *static)]
 
-        done = run_batches(run, len(starts), spec.workers)
-    y, jac, finite = (np.concatenate([d[k] for d in done], axis=-1).astype(float) for k in range(3))
-    failed = ~finite.astype(bool) | ~np.all(np.isfinite(jac), axis=(0, 1)) | ~np.all(np.isfinite(y), axis=0)
-    return ids, y, jac, failed
+        done = run_batches(run, len(batches), spec.workers)
+    out = []
+    for c in range(len(cars)):
+        part = done[c * len(starts):(c + 1) * len(starts)]
+        y, jac, finite = (np.concatenate([d[k] for d in part], axis=-1).astype(float) for k in range(3))
+        failed = ~finite.astype(bool) | ~np.all(np.isfinite(jac), axis=(0, 1)) | ~np.all(np.isfinite(y), axis=0)
+        out.append((y, jac, failed))
+    if not others:
+        return (ids, *out[0])
+    return (ids, *out[0], out[1:])
 
 
 def elasticity(num, den, failed):
