@@ -219,7 +219,12 @@ def companion(car, coefficients: dict[str, float]):
     spectral engine takes). A generator damper becomes the same generator without inductance
     (F = c v exactly: its eq. (1) with L = 0), Kt scaled to c = c_eq, same load fraction; with a
     rotor inertia also with efficiency 1 (the direction-dependent transmission off: F = c v + b a,
-    exactly ``LinearDamper(c, inerter=b)``). Linear dampers are kept."""
+    exactly ``LinearDamper(c, inerter=b)``). A generator's load becomes its resistive limit
+    (``AbstractLoad.resistive_limit``: the same kind of load, so the same pytree structure, that
+    is the resistor R_e: a bridge with V = V_d = 0, which stores nothing, a converter of
+    efficiency 1), Kt scaled so that its low-speed coefficient is c_eq; its exact electrical
+    power is then its load fraction times its mean power (0 for the bridge: no variance
+    reduction on that metric). Linear dampers are kept."""
     sim, exact = {}, {}
     for name, d in _dampers(car).items():
         if isinstance(d, TableDamper):
@@ -229,6 +234,8 @@ def companion(car, coefficients: dict[str, float]):
             exact[name] = LinearDamper(c)
         elif isinstance(d, GeneratorDamper):
             c = float(coefficients[name])
+            if jax.tree.leaves(d.load):  # the load at its resistive limit (same structure: stacks with the car)
+                d = eqx.tree_at(lambda g: g.load, d, d.load.resistive_limit())
             if d.rotor_inertia is None:
                 kt = d.torque_constant * (c / d.low_speed_coefficient)
                 sim[name] = eqx.tree_at(lambda g: (g.torque_constant, g.inductance), d, (kt, jnp.zeros_like(d.inductance)))

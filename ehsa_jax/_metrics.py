@@ -29,6 +29,11 @@ METRICS: tuple[Metric, ...] = (
     Metric("power_mean_W", "W", "corner", "mean", True, "mean damper power"),
     Metric("power_rms_W", "W", "corner", "rms", True, "RMS damper power"),
     Metric("power_electrical_W", "W", "corner", "mean", True, "electrical power"),
+    Metric("loss_coil_W", "W", "corner", "mean", False, "coil loss"),
+    Metric("loss_wiring_W", "W", "corner", "mean", False, "wiring loss"),
+    Metric("loss_diode_W", "W", "corner", "mean", False, "diode loss"),
+    Metric("loss_converter_W", "W", "corner", "mean", False, "converter loss"),
+    Metric("loss_transmission_W", "W", "corner", "mean", False, "transmission loss"),
     Metric("tyre_power_W", "W", "corner", "mean", True, "tyre power"),
     Metric("damper_velocity_rms_m_s", "m/s", "corner", "rms", True, "RMS damper velocity"),
     Metric("stroke_rms_m", "m", "corner", "rms", True, "RMS stroke"),
@@ -39,6 +44,13 @@ METRICS: tuple[Metric, ...] = (
     Metric("awz_m_s2", "m/s^2", "point", "rms", True, "a_wz (ISO 2631)"),
 )
 """Every metric, in the order of the outputs."""
+
+POWER_FLOWS = ("power_electrical_W", "loss_coil_W", "loss_wiring_W", "loss_diode_W", "loss_converter_W",
+               "loss_transmission_W")
+"""Where a generator damper's power goes (``GeneratorDamper.power_flows``): into storage, and
+the loss breakdown; they sum to its dissipated power (``power_mean_W``). Zero for a passive
+damper, whose power is all heat. Not spectral: the control variate treats them as plain Monte
+Carlo (the companion's exact value is only known for ``power_electrical_W``)."""
 
 BY_NAME: dict[str, Metric] = {m.name: m for m in METRICS}
 METRIC_NAMES = tuple(m.name for m in METRICS)

@@ -17,7 +17,11 @@ Metrics (per corner unless stated), over the measured window after ``warmup``:
 
 * ``power_mean_W``: mean of F_d v_d, the harvestable mean damper power;
 * ``power_rms_W``: sqrt(mean((F_d v_d)^2)), the RMS of the instantaneous power (not a power);
-* ``power_electrical_W``: mean power delivered to the electrical load (generator dampers);
+* ``power_electrical_W``: mean power delivered to the electrical load or storage (generator
+  dampers: the resistor, the battery behind a bridge, the converter's output);
+* ``loss_coil_W``, ``loss_wiring_W``, ``loss_diode_W``, ``loss_converter_W``,
+  ``loss_transmission_W``: the generator's loss breakdown (``GeneratorDamper.power_flows``); with
+  ``power_electrical_W`` they sum to ``power_mean_W`` at a generator corner (0 at a passive one);
 * ``tyre_power_W``: mean power the tyre feeds into the wheel (= road power when stationary);
 * ``damper_velocity_rms_m_s``, ``stroke_rms_m``, ``stroke_min_m``, ``stroke_max_m``;
 * ``xi_rms``, ``xi_max``: road-holding index k_T (z_u - z_g) / W (eq. 20);
@@ -44,7 +48,7 @@ from ._constants import CONSTRAINTS
 from ._control_variate import AbstractControlVariate, ControlVariateEstimate, as_control_variate
 from ._control_variate import pool_estimates, run_with_control_variate
 from ._sequential import TargetSem, as_target_sem, run_until
-from ._metrics import METRIC_NAMES, PER_CORNER
+from ._metrics import METRIC_NAMES, PER_CORNER, POWER_FLOWS
 from .comfort import DiscreteWk, wk_discrete
 from .road import Road, envelope_steps, history_length, seed_keys
 from .solve import AbstractIntegration, CheckpointedScan, GridInput, RunSpec, StepArgs, batch_slices
@@ -146,6 +150,7 @@ def _monitor(t, ride: RideState, x, f, args: StepArgs):
             tyre_power=f["ft"] * ride.v[1],
             aw=aw[:, None] * aw[None, :],
             **({"power_load": f["fv"] * f["vd"]} if model.has_inerter else {}),
+            **_step_flows(model, f),
         ),
         "max": dict(xi=f["xi"], stroke=f["stroke"]),
         "min": dict(stroke=f["stroke"]),
@@ -165,6 +170,31 @@ def _monitor(t, ride: RideState, x, f, args: StepArgs):
         "min": jax.tree.map(lambda x: jnp.where(m, x, jnp.inf), out["min"]),
         "first": jax.tree.map(lambda x: x & m, out["first"]),
     }
+
+
+def _step_flows(model: CornerModel, f: dict) -> dict:
+    """The power flows accumulated at every step: all of them when some damper's shares vary
+    (a bridge, an efficiency curve), the transmission's alone with inerters (the direction
+    switch on the rotor's torque), none otherwise (constant shares of the mean power)."""
+    if not model.constant_shares:
+        return model.power_flows(f["vd"], f.get("ad"))
+    if model.has_inerter:
+        return {"loss_transmission_W": model.power_flows(f["vd"], f["ad"])["loss_transmission_W"]}
+    return {}
+
+
+def _power_flow_metrics(model: CornerModel, a: dict) -> dict:
+    """Per-corner means of ``_metrics.POWER_FLOWS`` from the accumulated means ``a``: constant
+    shares of the force laws' mean power (with inerters the load sees the force laws' power
+    alone, not the rotor's kinetic energy, nor the transmission's loss on it), or the
+    accumulated flows."""
+    if not model.constant_shares:
+        return {k: a[k] for k in POWER_FLOWS}
+    base = a["power_load" if model.has_inerter else "power"]
+    out = {k: base * model.per_corner(lambda d, k=k: d.power_shares()[k]) for k in POWER_FLOWS}
+    if model.has_inerter:
+        out["loss_transmission_W"] = a["loss_transmission_W"]
+    return out
 
 
 def _make_recorder(evaluate):
@@ -305,10 +335,7 @@ def _metrics(model: CornerModel, stats: _Stats, n_steps) -> dict:
     out = {
         "power_mean_W": a["power"],
         "power_rms_W": rms(a["power_sq"]),
-        # with inerters the load sees the force laws' power alone (not the rotor's kinetic
-        # energy, nor the transmission's loss on it)
-        "power_electrical_W": a["power_load" if model.has_inerter else "power"] * model.per_corner(
-            lambda d: d.load_fraction()),
+        **_power_flow_metrics(model, a),
         "tyre_power_W": a["tyre_power"],
         "damper_velocity_rms_m_s": rms(a["vd_sq"]),
         "stroke_rms_m": rms(a["stroke_sq"]),

@@ -334,6 +334,33 @@ def test_generator_with_rotor_inertia_companion():
         assert np.all(np.abs(e["mean"] - e["plain_mean"]) < 4 * e["plain_sem"]), (name, e)
 
 
+def test_generator_with_non_resistive_load_companion():
+    """A generator behind a diode bridge or a converter: the companion keeps the load's kind (the
+    pytree structure, so car and companion stack in one call) at its resistive limit (bridge
+    V = V_d = 0, converter efficiency 1), Kt scaled to c_eq: exactly c v; its exact electrical
+    power is its load fraction times its mean power (0 behind the bridge); the estimate runs."""
+    from ehsa_jax.dampers import BatteryBridge, EmulatedResistance
+
+    car = ej.QuarterCar.from_full(ej.sunswift_vii("ehsa"), "front")
+    v = np.linspace(-1.0, 1.0, 9)
+    for load, fraction in ((BatteryBridge(6.0, 0.7), 0.0), (EmulatedResistance(0.85), None)):
+        loaded = dataclasses.replace(car, damper=dataclasses.replace(car.damper, load=load))
+        sim, exact_car = CV.companion(loaded, {"damper": 3000.0})
+        assert jax.tree.structure(sim) == jax.tree.structure(loaded) and type(sim.damper.load) is type(load)
+        assert float(exact_car.damper.coefficient) == 3000.0
+        np.testing.assert_allclose(np.asarray(sim.damper.force(v)), 3000.0 * v, rtol=1e-6)
+        want = float(car.damper.load_fraction()) if fraction is None else fraction
+        assert float(sim.damper.load_fraction()) == pytest.approx(want, rel=1e-6)
+    res = ej.simulate(loaded, U, GD, seeds=8, control_variate=True, **RUN)
+    for name in ("power_mean_W", "power_electrical_W"):
+        e = res.control_variate.estimates[name]
+        assert e["method"] == "control variate" and np.all(e["rho"] > 0.9), (name, e["rho"])
+        assert np.all(e["sem"] < e["plain_sem"]) and np.all(e["mean"] > 0), (name, e)
+    e = res.control_variate.estimates["power_mean_W"]  # the quarter-car law holds for any damper
+    law = quarter_car_power(U, GD, float(car.tyre_rate))
+    assert np.all(np.abs(e["mean"] - law) < 4 * e["sem"] + 0.02 * law), (e["mean"], e["sem"], law)
+
+
 def test_parameter_sets():
     """A list of P cars: one companion each (its own pilot), all 2P sets in one call; set i
     gives what a call with car i alone gives."""

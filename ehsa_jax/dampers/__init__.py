@@ -6,6 +6,10 @@ from ._linear import LinearDamper as LinearDamper
 from ._table import TableDamper as TableDamper
 from ._table import HingeDamper as HingeDamper
 from ._generator import GeneratorDamper as GeneratorDamper
+from ._loads import AbstractLoad as AbstractLoad
+from ._loads import ResistorLoad as ResistorLoad
+from ._loads import BatteryBridge as BatteryBridge
+from ._loads import EmulatedResistance as EmulatedResistance
 from ._sunswift import SUNSWIFT_FRONT_TABLE as SUNSWIFT_FRONT_TABLE
 from ._sunswift import SUNSWIFT_REAR_TABLE as SUNSWIFT_REAR_TABLE
 from ._sunswift import SUNSWIFT_FRONT_LINEAR as SUNSWIFT_FRONT_LINEAR

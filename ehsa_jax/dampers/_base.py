@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from .._metrics import POWER_FLOWS
 from .._validate import InputError
 
 
@@ -71,6 +72,18 @@ class AbstractDamper(eqx.Module):
     def check(self, name: str) -> None:
         """Raise InputError naming ``name`` when a parameter is outside its range."""
 
+    @abc.abstractmethod
+    def power_flows(self, v, a=None) -> dict:
+        """Where the damper's power goes, W elementwise (``_metrics.POWER_FLOWS``: storage and
+        the generator's loss breakdown) at damper velocity ``v`` and acceleration ``a``
+        (``passive_flows`` for a passive damper: all its power is heat, ``power_mean_W``)."""
+
+    @abc.abstractmethod
+    def power_shares(self) -> dict | None:
+        """Constant shares of the force law's power F(v) v in each sink of ``power_flows``, or
+        None when they vary with the operating point (then the simulator accumulates
+        ``power_flows`` at every step); ``passive_shares`` for a passive damper."""
+
     def linear_rate(self, bound: bool = False) -> Float[Array, "*b"]:
         """Damping coefficient (N s/m) of a linear damper; with ``bound`` the largest slope of
         a nonlinear one (used to bound the stiffest mode). Nonlinear without bound: InputError."""
@@ -94,3 +107,14 @@ def columns(damper: AbstractDamper, dtype) -> AbstractDamper:
 def passive() -> Float[Array, ""]:
     """Load fraction of a passive damper: 0."""
     return jnp.zeros(())
+
+
+def passive_flows(v) -> dict:
+    """The power flows of a passive damper: zero (``AbstractDamper.power_flows``)."""
+    zero = jnp.zeros_like(v)
+    return {k: zero for k in POWER_FLOWS}
+
+
+def passive_shares() -> dict:
+    """The power shares of a passive damper: zero (``AbstractDamper.power_shares``)."""
+    return {k: passive() for k in POWER_FLOWS}

@@ -8,12 +8,14 @@ import typing
 from typing import ClassVar
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
 from .._validate import InputError, check_nonnegative, check_positive, check_range
-from ._base import AbstractDamper, columns
+from ._base import AbstractDamper, column
+from ._loads import AbstractLoad, ResistorLoad
 
 DEFAULT_POWER_SCALE = 1.0
 """Sharpness of the direction-dependent efficiency, W (``GeneratorDamper.power_scale``)."""
@@ -55,6 +57,14 @@ class GeneratorDamper(AbstractDamper):
     P < 0, by at most (1/eta - eta) P_s / 2 in power; F is monotone in R with slope in
     [eta, 1/eta]. Without ``rotor_inertia`` (None, the default: no leaf) the damper is the
     force law alone, bit for bit as before.
+
+    ``load`` (``dampers.AbstractLoad``): what the current flows into, behind R_e: the resistor
+    R_e itself (``ResistorLoad``, the default, bit for bit the law above), a diode bridge into a
+    battery (``BatteryBridge``: R_e the wiring) or a resistance-emulating converter
+    (``EmulatedResistance``: R_e the emulated resistance). A load with a back-voltage u(E)
+    drives the current with the EMF beyond it: Omega in T's numerator becomes
+    (E - u(E)) / Ke, E = Ke Omega (``AbstractLoad.driving_speed``), the winding's reactance
+    reducing it as in eq. (1) (``docs/harvester.md``).
     """
 
     is_linear: ClassVar[bool] = False
@@ -74,6 +84,8 @@ class GeneratorDamper(AbstractDamper):
     """Rotor speed per damper velocity, rad/m."""
     efficiency: Float[Array, "*b"]
     """Mechanical efficiency eta of the transmission, (0, 1], both directions of power flow."""
+    load: AbstractLoad
+    """The electrical load behind R_e (``ResistorLoad``: R_e is the load)."""
     rotor_inertia: Float[Array, "*b"] | None = None
     """J of the rotor and screw/gear about the rotor axis, kg m^2 (None: no inertia)."""
     power_scale: float = eqx.field(static=True, default=DEFAULT_POWER_SCALE)
@@ -91,6 +103,7 @@ class GeneratorDamper(AbstractDamper):
         efficiency=0.9,
         rotor_inertia=None,
         power_scale=DEFAULT_POWER_SCALE,
+        load=None,
     ):
         check_positive("generator torque_constant", torque_constant, "N m/A")
         check_positive("generator emf_constant", emf_constant, "V s/rad")
@@ -115,6 +128,12 @@ class GeneratorDamper(AbstractDamper):
             check_nonnegative("generator rotor_inertia", rotor_inertia, "kg m^2")
             self.rotor_inertia = jnp.asarray(rotor_inertia, dtype=float)
         self.power_scale = float(power_scale)
+        if load is None:
+            load = ResistorLoad()
+        if not isinstance(load, AbstractLoad):
+            raise InputError(f"generator load must be a load (ResistorLoad, BatteryBridge, EmulatedResistance); "
+                             f"got {type(load).__name__}")
+        self.load = load
 
     @property
     def resistance(self):
@@ -128,13 +147,51 @@ class GeneratorDamper(AbstractDamper):
             self.resistance * self.efficiency
         )
 
+    def _torque(self, v):
+        """(Omega, driving speed, T): rotor speed (rad/s), the speed whose EMF drives the
+        current (``AbstractLoad.driving_speed``) and the electrical torque (N m)."""
+        omega = self.transmission_ratio * v
+        x = self.pole_pairs * omega * self.inductance / self.resistance  # p Omega / wp
+        drive = self.load.driving_speed(omega, self.emf_constant)
+        torque = self.torque_constant * self.emf_constant * drive / (self.resistance * (1.0 + x**2))
+        return omega, drive, torque
+
     def rotor_force(self, v):
         """The electrical torque referred to the damper, r T (N): the force the generator
         demands before the transmission's loss (its power r T v is never negative)."""
-        omega = self.transmission_ratio * v
-        x = self.pole_pairs * omega * self.inductance / self.resistance  # p Omega / wp
-        torque = self.torque_constant * self.emf_constant * omega / (self.resistance * (1.0 + x**2))
-        return self.transmission_ratio * torque
+        return self.transmission_ratio * self._torque(v)[2]
+
+    def power_flows(self, v, a=None):
+        """Where the damper's power goes (W, elementwise at damper velocity ``v`` m/s and, with
+        a rotor inertia, acceleration ``a`` m/s^2): the electrical power T Omega splits into the
+        coil's I^2 R_i (``loss_coil_W``) and what the load does with the rest
+        (``AbstractLoad.flows``: ``power_electrical_W`` into storage, ``loss_wiring_W``,
+        ``loss_diode_W``, ``loss_converter_W``); ``loss_transmission_W`` is F v less what the
+        rotor side takes (``transmission_loss``). Their sum is F v less the rotor's
+        kinetic-energy rate b a v."""
+        omega, drive, torque = self._torque(v)
+        resistive = torque * drive  # into R_i + R_e: R (1 + x^2) I^2
+        back = torque * (omega - drive)  # against the load's back-voltage
+        out = dict(self.load.flows(resistive * (self.external_resistance / self.resistance), back))
+        out["loss_coil_W"] = resistive * (self.internal_resistance / self.resistance)
+        if self.rotor_inertia is None or a is None:
+            out["loss_transmission_W"] = torque * omega * (1.0 / self.efficiency - 1.0)
+        else:
+            out["loss_transmission_W"] = self.transmission_loss(v, a)
+        return out
+
+    def power_shares(self):
+        """Constant shares of the force law's power F(v) v in each sink of ``power_flows`` (the
+        transmission's: without rotor inertia), or None when the load's shares vary."""
+        shares = self.load.shares()
+        if shares is None:
+            return None
+        eta = self.efficiency
+        ext = eta * self.external_resistance / self.resistance
+        out = {k: (self.load_fraction() if k == "power_electrical_W" else ext * s) for k, s in shares.items()}
+        out["loss_coil_W"] = eta * self.internal_resistance / self.resistance
+        out["loss_transmission_W"] = 1.0 - eta
+        return out
 
     def force(self, v):
         return self.rotor_force(v) / self.efficiency
@@ -165,7 +222,11 @@ class GeneratorDamper(AbstractDamper):
         return (f - demand) * v
 
     def load_fraction(self):
-        return self.efficiency * self.external_resistance / self.resistance
+        """Share of F(v) v delivered to storage: eta R_e / R times the load's share (exact at
+        every speed for constant shares, ``power_shares``; the low-speed share otherwise)."""
+        share = self.load.low_speed_share()
+        fraction = self.efficiency * self.external_resistance / self.resistance
+        return fraction if isinstance(share, float) and share == 1.0 else fraction * share
 
     def max_slope(self):
         return self.low_speed_coefficient  # F = c v / (1 + x^2) is steepest at v = 0
@@ -174,9 +235,12 @@ class GeneratorDamper(AbstractDamper):
         return self
 
     def batch_last(self, dtype) -> "GeneratorDamper":
-        return columns(self, dtype)
+        is_load = lambda x: isinstance(x, AbstractLoad)  # noqa: E731
+        return jax.tree.map(lambda x: x.batch_last(dtype) if is_load(x) else column(x, dtype), self, is_leaf=is_load)
 
     def check(self, name: str) -> None:
-        """Checked when built (``__init__``); the rotor inertia again (it may be replaced)."""
+        """Checked when built (``__init__``); the rotor inertia and the load again (they may be
+        replaced)."""
         if self.rotor_inertia is not None:
             check_nonnegative(f"{name}.rotor_inertia", self.rotor_inertia, "kg m^2")
+        self.load.check(f"{name}.load")

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
 from .._validate import check_nonnegative
-from ._base import AbstractDamper, columns, passive
+from ._base import AbstractDamper, columns, passive, passive_flows, passive_shares
 
 
 @typing.final
@@ -46,6 +46,12 @@ class LinearDamper(AbstractDamper):
 
     def load_fraction(self):
         return passive()
+
+    def power_flows(self, v, a=None):
+        return passive_flows(v)
+
+    def power_shares(self):
+        return passive_shares()
 
     def max_slope(self):
         return self.coefficient

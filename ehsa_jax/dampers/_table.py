@@ -12,7 +12,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from .._validate import InputError, check_finite, is_traced
-from ._base import AbstractDamper, column, passive
+from ._base import AbstractDamper, column, passive, passive_flows, passive_shares
 
 
 def _slopes(velocity, force):
@@ -75,6 +75,12 @@ class TableDamper(AbstractDamper):
     def load_fraction(self):
         return passive()
 
+    def power_flows(self, v, a=None):
+        return passive_flows(v)
+
+    def power_shares(self):
+        return passive_shares()
+
 
     def max_slope(self):
         return jnp.max(jnp.abs(_slopes(self.velocity, self.force_values)), axis=0)
@@ -127,6 +133,12 @@ class HingeDamper(AbstractDamper):
 
     def load_fraction(self):
         return passive()
+
+    def power_flows(self, v, a=None):
+        return passive_flows(v)
+
+    def power_shares(self):
+        return passive_shares()
 
 
     def max_slope(self):

@@ -10,6 +10,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .._constants import FULL_CORNERS, GRAVITY
+from .._metrics import POWER_FLOWS
 from ..dampers import AbstractDamper, HingeDamper
 from .._validate import InputError
 from ._parameters import FullCar, QuarterCar, Vehicle
@@ -80,6 +81,20 @@ class CornerModel(eqx.Module):
         (``AbstractDamper.inertial_force``)."""
         parts = [d.inertial_force(vd[a:b], ad[a:b]) for d, (a, b) in zip(self.dampers, self.damper_corners)]
         return tuple(jnp.concatenate([p[i] for p in parts], axis=0) for i in (0, 1))
+
+    @property
+    def constant_shares(self) -> bool:
+        """True when every damper splits its force law's power in constant shares
+        (``AbstractDamper.power_shares``): the power flows are then fractions of the mean
+        power, not accumulated at every step."""
+        return all(d.power_shares() is not None for d in self.dampers)
+
+    def power_flows(self, vd, ad=None) -> dict:
+        """Every corner's power flows (``AbstractDamper.power_flows``, W, each (nc, n)) at damper
+        velocities ``vd`` and accelerations ``ad`` (None: without inerters)."""
+        parts = [d.power_flows(vd[a:b], None if ad is None else ad[a:b]) for d, (a, b) in zip(self.dampers, self.damper_corners)]
+        return {k: jnp.concatenate([jnp.broadcast_to(p[k], vd[a:b].shape) for p, (a, b) in zip(parts, self.damper_corners)],
+                                   axis=0) for k in POWER_FLOWS}
 
     def is_linear(self) -> bool:
         """True when every damper is linear (the spectral engine applies)."""

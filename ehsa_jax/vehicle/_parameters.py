@@ -143,6 +143,21 @@ def _shape(x):
         return None
 
 
+def _check_load_shapes(name: str, load) -> None:
+    """InputError naming the first leaf of a generator load of the wrong shape: numbers, and an
+    efficiency curve (``power`` given) 1-D with as many efficiencies as powers."""
+    curve = getattr(load, "power", None) is not None
+    shapes = {g.name: _shape(getattr(load, g.name)) for g in dataclasses.fields(load)
+              if not g.metadata.get("static", False) and getattr(load, g.name) is not None}
+    for key, shape in shapes.items():
+        if curve and key in ("power", "efficiency"):
+            if shape is None or len(shape) != 1 or shape != shapes["power"]:
+                raise InputError(f"{name}.{key} must be a 1-D curve as long as {name}.power; got shape {shape}")
+        elif shape != ():
+            raise InputError(f"{name}.{key} must be a number (shape ()); got shape {shape}: one vehicle has one "
+                             "value per parameter (pass a list of vehicles for parameter sets)")
+
+
 def _check_shapes(vehicle) -> None:
     """InputError naming the first leaf of the wrong shape: every parameter of one vehicle is a
     number (shape ()), damper tables are 1-D and equal in length."""
@@ -154,6 +169,9 @@ def _check_shapes(vehicle) -> None:
                 if g.metadata.get("static", False):
                     continue
                 y = getattr(x, g.name)
+                if isinstance(y, eqx.Module):  # a generator's load: numbers, or a curve (1-D, equal lengths)
+                    _check_load_shapes(f"vehicle.{f.name}.{g.name}", y)
+                    continue
                 shape = _shape(y)
                 if g.name in _TABLE_LEAVES:
                     if shape is None or len(shape) != 1:

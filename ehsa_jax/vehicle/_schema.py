@@ -118,6 +118,35 @@ def _pos(unit, doc, field="", default=REQUIRED):
     return Number(unit, doc, default=default, gt=0.0, field=field)
 
 
+LOAD = Named(
+    "the generator's electrical load [<axle>.damper.<name>.load.<kind>], at most one (absent: the "
+    "resistor external_resistance); external_resistance is the bridge's wiring or the converter's "
+    "emulated resistance",
+    {
+        "resistor": Table("external_resistance is the load (the default)", {}),
+        "battery": Table("full-wave diode bridge into a constant-voltage battery (docs/harvester.md)", {
+            "voltage": Number("V", "battery voltage V", default=12.0, ge=0.0, field="damper_{0}.load.voltage"),
+            "diode_drop": Number("V", "forward drop V_d of one diode (current flows when |EMF| > V + 2 V_d)",
+                                 default=0.7, ge=0.0, field="damper_{0}.load.diode_drop"),
+            "voltage_scale": Number("V", "sharpness of the smooth dead band (0: the exact law)", default=0.1,
+                                    ge=0.0, field="damper_{0}.load.voltage_scale"),
+        }),
+        "converter": Table("resistance-emulating DC-DC converter of constant efficiency", {
+            "efficiency": Number("", "converter efficiency eta_c, output / input power", default=0.9, gt=0.0,
+                                 le=1.0, field="damper_{0}.load.efficiency"),
+        }),
+        "converter_curve": Table("resistance-emulating DC-DC converter, efficiency against input power "
+                                 "(linear between the points, constant beyond)", {
+            "power_w": Numbers("W", "input powers, strictly increasing, >= 0", min_len=2, increasing=True,
+                               field="damper_{0}.load.power"),
+            "efficiency": Numbers("", "efficiencies in (0, 1] at those powers", min_len=2,
+                                  same_length_as="power_w", field="damper_{0}.load.efficiency"),
+        }),
+    },
+    max_entries=1,
+    required=False,
+)
+
 AXLE = Table(
     "one axle, values per wheel",
     {
@@ -163,6 +192,7 @@ AXLE = Table(
                     "power_scale": Number("W", "sharpness of the direction-dependent efficiency "
                                           "(0: the exact switch)", default=1.0, ge=0.0,
                                           field="damper_{0}.power_scale"),
+                    "load": LOAD,
                 }),
             },
         ),

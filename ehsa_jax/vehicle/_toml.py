@@ -10,14 +10,32 @@ import jax.numpy as jnp
 
 from .._constants import DAMPER_KINDS, PRESETS
 from .._validate import InputError, check_choice
-from ..dampers import AbstractDamper, GeneratorDamper, LinearDamper, TableDamper
+from ..dampers import AbstractDamper, BatteryBridge, EmulatedResistance, GeneratorDamper, LinearDamper, TableDamper
 from ._parameters import FullCar, check_vehicle
 from ._schema import VEHICLE, check_document, toml_key
+
+_LOADS = {
+    "resistor": lambda d: None,
+    "battery": lambda d: BatteryBridge(**d),
+    "converter": lambda d: EmulatedResistance(d["efficiency"]),
+    "converter_curve": lambda d: EmulatedResistance(d["efficiency"], power=d["power_w"]),
+}
+"""How each load kind of the schema (``LOAD``) is built from its checked table (None: the resistor)."""
+
+
+def _generator(d: dict) -> GeneratorDamper:
+    d = dict(d)
+    loads = d.pop("load")
+    load = None
+    for kind, values in loads.values():  # at most one (the schema's max_entries)
+        load = _LOADS[kind](values)
+    return GeneratorDamper(**d, load=load)
+
 
 _BUILD = {
     "table": lambda d: TableDamper(d["velocity_m_s"], d["force_n"]),
     "linear": lambda d: LinearDamper(d["coefficient"], d["inerter"]),
-    "ehsa": lambda d: GeneratorDamper(**d),
+    "ehsa": _generator,
 }
 """How each damper kind of the schema (``AXLE``'s ``damper`` entry) is built from its checked table."""
 

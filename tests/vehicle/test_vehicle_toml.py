@@ -219,13 +219,16 @@ def test_schema_matches_the_library():
     ehsa = kinds["ehsa"].keys
     assert set(ehsa) == set(signature) - {"self"}
     for key, spec in ehsa.items():
+        if isinstance(spec, Named):  # the load: absent is the resistor (load=None)
+            assert not spec.required and signature[key].default is None, key
+            continue
         assert spec.default == signature[key].default, key
     doc = check_document(tomllib.loads(GOOD))
     for damper, cls in (("table", TableDamper), ("linear", LinearDamper), ("ehsa", GeneratorDamper)):
         car = vehicle_from_dict(tomllib.loads(GOOD), damper=damper)
         assert isinstance(car.damper_front, cls)
         for path, spec in _numbers(VEHICLE, ()):
-            if len(path) > 3 and path[2] != damper or not spec.field:
+            if len(path) > 3 and path[2] != damper or not spec.field or "load" in path:  # (no load in GOOD)
                 continue
             value = doc
             for p in path:  # a Named entry is {name: (kind, table)}

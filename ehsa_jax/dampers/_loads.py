@@ -1,0 +1,276 @@
+"""The generator damper's electrical load: what the current flows into (``docs/harvester.md``).
+
+A load is seen by the generator through two things: the **back-voltage** u(E) it holds against
+the back-EMF E (V; zero for a resistance, the battery and the diodes behind a bridge), and the
+share of the power into the external resistance R_e (``GeneratorDamper.external_resistance``)
+that reaches storage. The generator's current is driven by the EMF beyond the back-voltage,
+E - u(E), through the circuit's resistance R = R_i + R_e with the winding's reactance as in the
+report's eq. (1) (``GeneratorDamper.rotor_force``).
+
+Every concrete load is final; to add one, subclass :class:`AbstractLoad` and implement each
+abstract method.
+"""
+
+from __future__ import annotations
+
+import abc
+import typing
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from .._validate import InputError, check_nonnegative, check_range, is_traced
+from ._base import column
+
+DEFAULT_VOLTAGE_SCALE = 0.1
+"""Sharpness of the bridge's dead band, V (``BatteryBridge.voltage_scale``)."""
+
+
+def huber_abs(x, scale: float):
+    """|x| with its kink rounded over ``scale``: x^2 / (2 s) + s / 2 for |x| < s, |x| beyond
+    (C1; exact where |x| >= s; ``scale`` 0: |x| itself)."""
+    if scale == 0.0:
+        return jnp.abs(x)
+    return jnp.where(jnp.abs(x) < scale, x * x / (2.0 * scale) + 0.5 * scale, jnp.abs(x))
+
+
+def smooth_ramp(x, scale: float):
+    """max(x, 0) with its kink rounded over ``scale``: (x + |x|_s) / 2 with the Huber |.| of
+    ``huber_abs`` (exactly 0 for x <= -s, exactly x for x >= s, (x + s)^2 / (4 s) between)."""
+    return 0.5 * (x + huber_abs(x, scale))
+
+
+def dead_band_excess(emf, threshold, scale: float):
+    """The EMF beyond a diode bridge's dead band: E - clip(E, -V0, V0) = sign(E) max(|E| - V0, 0)
+    with V0 = ``threshold`` (V), as ramp(E - V0) - ramp(-E - V0) with the ``smooth_ramp`` of
+    sharpness ``scale`` (V): odd, nondecreasing (slope in [0, 1]), exactly 0 for |E| <= V0 - s
+    (no current), exact for |E| >= V0 + s, within s / 4 of the exact law between; V0 = 0 gives
+    E exactly."""
+    excess = smooth_ramp(emf - threshold, scale) - smooth_ramp(-emf - threshold, scale)
+    return jnp.where(threshold > 0, excess, emf)
+
+
+class AbstractLoad(eqx.Module):
+    """The electrical load of a generator damper (its parameters are leaves)."""
+
+    @abc.abstractmethod
+    def driving_speed(self, omega: Float[Array, "..."], emf_constant: Float[Array, "*b"]) -> Float[Array, "..."]:
+        """The rotor speed (rad/s) whose EMF drives the current: Omega itself for a load without
+        back-voltage (the same array: eq. (1) bit for bit), (E - u(E)) / Ke behind a
+        back-voltage u (V), E = Ke Omega."""
+
+    @abc.abstractmethod
+    def flows(self, external: Float[Array, "..."], back: Float[Array, "..."]) -> dict:
+        """Where the power goes (W, elementwise): ``external`` is the power into the external
+        resistance R_e, ``back`` the power against the back-voltage. Returns the powers
+        delivered to storage (``power_electrical_W``) and lost in the wiring, the diodes and the
+        converter (``loss_wiring_W``, ``loss_diode_W``, ``loss_converter_W``); they sum to
+        external + back."""
+
+    @abc.abstractmethod
+    def shares(self) -> dict | None:
+        """The constant shares of the power into R_e that ``flows`` gives (no back-voltage and
+        a constant efficiency), or None when they depend on the operating point (then the
+        simulator accumulates ``flows`` at every step)."""
+
+    @abc.abstractmethod
+    def low_speed_share(self) -> Float[Array, "*b"] | float:
+        """The share of the power into R_e delivered to storage as the speed goes to 0 (the
+        load fraction of a linear companion; 0 behind a dead band)."""
+
+    @abc.abstractmethod
+    def resistive_limit(self) -> "AbstractLoad":
+        """The same kind of load (same pytree structure) at parameters where it is exactly the
+        resistor R_e with constant shares: no back-voltage, efficiency 1 (the control
+        variate's linear companion)."""
+
+    @abc.abstractmethod
+    def batch_last(self, dtype) -> "AbstractLoad":
+        """The load with every leaf as a batch-last column (curves (m,) -> (m, 1))."""
+
+    @abc.abstractmethod
+    def check(self, name: str) -> None:
+        """Raise InputError naming ``name`` when a parameter is outside its range."""
+
+
+def _zero(x):
+    return jnp.zeros_like(x)
+
+
+@typing.final
+class ResistorLoad(AbstractLoad):
+    """A resistor: R_e (``GeneratorDamper.external_resistance``) is the load (the default;
+    no leaves of its own)."""
+
+    def driving_speed(self, omega, emf_constant):
+        return omega
+
+    def flows(self, external, back):
+        return {"power_electrical_W": external, "loss_wiring_W": _zero(external), "loss_diode_W": _zero(external),
+                "loss_converter_W": _zero(external)}
+
+    def shares(self):
+        return {"power_electrical_W": 1.0, "loss_wiring_W": 0.0, "loss_diode_W": 0.0, "loss_converter_W": 0.0}
+
+    def low_speed_share(self):
+        return 1.0
+
+    def resistive_limit(self) -> "ResistorLoad":
+        return self
+
+    def batch_last(self, dtype) -> "ResistorLoad":
+        return self
+
+    def check(self, name: str) -> None:
+        pass
+
+
+@typing.final
+class BatteryBridge(AbstractLoad):
+    """A full-wave diode bridge into a constant-voltage battery.
+
+    Two diodes conduct at a time, each with forward drop V_d (``diode_drop``, V), into the
+    battery of ``voltage`` V (V): current flows only while |E| > V0 = V + 2 V_d (the dead band),
+    through the coil and the wiring resistance (R_e, ``GeneratorDamper.external_resistance``),
+    driven by the EMF beyond the band, ``dead_band_excess`` with sharpness ``voltage_scale``
+    (V, static; 0: the exact law); the back-voltage is E less that excess. The power against it splits in the ratio
+    of the voltages: V / V0 into the battery, 2 V_d / V0 in the diodes; R_e's power is the
+    wiring loss.
+    """
+
+    voltage: Float[Array, "*b"]
+    """Battery voltage V, V (>= 0)."""
+    diode_drop: Float[Array, "*b"]
+    """Forward drop V_d of one diode, V (>= 0)."""
+    voltage_scale: float = eqx.field(static=True, default=DEFAULT_VOLTAGE_SCALE)
+    """Sharpness of the dead band, V (0: the exact law)."""
+
+    def __init__(self, voltage=12.0, diode_drop=0.7, voltage_scale=DEFAULT_VOLTAGE_SCALE):
+        check_nonnegative("battery voltage", voltage, "V")
+        check_nonnegative("battery diode_drop", diode_drop, "V")
+        check_nonnegative("battery voltage_scale", voltage_scale, "V")
+        if np.ndim(voltage_scale):
+            raise InputError(f"battery voltage_scale must be a single number (V); got shape {np.shape(voltage_scale)}")
+        self.voltage = jnp.asarray(voltage, dtype=float)
+        self.diode_drop = jnp.asarray(diode_drop, dtype=float)
+        self.voltage_scale = float(voltage_scale)
+
+    @property
+    def threshold(self):
+        """The dead band V0 = V + 2 V_d, V."""
+        return self.voltage + 2.0 * self.diode_drop
+
+    def driving_speed(self, omega, emf_constant):
+        return dead_band_excess(emf_constant * omega, self.threshold, self.voltage_scale) / emf_constant
+
+    def flows(self, external, back):
+        v0 = self.threshold
+        safe = jnp.where(v0 > 0, v0, 1.0)
+        battery = back * jnp.where(v0 > 0, self.voltage / safe, 0.0)
+        diodes = back * jnp.where(v0 > 0, 2.0 * self.diode_drop / safe, 0.0)
+        return {"power_electrical_W": battery, "loss_wiring_W": external, "loss_diode_W": diodes,
+                "loss_converter_W": _zero(external)}
+
+    def shares(self):
+        return None
+
+    def low_speed_share(self):
+        return jnp.zeros_like(self.voltage)
+
+    def resistive_limit(self) -> "BatteryBridge":
+        return eqx.tree_at(lambda b: (b.voltage, b.diode_drop), self,
+                           (jnp.zeros_like(self.voltage), jnp.zeros_like(self.diode_drop)))
+
+    def batch_last(self, dtype) -> "BatteryBridge":
+        return eqx.tree_at(lambda b: (b.voltage, b.diode_drop), self,
+                           (column(self.voltage, dtype), column(self.diode_drop, dtype)))
+
+    def check(self, name: str) -> None:
+        check_nonnegative(f"{name}.voltage", self.voltage, "V")
+        check_nonnegative(f"{name}.diode_drop", self.diode_drop, "V")
+
+
+def _curve_rows(x, dtype):
+    """A curve leaf (m,) or batch-last (m, n) as (m, n >= 1) of ``dtype``."""
+    x = jnp.asarray(x, dtype)
+    return x.reshape(x.shape[0], -1)
+
+
+@typing.final
+class EmulatedResistance(AbstractLoad):
+    """An ideal resistance-emulating DC-DC converter (a maximum-power-point front end): the
+    generator sees the resistance R_e (``GeneratorDamper.external_resistance``) and the
+    converter passes ``efficiency`` of its input power P_in = R_e's power to storage.
+
+    ``efficiency``: a constant in (0, 1], or with ``power`` (W, strictly increasing, >= 0) a
+    curve eta_c(P_in) of as many points, linear between them and constant beyond its ends.
+    """
+
+    efficiency: Float[Array, "*b"]
+    """eta_c in (0, 1]: a number, or a curve (m,) at the input powers ``power``."""
+    power: Float[Array, "*b"] | None = None
+    """Input powers of the efficiency curve, W (None: a constant efficiency)."""
+
+    def __init__(self, efficiency=0.9, power=None):
+        check_range("converter efficiency", efficiency, 0.0, 1.0)
+        if not is_traced(efficiency) and np.any(np.asarray(efficiency) <= 0.0):
+            raise InputError(f"converter efficiency must be in (0, 1]; got {efficiency!r}")
+        if power is None:
+            if np.ndim(efficiency):
+                raise InputError("converter efficiency must be one number without a power curve (power=...); "
+                                 f"got shape {np.shape(efficiency)}")
+        else:
+            check_nonnegative("converter power", power, "W")
+            p, e = np.asarray(power, float), np.asarray(efficiency, float)
+            if p.ndim != 1 or e.shape != p.shape or p.size < 2 or np.any(np.diff(p) <= 0):
+                raise InputError(f"converter power must be a strictly increasing list of >= 2 input powers (W) with "
+                                 f"as many efficiencies; got power {p.tolist()} and efficiency {e.tolist()}")
+            self.power = jnp.asarray(power, dtype=float)
+        self.efficiency = jnp.asarray(efficiency, dtype=float)
+
+    def converter_efficiency(self, p_in):
+        """eta_c at input power ``p_in`` (W): the constant, or the curve (piecewise linear,
+        clamped), elementwise over any batch (batch-last curves (m, n))."""
+        if self.power is None:
+            return self.efficiency
+        e, p = self.efficiency, self.power
+        out = e[0]
+        for j in range(e.shape[0] - 1):
+            out = out + (e[j + 1] - e[j]) * jnp.clip((p_in - p[j]) / (p[j + 1] - p[j]), 0.0, 1.0)
+        return out
+
+    def driving_speed(self, omega, emf_constant):
+        return omega
+
+    def flows(self, external, back):
+        delivered = self.converter_efficiency(external) * external
+        return {"power_electrical_W": delivered, "loss_wiring_W": _zero(external), "loss_diode_W": _zero(external),
+                "loss_converter_W": external - delivered}
+
+    def shares(self):
+        if self.power is not None:
+            return None
+        return {"power_electrical_W": self.efficiency, "loss_wiring_W": 0.0, "loss_diode_W": 0.0,
+                "loss_converter_W": 1.0 - self.efficiency}
+
+    def low_speed_share(self):
+        return self.efficiency if self.power is None else self.efficiency[0]
+
+    def resistive_limit(self) -> "EmulatedResistance":
+        return eqx.tree_at(lambda c: c.efficiency, self, jnp.ones_like(self.efficiency))
+
+    def batch_last(self, dtype) -> "EmulatedResistance":
+        if self.power is None:
+            return eqx.tree_at(lambda c: c.efficiency, self, column(self.efficiency, dtype))
+        return eqx.tree_at(lambda c: (c.efficiency, c.power), self,
+                           (_curve_rows(self.efficiency, dtype), _curve_rows(self.power, dtype)))
+
+    def check(self, name: str) -> None:
+        check_range(f"{name}.efficiency", self.efficiency, 0.0, 1.0)
+        if not is_traced(self.efficiency) and np.any(np.asarray(self.efficiency) <= 0.0):
+            raise InputError(f"{name}.efficiency must be in (0, 1]; got {np.asarray(self.efficiency)!r}")
+        if self.power is not None:
+            check_nonnegative(f"{name}.power", self.power, "W")
+

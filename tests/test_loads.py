@@ -1,0 +1,259 @@
+"""The generator damper's electrical loads (resistor, diode bridge into a battery, resistance-
+emulating converter), their smooth forms, the loss breakdown and the energy balance
+(docs/harvester.md)."""
+
+import dataclasses
+import tomllib
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import ehsa_jax as ej
+from ehsa_jax.cli import main
+from ehsa_jax.dampers import BatteryBridge, EmulatedResistance, GeneratorDamper, ResistorLoad, sunswift_generator
+from ehsa_jax.dampers._loads import dead_band_excess
+from ehsa_jax._metrics import POWER_FLOWS
+from ehsa_jax.vehicle import RideState, corner_model, ride_accelerations, ride_forces, stored_energy
+from ehsa_jax.vehicle import vehicle_from_dict
+
+U, GD = 60 / 3.6, 256e-6
+G = sunswift_generator("front")
+KE_R = float(G.emf_constant * G.transmission_ratio)  # V of back-EMF per m/s of damper velocity
+
+
+def _generator(load=None, rotor_inertia=None, external_resistance=None, inductance=None):
+    re = G.external_resistance if external_resistance is None else external_resistance
+    return GeneratorDamper(G.torque_constant, G.emf_constant, G.internal_resistance, re,
+                           G.inductance if inductance is None else inductance, G.pole_pairs, G.transmission_ratio,
+                           G.efficiency, rotor_inertia=rotor_inertia, load=load)
+
+
+V = jnp.linspace(-0.6, 0.6, 241, dtype=jnp.float64)
+
+
+def test_bridge_without_voltage_is_the_resistor():
+    """V = V_d = 0: the bridge is the resistor R_e (the wiring) for forces and for where the power
+    goes (R_e's power is the wiring loss, nothing is stored); V -> 0 converges to it."""
+    with jax.enable_x64(True):
+        v = V
+        resistor, bridge = _generator(), _generator(BatteryBridge(0.0, 0.0))
+        np.testing.assert_allclose(bridge.force(v), resistor.force(v), rtol=1e-13, atol=1e-12)
+        fr, fb = resistor.power_flows(v), bridge.power_flows(v)
+        np.testing.assert_allclose(fb["loss_wiring_W"], fr["power_electrical_W"], rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(fb["power_electrical_W"], 0.0)
+        np.testing.assert_array_equal(fb["loss_diode_W"], 0.0)
+        errors = []
+        for volts in (1e-1, 1e-2, 1e-3):
+            near = _generator(BatteryBridge(volts, 0.0, voltage_scale=0.0))
+            errors.append(float(jnp.max(jnp.abs(near.force(v) - resistor.force(v)))))
+        assert errors[0] > 0 and errors[1] < 0.2 * errors[0] and errors[2] < 0.2 * errors[1], errors
+
+
+def test_no_current_below_the_dead_band():
+    """|EMF| < V + 2 V_d - s: no current, no electrical power; the damper force is the mechanical
+    part alone (zero, or the rotor's inertia through the transmission)."""
+    with jax.enable_x64(True):
+        load = BatteryBridge(12.0, 0.7)
+        below = jnp.abs(V) * KE_R < float(load.threshold) - load.voltage_scale
+        assert int(below.sum()) > 50 and int((~below).sum()) > 50
+        g = _generator(load)
+        f = g.force(V)
+        assert np.all(np.asarray(f)[np.asarray(below)] == 0.0)
+        assert np.all(np.asarray(f * V)[np.asarray(~below)] > 0.0)
+        flows = g.power_flows(V)
+        for k in POWER_FLOWS:
+            assert np.all(np.asarray(flows[k])[np.asarray(below)] == 0.0), k
+        j = 1e-4
+        a = jnp.linspace(30.0, -30.0, V.size)
+        inert = _generator(load, rotor_inertia=j)
+        mechanical = _generator(BatteryBridge(1e6, 0.0), rotor_inertia=j)  # never conducts: the rotor's inertia alone
+        fi, _ = inert.inertial_force(V, a)
+        fm, _ = mechanical.inertial_force(V, a)
+        np.testing.assert_array_equal(np.asarray(fi)[np.asarray(below)], np.asarray(fm)[np.asarray(below)])
+        b, eta = j * float(G.transmission_ratio) ** 2, float(G.efficiency)
+        exact = _generator(BatteryBridge(1e6, 0.0), rotor_inertia=j)
+        exact = dataclasses.replace(exact, power_scale=0.0)
+        fe, _ = exact.inertial_force(V, a)
+        want = np.where(np.asarray(b * a * V) >= 0, b * np.asarray(a) / eta, eta * b * np.asarray(a))
+        np.testing.assert_allclose(fe, want, rtol=1e-13)
+
+
+def test_dead_band_smooth_form_converges_to_the_exact_law():
+    """The smooth excess EMF is exact outside the bands |E -+ V0| < s, within s / 4 inside them
+    (so O(s) as it sharpens), odd and nondecreasing; its AD slope lies in [0, 1]."""
+    with jax.enable_x64(True):
+        e = jnp.linspace(-30.0, 30.0, 6001)
+        v0 = 13.4
+        exact = np.sign(e) * np.maximum(np.abs(e) - v0, 0.0)
+        np.testing.assert_array_equal(dead_band_excess(e, v0, 0.0), exact)
+        errs = []
+        for s in (1.0, 0.1, 0.01):
+            x = np.asarray(dead_band_excess(e, v0, s))
+            err = np.abs(x - exact)
+            band = np.abs(np.abs(np.asarray(e)) - v0) < s
+            assert np.all(err[~band] <= 1e-12) and err.max() <= s / 4 * (1 + 1e-12), (s, err.max())
+            assert np.all(np.diff(x) >= -1e-12)
+            np.testing.assert_allclose(x, -x[::-1], atol=1e-12)
+            errs.append(err.max())
+        np.testing.assert_allclose(errs, [0.25, 0.025, 0.0025], rtol=0.05)
+        slope = jax.vmap(jax.grad(lambda y: dead_band_excess(y, v0, 0.1)))(e)
+        assert np.all(np.asarray(slope) >= 0) and np.all(np.asarray(slope) <= 1 + 1e-12)
+        # the force of the damper converges too
+        g0, g1 = _generator(BatteryBridge(12.0, 0.7, voltage_scale=0.0)), _generator(BatteryBridge(12.0, 0.7, 0.01))
+        assert float(jnp.max(jnp.abs(g1.force(V) - g0.force(V)))) < 0.01 / 4 / KE_R * float(G.low_speed_coefficient)
+
+
+def test_converter_of_efficiency_one_is_its_emulated_resistor():
+    with jax.enable_x64(True):
+        resistor = _generator()
+        for load in (EmulatedResistance(1.0), EmulatedResistance([1.0, 1.0, 1.0], power=[0.0, 50.0, 200.0])):
+            conv = _generator(load)
+            np.testing.assert_array_equal(conv.force(V), resistor.force(V))
+            fr, fc = resistor.power_flows(V), conv.power_flows(V)
+            for k in POWER_FLOWS:
+                np.testing.assert_allclose(fc[k], fr[k], rtol=1e-14, atol=1e-14, err_msg=k)
+        # a constant efficiency scales the stored power; a curve is linear between its points
+        conv = _generator(EmulatedResistance(0.8)).power_flows(V)
+        np.testing.assert_allclose(conv["power_electrical_W"], 0.8 * fr["power_electrical_W"], rtol=1e-14)
+        np.testing.assert_allclose(conv["loss_converter_W"], 0.2 * fr["power_electrical_W"], rtol=1e-12, atol=1e-14)
+        curve = EmulatedResistance([0.5, 0.9, 0.95], power=[0.0, 20.0, 100.0])
+        np.testing.assert_allclose(curve.converter_efficiency(jnp.array([-1.0, 10.0, 60.0, 500.0])),
+                                   [0.5, 0.7, 0.925, 0.95], rtol=1e-14)
+
+
+def _rk4_energy(car, dt, n):
+    """Integrate ``car`` (a quarter car) by RK4 on the road z = A sin(2 pi f t) (float64) and
+    return (tyre work, change of stored energy, integral of the power flows), each by the
+    trapezoidal rule on the step ends."""
+    model = corner_model(car, jnp.float64)
+
+    def road(t):
+        return jnp.full((1, 1), 0.03 * jnp.sin(2 * jnp.pi * 3.0 * t))
+
+    def field(t, q, v):
+        f = ride_forces(model, RideState(q, v), road(t))
+        ab, au = ride_accelerations(model, f)
+        return jnp.concatenate([ab, au]), f
+
+    def powers(t, q, v):
+        _, f = field(t, q, v)
+        flows = model.power_flows(f["vd"], f.get("ad"))
+        return jnp.stack([f["ft"][0, 0] * v[1, 0], sum(x[0, 0] for x in flows.values())])
+
+    def step(i, c):
+        q, v, acc, prev = c
+        t = i * dt
+        k1v, _ = field(t, q, v)
+        k1q = v
+        k2v, _ = field(t + dt / 2, q + dt / 2 * k1q, v + dt / 2 * k1v)
+        k2q = v + dt / 2 * k1v
+        k3v, _ = field(t + dt / 2, q + dt / 2 * k2q, v + dt / 2 * k2v)
+        k3q = v + dt / 2 * k2v
+        k4v, _ = field(t + dt, q + dt * k3q, v + dt * k3v)
+        k4q = v + dt * k3v
+        q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+        v = v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        p = powers(t + dt, q, v)
+        return q, v, acc + 0.5 * dt * (prev + p), p
+
+    @jax.jit
+    def run(dt, n):
+        z = jnp.zeros((2, 1), jnp.float64)
+        q, v, acc, _ = jax.lax.fori_loop(0, n, step, (z, z, jnp.zeros(2, jnp.float64), powers(0.0, z, z)))
+        return acc, stored_energy(model, RideState(q, v))[0] - stored_energy(model, RideState(z, z))[0]
+
+    acc, de = run(dt, n)
+    return float(acc[0]), float(de), float(acc[1])
+
+
+def test_energy_balance_closes_to_second_order():
+    """Road work through the tyre = change of stored energy + the sum of the power flows (storage
+    and every loss), to the integration error, which shrinks as dt^2 (trapezoidal rule on the
+    RK4 step ends; measured orders 2.09, 2.14, 1.89 for dt 2, 1, 0.5, 0.25 ms) once the dead band's
+    transition is resolved in time (s = 3 V: about 5 ms here; the default 0.1 V needs dt
+    below ~0.1 ms for the asymptotic order, above it the error is as small but irregular). With a
+    rotor inertia (the direction switch, the rotor's kinetic energy) the balance closes to
+    1e-5 of the work at dt = 0.5 ms."""
+    with jax.enable_x64(True):
+        quarter = ej.QuarterCar.from_full(ej.sunswift_vii("ehsa"))
+        gen = lambda j: GeneratorDamper(0.1, 0.1, 0.3, 1.0, 1e-3, 4.0, 300.0, 0.9, rotor_inertia=j,  # noqa: E731
+                                        load=BatteryBridge(6.0, 0.7, voltage_scale=3.0))
+        car = dataclasses.replace(quarter, damper=gen(None))
+        duration, errs = 0.6, []
+        for dt in (2e-3, 1e-3, 5e-4, 2.5e-4):
+            work, de, flows = _rk4_energy(car, dt, int(round(duration / dt)))
+            errs.append(abs(work - de - flows))
+        assert flows > 0.3 * work and work > 100.0, (work, de, flows)
+        order = np.log2(np.array(errs[1:-1]) / np.array(errs[2:]))
+        assert errs[-1] < 1e-6 * work and np.all((order > 1.7) & (order < 2.5)), (errs, order)
+        work, de, flows = _rk4_energy(dataclasses.replace(quarter, damper=gen(2e-4)), 5e-4, 1200)
+        assert abs(work - de - flows) < 2e-5 * work and flows > 0.3 * work, (work, de, flows)
+
+
+@pytest.fixture(scope="module")
+def loaded_run():
+    """One full car: a bridge at the front, a converter curve at the rear (every flow accumulated
+    at each step), float32, 2 seeds."""
+    car = dataclasses.replace(ej.sunswift_vii("ehsa"), damper_front=_generator(BatteryBridge(6.0, 0.7)),
+                              damper_rear=dataclasses.replace(sunswift_generator("rear"), load=EmulatedResistance(
+                                  [0.6, 0.9, 0.93], power=[0.0, 20.0, 100.0])))
+    return ej.simulate(car, U, GD, seeds=2, duration=2.0)
+
+
+def test_loss_breakdown_sums_to_the_damper_power(loaded_run):
+    r = loaded_run
+    total = sum(r.metrics[k] for k in POWER_FLOWS)
+    np.testing.assert_allclose(total, r.metrics["power_mean_W"], rtol=2e-5)
+    for k in POWER_FLOWS:
+        assert np.all(r.metrics[k] >= 0), k
+    front, rear = (slice(0, 2), slice(2, 4))
+    assert np.all(r.metrics["loss_diode_W"][:, front] > 0) and np.all(r.metrics["loss_converter_W"][:, front] == 0)
+    assert np.all(r.metrics["loss_converter_W"][:, rear] > 0) and np.all(r.metrics["loss_diode_W"][:, rear] == 0)
+    assert np.all(r.metrics["power_electrical_W"] > 0)
+    stored = r.metrics["power_electrical_W"][:, front]
+    assert np.all(stored < 6.0 / 7.4 * (r.metrics["power_mean_W"][:, front]))
+
+
+def test_bad_load_input_names_the_field(tmp_path, capsys):
+    for build, name in ((lambda: BatteryBridge(-1.0), "voltage"), (lambda: BatteryBridge(12.0, -0.1), "diode_drop"),
+                        (lambda: EmulatedResistance(0.0), "efficiency"), (lambda: EmulatedResistance(1.2), "efficiency"),
+                        (lambda: EmulatedResistance([0.5, 0.0], power=[0.0, 10.0]), "efficiency"),
+                        (lambda: EmulatedResistance([0.5, 0.9], power=[10.0, 0.0]), "power"),
+                        (lambda: GeneratorDamper(load="battery"), "load")):
+        with pytest.raises(ej.InputError, match=name):
+            build()
+    doc = tomllib.loads(ej.preset_text("sunswift-vii"))
+    ehsa = doc["front"]["damper"]["ehsa"]
+    cases = (({"battery": {"voltage": -1.0}}, "(vehicle.damper_front.load.voltage)"),
+             ({"battery": {"volts": 12.0}}, "unknown key 'volts'"),
+             ({"converter": {"efficiency": 1.5}}, "(vehicle.damper_front.load.efficiency)"),
+             ({"converter_curve": {"power_w": [0.0, 10.0], "efficiency": [0.5, 0.0]}}, "converter efficiency"),
+             ({"battery": {}, "converter": {}}, "needs 1 to 1 definition"),
+             ({"flywheel": {}}, "unknown definition 'flywheel'"))
+    for load, text in cases:
+        bad = {**doc, "front": {**doc["front"], "damper": {"ehsa": {**ehsa, "load": load}}}}
+        with pytest.raises(ej.InputError, match=None) as e:
+            vehicle_from_dict(bad, damper="ehsa")
+        assert text in str(e.value), (text, str(e.value))
+    path = tmp_path / "bad.toml"
+    path.write_text(ej.preset_text("sunswift-vii") + "\n[front.damper.ehsa.load.battery]\nvoltage = -12.0\n")
+    rc = main(["simulate", "--vehicle", str(path), "--damper", "ehsa", "--speed-kmh", "60", "--iso-class", "C",
+               "--seeds", "2", "--duration", "1", "--check"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "vehicle.damper_front.load.voltage" in err[0], err
+
+
+def test_toml_loads_build_the_load():
+    doc = tomllib.loads(ej.preset_text("sunswift-vii"))
+    ehsa = doc["front"]["damper"]["ehsa"]
+    car = vehicle_from_dict(doc, damper="ehsa")
+    assert isinstance(car.damper_front.load, ResistorLoad)
+    for load, kind in (({"battery": {"voltage": 48.0, "diode_drop": 0.3}}, BatteryBridge),
+                       ({"mppt": {"kind": "converter", "efficiency": 0.85}}, EmulatedResistance),
+                       ({"converter_curve": {"power_w": [0.0, 50.0], "efficiency": [0.7, 0.9]}}, EmulatedResistance)):
+        d = {**doc, "front": {**doc["front"], "damper": {"ehsa": {**ehsa, "load": load}}}}
+        got = vehicle_from_dict(d, damper="ehsa").damper_front.load
+        assert isinstance(got, kind)
+    assert float(got.efficiency[1]) == 0.9 and float(got.power[1]) == 50.0
