@@ -175,7 +175,9 @@ def test_energy_balance_with_the_inerter():
     kinetic energy left out the balance does not close."""
     car = dataclasses.replace(FRONT, damper=_generator(J))
     dt = 1e-3
-    r = ej.simulate(car, U, 256e-6, seeds=1, duration=2.0, warmup=0.0, dt=dt, chunk=500, dtype="float64",
+    # 1 s (measured: 82.6 J dissipated, error 2.3e-4 of it, the rotor's energy 216 x the error;
+    # 2 s gave 176 J, 1.9e-4, 214 x: the same margins to the bounds below)
+    r = ej.simulate(car, U, 256e-6, seeds=1, duration=1.0, warmup=0.0, dt=dt, chunk=500, dtype="float64",
                     record=True)
     rec = r.record
     model = corner_model(car, np.float64)
