@@ -3,6 +3,8 @@ design, logged data."""
 
 from ._calibration import CalibrationResult as CalibrationResult
 from ._calibration import calibrate as calibrate
+from ._cv_gradients import GradientControlVariate as GradientControlVariate
+from ._cv_gradients import adjusted_values as adjusted_values
 from ._design import VARIABLES as VARIABLES
 from ._design import XI_RMS_MAX as XI_RMS_MAX
 from ._design import DesignResult as DesignResult

@@ -353,7 +353,8 @@ def optimise_ehsa(
     outs = (("power_electrical_W", "front"), ("power_electrical_W", "rear"),
             ("power_mean_W", "front"), ("power_mean_W", "rear")) + constraints
     run = spec.replace(contact_loss=False, envelope=False)
-    setup = set_up(vehicle, float(speeds.min()), float(gds.max()), seeds=seeds, seed=seed, spec=run, n_sets=n_p)
+    setup = set_up(vehicle, float(speeds.min()), float(gds.max()), seeds=seeds, seed=seed, spec=run,
+                   n_sets=n_p * (1 if strategy is None else 2))
     ids, jdt = setup.ids, setup.jdt
     n = ids.size
     if strategy is not None:  # the companion's c_eq from a pilot at the point of the largest time share
@@ -369,10 +370,16 @@ def optimise_ehsa(
         def to_d(w):
             return lo_j + (hi_j - lo_j) * jax.nn.sigmoid(w)
 
-        def per_seed(w, problem, quadratic=False):  # (O, P, n)
-            theta = jnp.broadcast_to((tie_j @ to_d(w) + off_j)[:, None], (len(names), n_p * n))
+        def per_seed(w, problem, quadratic=False):  # (O, P, n), or (O, V, P, n) for V stacked vehicles
+            cols = problem.keys.shape[-1]
+            theta = jnp.broadcast_to((tie_j @ to_d(w) + off_j)[:, None], (len(names), cols))
             m, _ = column_metrics(problem, names, theta)
-            return reduce_outputs(m, outs, True, quadratic).reshape(len(outs), n_p, n)
+            shape = (len(outs), n_p, n) if cols == n_p * n else (len(outs), cols // (n_p * n), n_p, n)
+            return reduce_outputs(m, outs, True, quadratic).reshape(shape)
+
+        def pair(w, both):  # the car's and its companion's per-seed outputs, one simulation of both
+            yx = per_seed(w, both, True)
+            return yx[:, 0], yx[:, 1]
 
         def exact(w, car):  # the linear companion's exact outputs (O, P) at design w (spectral engine)
             def one(u, g):
@@ -388,21 +395,23 @@ def optimise_ehsa(
         def means(w, data):
             if strategy is None:
                 return jnp.mean(per_seed(w, data), axis=-1)
-            car_problem, companion_problem, beta = data  # seed means of the control-variate estimates
-            y, x, mu = per_seed(w, car_problem, True), per_seed(w, companion_problem, True), exact(w, companion_problem.vehicle)
+            both, companion, beta = data  # seed means of the control-variate estimates
+            y, x = pair(w, both)
+            mu = exact(w, companion)
             Y, X = (jnp.mean(jnp.where(sq_j[:, None, None], a * a, a), axis=-1) for a in (y, x))
             m = Y - beta * (X - jnp.where(sq_j[:, None], mu * mu, mu))
             return jnp.where(sq_j[:, None], jnp.sqrt(jnp.maximum(m, 0.0)), m)
 
         data = problem
         if strategy is not None:
-            companion_problem = setup.problem(companion_car, speeds, gds)
+            both = setup.problem((vehicle, companion_car), speeds, gds)  # 2 x P x n columns
+            companion_j = jax.tree.map(lambda x: jnp.asarray(x, jdt), companion_car)
             w_start = jnp.asarray(np.log((start_d - lo_d) / (hi_d - start_d)), jdt)
-            fit = eqx.filter_jit(lambda w, a, b: (per_seed(w, a, True), per_seed(w, b, True), exact(w, b.vehicle)))
-            y0, x0, mu0 = (np.asarray(v, float) for v in fit(w_start, problem, companion_problem))
+            fit = eqx.filter_jit(lambda w, b, c: (*pair(w, b), exact(w, c)))
+            y0, x0, mu0 = (np.asarray(v, float) for v in fit(w_start, both, companion_j))
             beta = np.stack([cv_values(outs, y0[:, i], x0[:, i], mu0[:, i], np.zeros(n, bool))["beta"]
                              for i in range(n_p)], axis=-1)
-            data = (problem, companion_problem, jnp.asarray(np.nan_to_num(beta), jdt))
+            data = (both, companion_j, jnp.asarray(np.nan_to_num(beta), jdt))
 
         def objective(w, args):
             problem, mu = args

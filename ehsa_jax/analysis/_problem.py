@@ -68,6 +68,8 @@ class Problem(eqx.Module):
     wk: eqx.Module
     cfg: Settings = eqx.field(static=True)
     env: int = eqx.field(static=True)
+    per_column: bool = eqx.field(static=True, default=False)
+    """Every vehicle leaf already has its columns (several vehicles stacked, ``Setup.problem``)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,15 +88,28 @@ class Setup:
     def problem(self, vehicle, speed, gd, ids=None) -> Problem:
         """The column problem of the seeds ``ids`` (default all) at one operating point (scalar
         ``speed`` m/s and ``gd`` m^3), or at P of them ((P,) each: P x n columns, point-major,
-        the same seeds at every point)."""
+        the same seeds at every point). ``vehicle`` may be a tuple of V vehicles of one pytree
+        structure (a car and its control-variate companion): V x P x n columns, vehicle-major,
+        each leaf given its columns (``Problem.per_column``)."""
         ids = self.ids if ids is None else ids
         n, jdt = len(ids), self.jdt
         u, g = np.atleast_1d(np.asarray(speed, float)), np.atleast_1d(np.asarray(gd, float))
-        keys = seed_keys(ids)
-        return Problem(vehicle=jax.tree.map(lambda x: jnp.asarray(x, jdt), vehicle), speed=jnp.asarray(np.repeat(u, n), jdt),
-                       gd=jnp.asarray(np.repeat(g, n), jdt), keys=jnp.concatenate([keys] * u.size, axis=-1),
-                       contact=jnp.full((n * u.size,), self.contact, jdt), cutoff=jnp.asarray(self.spec.road_cutoff, jdt),
-                       wk=self.wk, cfg=self.cfg, env=self.env)
+        cars = vehicle if isinstance(vehicle, tuple) else (vehicle,)
+        cols = n * u.size
+        keys = jnp.concatenate([seed_keys(ids)] * (u.size * len(cars)), axis=-1)
+        if isinstance(vehicle, tuple):
+            def stack(*leaves):  # each vehicle's leaf on its columns: () -> (V cols,), (m,) -> (m, V cols)
+                return jnp.concatenate([jnp.broadcast_to(jnp.asarray(x, jdt)[..., None], jnp.shape(x) + (cols,))
+                                        for x in leaves], axis=-1)
+
+            car = jax.tree.map(stack, *cars)
+        else:
+            car = jax.tree.map(lambda x: jnp.asarray(x, jdt), vehicle)
+        v = len(cars)
+        return Problem(vehicle=car, speed=jnp.asarray(np.tile(np.repeat(u, n), v), jdt),
+                       gd=jnp.asarray(np.tile(np.repeat(g, n), v), jdt), keys=keys,
+                       contact=jnp.full((cols * v,), self.contact, jdt), cutoff=jnp.asarray(self.spec.road_cutoff, jdt),
+                       wk=self.wk, cfg=self.cfg, env=self.env, per_column=isinstance(vehicle, tuple))
 
 
 def set_up(vehicle, speed, gd, *, seeds, seed, spec: RunSpec, integration: AbstractIntegration = CheckpointedScan(),
@@ -124,10 +139,11 @@ def set_up(vehicle, speed, gd, *, seeds, seed, spec: RunSpec, integration: Abstr
     return Setup(ids, cfg, wkf, jdt, env, contact, spec)
 
 
-def scale_parameters(vehicle, speed, gd, names: tuple[str, ...], factors):
+def scale_parameters(vehicle, speed, gd, names: tuple[str, ...], factors, per_column: bool = False):
     """``vehicle``, ``speed`` and ``gd`` with parameter ``names[i]`` (a leaf name of
     ``leaf_names``, "speed" or "gd") multiplied by ``factors[i]``: a scalar, or (n,) one per
-    column (a table leaf (m,) then becomes (m, n))."""
+    column (a table leaf (m,) then becomes (m, n); with ``per_column`` every leaf already has
+    its n columns last)."""
     flat, treedef = jax.tree.flatten(vehicle)
     leaves = leaf_names(vehicle)
     for i, name in enumerate(names):
@@ -139,14 +155,15 @@ def scale_parameters(vehicle, speed, gd, names: tuple[str, ...], factors):
         else:
             j = leaves.index(name)
             x = flat[j]
-            flat[j] = x[..., None] * f if jnp.ndim(x) and jnp.ndim(f) else x * f
+            flat[j] = x[..., None] * f if jnp.ndim(x) and jnp.ndim(f) and not per_column else x * f
     return jax.tree.unflatten(treedef, flat), speed, gd
 
 
 def scaled(problem: Problem, names: tuple[str, ...], theta):
     """The problem's vehicle, speed and gd with parameter ``names[i]`` multiplied by
     exp(theta[i]) (theta (P, n): one copy per column)."""
-    vehicle, speed, gd = scale_parameters(problem.vehicle, problem.speed, problem.gd, names, jnp.exp(theta))
+    vehicle, speed, gd = scale_parameters(problem.vehicle, problem.speed, problem.gd, names, jnp.exp(theta),
+                                          problem.per_column)
     ones = jnp.ones_like(problem.speed)
     return jax.tree.map(lambda x: x * ones if jnp.ndim(x) == 0 else x, vehicle), speed, gd  # scalar leaves per column
 

@@ -15,9 +15,34 @@ CAL_TOL = 1e-4
 
 
 def calibration_params(ctx: Context) -> dict:
+    """The full run calibrates with the control variate (issue 17; ``benchmarks/bench_reproduce_cv.py``:
+    16 seeds gave a 3x smaller sem of Gd than the 64 plain seeds used before); ``--quick`` stays
+    plain."""
+    seeds = max(2, ctx.n_seeds(16, 8))
     return dict(vehicle=ctx.vehicle_signature(), speed_kmh=CAL_SPEED_KMH, target_m_s=CAL_TARGET_M_S,
-                seeds=max(2, ctx.n_seeds(64, 8)), duration_s=10.0 if ctx.quick else 100.0, corners=[0, 1],
-                method="ehsa_jax.calibrate (Newton on ln Gd, AD slope)", tol=CAL_TOL)
+                seeds=seeds, control_variate=not ctx.quick and seeds >= 3, duration_s=10.0 if ctx.quick else 100.0,
+                corners=[0, 1], method="ehsa_jax.calibrate (Newton on ln Gd, AD slope)", tol=CAL_TOL)
+
+
+def _front_cv(res, name: str, corners) -> tuple[float, float]:
+    """(mean, sem) of ``name`` over the front ``corners`` of a ``simulate(..., control_variate=...)``
+    result: the control-variate estimate of their mean (an RMS metric: of their mean square, then
+    the square root, delta method)."""
+    import numpy as np
+
+    from ..analysis import adjusted_values
+
+    cv = res.control_variate
+    rms = name != "power_mean_W"
+    sq = (lambda a: np.asarray(a, float) ** 2) if rms else (lambda a: np.asarray(a, float))  # noqa: E731
+    y = np.mean(sq(res.metrics[name])[:, corners], axis=1)
+    x = np.mean(sq(cv.companion_metrics[name])[:, corners], axis=1)
+    mu = float(np.mean(sq(cv.exact[name])[corners]))
+    _, mean, sem = adjusted_values(y, x, mu, ~np.asarray(res.failed, bool))
+    if rms:
+        root = float(np.sqrt(max(mean, 0.0)))
+        return root, (sem / (2 * root) if root > 0 else 0.0)
+    return mean, sem
 
 
 def calibration_run(ctx: Context) -> list[Entry]:
@@ -26,19 +51,26 @@ def calibration_run(ctx: Context) -> list[Entry]:
     from ..analysis import calibrate
     from ..plots import dress, save_figure, subplots
     from ..road import REPORT_PSD_FACTOR, classify
+    from .._control_variate import FixedLinear
     from .._simulate import simulate
 
     p = calibration_params(ctx)
     result = calibrate(ctx.vehicle, p["speed_kmh"] / 3.6, p["target_m_s"], metric="damper_velocity_rms_m_s",
-                       point="front", seeds=p["seeds"], duration=p["duration_s"], tol=p["tol"])
+                       point="front", seeds=p["seeds"], duration=p["duration_s"], tol=p["tol"],
+                       control_variate=p["control_variate"])
     cal = result.to_json()
-    # the same seeds at the calibrated roughness, per seed (figure, RMS power)
-    res = simulate(ctx.vehicle, p["speed_kmh"] / 3.6, result.gd_m3, seeds=p["seeds"], duration=p["duration_s"])
+    # the same seeds at the calibrated roughness, per seed (figure, RMS power); with the control
+    # variate the calibration's companion on them too (no new pilot)
+    coeff = (cal["inputs"].get("control_variate") or {}).get("coefficients")
+    res = simulate(ctx.vehicle, p["speed_kmh"] / 3.6, result.gd_m3, seeds=p["seeds"], duration=p["duration_s"],
+                   control_variate=FixedLinear(coeff["damper_front"], coeff["damper_rear"]) if coeff else None)
     ok = ~np.asarray(res.failed)
     idx = list(p["corners"])
     per_seed = {k: np.mean(np.asarray(res.metrics[k])[:, idx], axis=1)[ok]
                 for k in ("damper_velocity_rms_m_s", "power_mean_W", "power_rms_W")}
     stat = {k: mean_sem(v) for k, v in per_seed.items()}
+    if coeff:  # the front axle's estimates: control variate (RMS metrics over seeds and the two corners)
+        stat = {k: _front_cv(res, k, idx) for k in per_seed}
     awz = np.asarray(res.metrics["awz_m_s2"])[:, 0][ok]
     out = ctx.folder
     summary = dict(cal, seeds=p["seeds"], duration_s=p["duration_s"], speed_kmh=p["speed_kmh"],
@@ -66,7 +98,7 @@ def calibration_run(ctx: Context) -> list[Entry]:
     dress(a2, "road seed", "power per front damper (W)", grid=0.3, which="major")
     files = ctx.files(save_figure(fig, out / "calibration.png"), js, csv_path)
     gd, gd_sem = cal["gd_m3"], cal["gd_sem_m3"]
-    run = f"{p['seeds']} seeds x {p['duration_s']:g} s"
+    run = f"{p['seeds']} seeds x {p['duration_s']:g} s" + (", control-variate estimates" if p["control_variate"] else "")
     return [
         Entry(f"roughness Gd(n0) for RMS front damper velocity {p['target_m_s']:g} m/s at {p['speed_kmh']:g} km/h",
               REPORT_CAL_GD_M3, gd,

@@ -23,10 +23,15 @@ def _design_car(ctx: Context):
 
 
 def design_params(ctx: Context) -> dict:
+    """The full run designs with the control variate (issue 17; ``benchmarks/bench_reproduce_cv.py``:
+    4 seeds x 10 s gave a 160x smaller sem of the optimum's power than the 16 plain seeds x 30 s
+    used before); ``--quick`` stays plain (a check of the pipeline, compiled fast)."""
     q = ctx.quick
+    cv = not q and ctx.n_seeds(4, 4) >= 3
     return dict(vehicle=car_signature(ctx.vehicle_spec, _design_car(ctx)), speed_kmh=SENS_SPEED_KMH,
-                gd_m3=SENS_GD_M3, awz_limit_m_s2=DESIGN_AWZ_LIMIT, xi_rms_max=XI_RMS_MAX, seeds=max(2, ctx.n_seeds(16, 4)),
-                duration_s=5.0 if q else 30.0, n_scan=6 if q else 12, resistance_range_ohm=[0.05, 20.0],
+                gd_m3=SENS_GD_M3, awz_limit_m_s2=DESIGN_AWZ_LIMIT, xi_rms_max=XI_RMS_MAX,
+                seeds=max(2, ctx.n_seeds(4, 4)), control_variate=cv,
+                duration_s=5.0 if q else 10.0, n_scan=6 if q else 12, resistance_range_ohm=[0.05, 20.0],
                 variables=["external_resistance"], barrier=[1e-2, 1e-3] if q else [1e-2, 1e-3, 1e-4],
                 max_steps=30 if q else 60, dtype="float32" if q else "float64")
 
@@ -41,14 +46,16 @@ def design_run(ctx: Context) -> list[Entry]:
     res = optimise_ehsa(car, p["speed_kmh"] / 3.6, p["gd_m3"], variables=tuple(p["variables"]),
                         resistance_range=tuple(p["resistance_range_ohm"]), awz_limit=p["awz_limit_m_s2"],
                         xi_rms_max=p["xi_rms_max"], seeds=p["seeds"], duration=p["duration_s"], n_scan=p["n_scan"],
-                        barrier=tuple(p["barrier"]), max_steps=p["max_steps"], dtype=p["dtype"], batch_size=p["seeds"])
+                        barrier=tuple(p["barrier"]), max_steps=p["max_steps"], dtype=p["dtype"], batch_size=p["seeds"],
+                        control_variate=p["control_variate"])
     out = ctx.folder
     js = write_json(out / "design.json", res.to_json())
     png = plot_design(res, out / "design.png")
     sc = res.scan
     csv_path = write_csv(out / "design_scan.csv", list(sc), [list(r) for r in zip(*sc.values())])
     files = ctx.files(png, js, csv_path)
-    run = f"{p['seeds']} seeds x {p['duration_s']:g} s at {p['speed_kmh']:g} km/h, class {classify(p['gd_m3'])}"
+    run = (f"{p['seeds']} seeds x {p['duration_s']:g} s at {p['speed_kmh']:g} km/h, class {classify(p['gd_m3'])}"
+           + (", control-variate estimates" if p["control_variate"] else ""))
     d = car.damper_front
     eta = float(d.efficiency)
     r_opt = res.optimum.get("external_resistance_ohm")

@@ -258,7 +258,10 @@ def test_stage_args_follow_the_options(quick):
     assert sens["seeds"] == 64 and sens["sweep_seeds"] == 16 and sens["duration_s"] == 50.0
     assert set(sens["vehicles"]) == {"table", "linear"}  # Fig. 27 uses the linear dampers
     des = by_name["design"].args(full)
-    assert des["seeds"] == 16 and des["duration_s"] == 30.0 and des["dtype"] == "float64"
+    assert des["seeds"] == 4 and des["duration_s"] == 10.0 and des["dtype"] == "float64" and des["control_variate"]
+    assert not by_name["design"].args(a)["control_variate"]  # --quick: plain
+    cal = by_name["calibration"].args(full)
+    assert cal["seeds"] == 16 and cal["duration_s"] == 100.0 and cal["control_variate"]
     cut = by_name["cutoff"].args(full)
     assert cut["seeds"] == 256 and cut["duration_s"] == 100.0 and cut["speeds_kmh"] == list(report.REPORT_SPEEDS_KMH)
 
