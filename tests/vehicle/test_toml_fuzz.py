@@ -8,6 +8,7 @@ Loading only: nothing here simulates or compiles. Deterministic (``derandomize=T
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import tempfile
@@ -109,7 +110,7 @@ def _consistent(doc: dict) -> dict:
     definitions when they share none)."""
     common = [n for n in doc["front"]["damper"] if n in doc["rear"]["damper"]]
     if not common:
-        doc["rear"]["damper"] = dict(doc["front"]["damper"])
+        doc["rear"]["damper"] = copy.deepcopy(doc["front"]["damper"])  # own copies: a parsed TOML shares nothing
         common = list(doc["front"]["damper"])
     if "damper" in doc and doc["damper"] not in common:
         doc["damper"] = common[-1]
