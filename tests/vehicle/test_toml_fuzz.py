@@ -15,19 +15,25 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from ehsa_jax import InputError
+from ehsa_jax.dampers import BatteryBridge, EmulatedResistance
 from ehsa_jax.vehicle import FullCar, check_vehicle, load_vehicle, vehicle_from_dict
 from ehsa_jax.vehicle._schema import REQUIRED, VEHICLE, Named, Number, Numbers, Table
 
-FUZZ = settings(max_examples=150, deadline=400, derandomize=True, database=None,
+# no "explain" phase: after a failure it re-runs every example under a line tracer, which made a
+# failing case take tens of minutes instead of reporting it (the shrunk example is still shown)
+FUZZ = settings(max_examples=150, deadline=1000, derandomize=True, database=None,
+                phases=[Phase.explicit, Phase.reuse, Phase.generate, Phase.target, Phase.shrink],
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 DIR = Path(tempfile.mkdtemp(prefix="ehsa_toml_fuzz_"))
 
 for _kind in ("table", "linear", "ehsa"):  # the first load builds JAX's dispatch caches: not in a deadline
     load_vehicle("sunswift-vii", damper=_kind)
+# the same for the generator's loads (their first construction runs JAX ops the presets do not)
+BatteryBridge(12.0, 0.7), EmulatedResistance(0.9), EmulatedResistance([0.5, 0.9], power=[1.0, 100.0])
 
 
 # --- valid documents from the schema ---------------------------------------------------------
