@@ -156,4 +156,5 @@ CALIBRATION_TARGETS = (
     "stroke_rms_m", "stroke_max_m", "xi_rms", "xi_max", "awz_m_s2",
 )
 """Metrics ``calibrate`` can match: positive and growing with the roughness Gd (``stroke_min_m``
-is negative; ``power_electrical_W`` needs generator dampers)."""
+is negative; ``power_electrical_W`` needs generator dampers; the harvester's loss breakdown is not a
+measured quantity)."""

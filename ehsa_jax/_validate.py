@@ -58,7 +58,7 @@ def _fmt(value) -> str:
         return repr(value)
     if arr.dtype.kind == "O" or arr.size == 0:
         return repr(value)
-    return repr(arr.item()) if arr.size == 1 else np.array2string(arr, threshold=8)
+    return repr(arr.item()) if arr.size == 1 else np.array2string(arr, threshold=8, max_line_width=10**6)  # one line
 
 
 def check_finite(name: str, value):

@@ -229,7 +229,7 @@ def test_bad_load_input_names_the_field(tmp_path, capsys):
     cases = (({"battery": {"voltage": -1.0}}, "(vehicle.damper_front.load.voltage)"),
              ({"battery": {"volts": 12.0}}, "unknown key 'volts'"),
              ({"converter": {"efficiency": 1.5}}, "(vehicle.damper_front.load.efficiency)"),
-             ({"converter_curve": {"power_w": [0.0, 10.0], "efficiency": [0.5, 0.0]}}, "converter efficiency"),
+             ({"converter_curve": {"power_w": [0.0, 10.0], "efficiency": [0.5, 0.0]}}, "load.efficiency): expected a list of >= 2 finite numbers, as many as power_w, each in (0, 1]"),
              ({"battery": {}, "converter": {}}, "needs 1 to 1 definition"),
              ({"flywheel": {}}, "unknown definition 'flywheel'"))
     for load, text in cases:

@@ -423,8 +423,10 @@ def test_result_summary_and_json():
     assert list(doc["metrics"]["power_mean_W"]) == ["FL", "FR", "RL", "RR"]
     assert all(v == {"mean": v["mean"], "sem": 0.0} for per in doc["metrics"].values() for v in per.values())
     assert doc["inputs"]["speed_m_s"] == pytest.approx(kmh(60.0)) and doc["inputs"]["engine"] == "spectral"
-    # same names as the simulator, less the extremes
-    assert set(SPECTRAL_METRICS) == set(SIM.PER_CORNER) - {"xi_max", "stroke_min_m", "stroke_max_m"} | {"awz_m_s2"}
+    # same names as the simulator, less the extremes and the harvester's loss breakdown
+    losses = {"loss_coil_W", "loss_wiring_W", "loss_diode_W", "loss_converter_W", "loss_transmission_W"}
+    assert set(SPECTRAL_METRICS) == (set(SIM.PER_CORNER) - {"xi_max", "stroke_min_m", "stroke_max_m"} - losses
+                                     | {"awz_m_s2"})
     assert np.all(full.metrics["power_electrical_W"] == 0) and np.all(full.sem("xi_rms") == 0)
     q = ej.spectral(ej.QuarterCar.from_full(ej.sunswift_vii("linear"), "rear"), kmh(60.0), 64e-6).to_json()
     assert list(q["metrics"]["awz_m_s2"]) == ["Q"] and list(q["metrics"]["xi_rms"]) == ["Q"]

@@ -73,6 +73,10 @@ class Numbers:
     same_length_as: str | None = None
     increasing: bool = False
     field: str = ""
+    gt: float | None = None
+    ge: float | None = None
+    le: float | None = None
+    """Bounds on every element (as ``Number``'s)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,9 +142,9 @@ LOAD = Named(
         "converter_curve": Table("resistance-emulating DC-DC converter, efficiency against input power "
                                  "(linear between the points, constant beyond)", {
             "power_w": Numbers("W", "input powers, strictly increasing, >= 0", min_len=2, increasing=True,
-                               field="damper_{0}.load.power"),
+                               field="damper_{0}.load.power", ge=0.0),
             "efficiency": Numbers("", "efficiencies in (0, 1] at those powers", min_len=2,
-                                  same_length_as="power_w", field="damper_{0}.load.efficiency"),
+                                  same_length_as="power_w", field="damper_{0}.load.efficiency", gt=0.0, le=1.0),
         }),
     },
     max_entries=1,
@@ -296,10 +300,10 @@ def _finite(value) -> float | None:
 
 
 def _bounds(spec: Number | Numbers) -> str:
-    if not isinstance(spec, Number):
-        return ""
     if spec.ge is not None and spec.le is not None:
         return f"in [{spec.ge:g}, {spec.le:g}]"
+    if spec.gt is not None and spec.le is not None:
+        return f"in ({spec.gt:g}, {spec.le:g}]"
     parts = [f"> {spec.gt:g}" if spec.gt is not None else "", f">= {spec.ge:g}" if spec.ge is not None else "",
              f"<= {spec.le:g}" if spec.le is not None else ""]
     return " and ".join(p for p in parts if p)
@@ -317,7 +321,7 @@ def expected(spec: Spec) -> str:
     if isinstance(spec, Numbers):
         n = f"{spec.length}" if spec.length is not None else f">= {spec.min_len}"
         extra = [f"as many as {spec.same_length_as}" if spec.same_length_as else "",
-                 "strictly increasing" if spec.increasing else ""]
+                 "strictly increasing" if spec.increasing else "", f"each {_bounds(spec)}" if _bounds(spec) else ""]
         extra = ", ".join(e for e in extra if e)
         return f"a list of {n} finite numbers{', ' + extra if extra else ''}{_unit(spec)}"
     if isinstance(spec, Text):
@@ -426,6 +430,9 @@ class _Checker:
             other = parent.get(spec.same_length_as)
             n_ok = n_ok and isinstance(other, (list, tuple)) and len(other) == len(xs)
         if not n_ok or (spec.increasing and any(b <= a for a, b in itertools.pairwise(xs))):
+            self.fail(path, key, expected(spec), value, spec)
+        if not all((spec.gt is None or x > spec.gt) and (spec.ge is None or x >= spec.ge)
+                   and (spec.le is None or x <= spec.le) for x in xs):
             self.fail(path, key, expected(spec), value, spec)
         return xs
 

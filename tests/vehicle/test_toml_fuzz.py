@@ -48,7 +48,9 @@ def _number(spec: Number):
 
 
 def _numbers(spec: Numbers, n: int):
-    element = st.floats(-1e4, 1e4, allow_nan=False)
+    lo = spec.gt if spec.gt is not None else spec.ge if spec.ge is not None else -1e4
+    hi = spec.le if spec.le is not None else 1e4
+    element = st.floats(lo, hi, exclude_min=spec.gt is not None, allow_nan=False)
     if spec.increasing:
         return st.lists(element, min_size=n, max_size=n, unique=True).map(sorted)
     return st.lists(element, min_size=n, max_size=n)
