@@ -46,13 +46,16 @@ import pytest  # noqa: E402
 # `--durations`), the rest after them in collection order, so that no long module starts last.
 LONGEST_FIRST = (
     "tests/report/test_reproduce_stages.py",
+    "tests/analysis/test_design_optimum.py",
     "tests/test_simulate.py",
     "tests/test_spectral.py",
     "tests/test_control_variate.py",
     "tests/analysis/test_sensitivity_ad.py",
     "notebook:03_gradients_vs_sweeps",
     "tests/cli/test_cli_calibrate_design.py",
-    "tests/analysis/test_design_optimum.py",
+    "tests/analysis/test_cv_gradients.py",
+    "tests/analysis/test_trip.py",
+    "tests/test_inerter.py",
     "notebook:02_monte_carlo_and_cutoff",
     "notebook:05_ehsa_design",
     "tests/analysis/test_logged.py",

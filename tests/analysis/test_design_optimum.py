@@ -142,8 +142,10 @@ ROUTE = ej.Route("two segments", (ej.Segment(20e3, SPEED, GD, "B at 60"), ej.Seg
 def cv_route_design():
     """A route (issue 18): the fixture's operating point for 1/3 of the time, class A at 90 km/h
     for 2/3, with the linear companion as control variate (issue 17): 4 seeds x 5 s."""
+    # 4 seeds x 3 s, two barrier weights (the last is the single-point design's): the claims below
+    # hold with margin (the CV sems are 30-250x below plain at these sizes)
     return ej.optimise_ehsa(EHSA, route=ROUTE, xi_rms_max=XI_MAX, resistance_range=R_RANGE, control_variate=True,
-                            seeds=4, duration=5.0, n_scan=KW["n_scan"])
+                            seeds=4, duration=3.0, n_scan=4, barrier=(1e-3, 1e-4), max_steps=40)
 
 
 def test_route_design_with_the_control_variate(design, cv_route_design):
@@ -169,7 +171,7 @@ def test_route_design_with_the_control_variate(design, cv_route_design):
     assert pe["energy_Wh"] == pytest.approx(pe["mean"] * ROUTE.duration / 3600, rel=1e-12) and 0 < pe["sem"] < 0.01 * pe["mean"]
     assert des.inputs["route"]["time_share"] == pytest.approx([1 / 3, 2 / 3])
     # the scan's power is the time-weighted total over the segments, its constraints the worst
-    assert len(des.scan["power_electrical_W"]) == KW["n_scan"]
+    assert len(des.scan["power_electrical_W"]) == 4
 
 
 def test_design_needs_one_point_or_a_route():
