@@ -53,6 +53,7 @@ from .._limits import seed_count
 from .._metrics import BY_NAME
 from .._simulate import simulate
 from .._spectral import spectral_metrics
+from .._stats import mean_sem
 from .._validate import InputError
 from ..dampers import LinearDamper
 from ..solve import RunSpec, seed_ids
@@ -156,15 +157,19 @@ def exact_outputs(sim, speed: float, gd: float, names: tuple[str, ...], outputs,
     return value, deriv
 
 
+def exact_at(sim, speed, gd, names, factors, outputs, *, wk, cutoff, envelope=False, dtype=jnp.float64):
+    """The linear companion ``sim``'s exact ``outputs`` (O,) with parameter ``names[i]`` times
+    ``factors[i]`` (traceable and differentiable; RMS axle points as quadratic means)."""
+    car, u, g = scale_parameters(sim, speed, gd, names, factors)
+    m = spectral_metrics(linear_form(car), u, g, wk=wk, cutoff=cutoff, envelope=envelope, dtype=dtype)
+    m["power_electrical_W"] = load_fractions(car) * m["power_mean_W"]
+    return reduce_outputs(m, outputs, isinstance(sim, FullCar), quadratic=True)
+
+
 @functools.partial(jax.jit, static_argnums=(3, 4, 5, 6))
 def _exact(sim, speed, gd, names, outputs, wk, envelope, cutoff):
-    full = isinstance(sim, FullCar)
-
     def f(theta):
-        car, u, g = scale_parameters(sim, speed, gd, names, jnp.exp(theta))
-        m = spectral_metrics(linear_form(car), u, g, wk=wk, cutoff=cutoff, envelope=envelope, dtype=jnp.float64)
-        m["power_electrical_W"] = load_fractions(car) * m["power_mean_W"]
-        return reduce_outputs(m, outputs, full, quadratic=True)
+        return exact_at(sim, speed, gd, names, jnp.exp(theta), outputs, wk=wk, cutoff=cutoff, envelope=envelope)
 
     zero = jnp.zeros((len(names),), jnp.float64)
     return f(zero), jax.jacfwd(f)(zero)
@@ -207,8 +212,7 @@ def adjusted_values(y, x, mu, ok):
     """(per-seed values of the control-variate estimate y - beta (x - mu), its mean, its
     regression sem) for y, x (n,) and the exact mu; x None: the plain values, mean and sem."""
     if x is None:
-        est = cv_host(y, y, 0.0, ok)
-        return np.asarray(y, float), float(est["plain_mean"]), float(est["plain_sem"])
+        return (np.asarray(y, float), *mean_sem(y, ~np.asarray(ok, bool)))
     est = cv_host(y, x, mu, ok)
     return np.asarray(y, float) - float(est["beta"]) * (np.asarray(x, float) - mu), float(est["mean"]), float(est["sem"])
 
@@ -232,13 +236,12 @@ def combine(parameters, outputs, y, dy, x, dx, mu, dmu, failed, coefficients, ho
         k = 0.5 if sq else 1.0  # d ln rms = d ln rms^2 / 2
         Y, D = (y[o] ** 2, 2.0 * y[o] * dy[o]) if sq else (y[o], dy[o])
         zy = pseudo_values(D, Y, ok)
-        ep = cv_host(zy, zy, 0.0, ok)
-        vp = cv_host(Y, Y, 0.0, ok)
-        arrays["plain_elasticity"][o], arrays["plain_elasticity_sem"][o] = k * ep["plain_mean"], k * ep["plain_sem"]
-        plain_v, plain_s = vp["plain_mean"], vp["plain_sem"]
+        ep_mean, ep_sem = mean_sem(zy, failed)
+        plain_v, plain_s = mean_sem(Y, failed)
+        arrays["plain_elasticity"][o], arrays["plain_elasticity_sem"][o] = k * ep_mean, k * ep_sem
         if not BY_NAME[name].spectral:
             methods.append("plain")
-            value, value_s, e, s = plain_v, plain_s, k * ep["plain_mean"], k * ep["plain_sem"]
+            value, value_s, e, s = plain_v, plain_s, k * ep_mean, k * ep_sem
         else:
             M, DM = (mu[o] ** 2, 2.0 * mu[o] * dmu[o]) if sq else (mu[o], dmu[o])
             with np.errstate(divide="ignore", invalid="ignore"):

@@ -36,7 +36,6 @@ import optimistix as optx
 from .._control_variate import AbstractControlVariate, FixedLinear, as_control_variate, companion, pilot_ids
 from .._metrics import BY_NAME
 from .._simulate import simulate
-from .._spectral import spectral_metrics
 from .._stats import mean_sem
 from .._constants import MAX_ITERATIONS, MAX_SCAN_POINTS
 from .._limits import seed_count
@@ -47,8 +46,8 @@ from ..road import Route, classify
 from ..solve import RunSpec, batch_width, check_dt, compiler_options, run_spec
 from ..vehicle import FullCar, corner_model
 from ._parameters import leaf_names, reduce_outputs
-from ._cv_gradients import adjusted_values, cv_values, linear_form, load_fractions
-from ._problem import check_point, column_metrics, scale_parameters, set_up
+from ._cv_gradients import adjusted_values, cv_values, exact_at
+from ._problem import check_point, column_metrics, set_up
 
 VARIABLES = ("external_resistance", "transmission_ratio")
 XI_RMS_MAX = 1.0 / 3.0
@@ -383,10 +382,8 @@ def optimise_ehsa(
 
         def exact(w, car):  # the linear companion's exact outputs (O, P) at design w (spectral engine)
             def one(u, g):
-                scaled_car, u, g = scale_parameters(car, u, g, names, jnp.exp(tie_j @ to_d(w) + off_j))
-                m = spectral_metrics(linear_form(scaled_car), u, g, wk=run.wk, cutoff=run.road_cutoff, dtype=jdt)
-                m["power_electrical_W"] = load_fractions(scaled_car) * m["power_mean_W"]
-                return reduce_outputs(m, outs, True, True)
+                return exact_at(car, u, g, names, jnp.exp(tie_j @ to_d(w) + off_j), outs, wk=run.wk,
+                                cutoff=run.road_cutoff, dtype=jdt)
 
             return jax.vmap(one, out_axes=1)(speeds_j, gds_j)
 

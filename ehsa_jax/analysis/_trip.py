@@ -194,15 +194,12 @@ def trip(
                "iso_class": classify(s.gd), "duration_h": s.duration / 3600.0}
         for name, label in (("power_electrical_W", "electrical"), ("power_mean_W", "mechanical")):
             y = np.sum(res.metrics[name][i], axis=-1)
-            x = mu = None
-            if cv is not None:
-                if cv.companion_metrics is None:  # a linear car: exact
-                    x, mu = y, float(np.sum(cv.exact[name][i]))
-                    adj, mean, sem = np.full_like(y, mu), mu, 0.0
-                else:
-                    x, mu = np.sum(cv.companion_metrics[name][i], axis=-1), float(np.sum(cv.exact[name][i]))
-            if cv is None or cv.companion_metrics is not None:
-                adj, mean, sem = adjusted_values(y, x, mu, ok)
+            if cv is not None and cv.companion_metrics is None:  # a linear car: exact
+                mean = float(np.sum(cv.exact[name][i]))
+                adj, sem = np.full_like(y, mean), 0.0
+            else:
+                x = None if cv is None else np.sum(cv.companion_metrics[name][i], axis=-1)
+                adj, mean, sem = adjusted_values(y, x, None if cv is None else float(np.sum(cv.exact[name][i])), ok)
             per_seed[name] = per_seed[name] + t[i] * np.where(ok, adj, 0.0)
             row[f"power_{label}_W"], row[f"power_{label}_sem_W"] = mean, sem
             row[f"energy_{label}_Wh"], row[f"energy_{label}_sem_Wh"] = mean * t[i] / 3600.0, sem * t[i] / 3600.0
