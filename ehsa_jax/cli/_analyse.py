@@ -127,8 +127,7 @@ def prepare(args) -> dict:
     return {"json_path": json_path, "plot_path": plot_path, "segment": segment, "car": car, "log": log, "summary": summary}
 
 
-def run(args) -> int:
-    plan = prepare(args)
+def run(args, plan: dict) -> int:
     json_path, plot_path, segment, car, log = (plan[k] for k in ("json_path", "plot_path", "segment", "car", "log"))
     from .._io import write_json
     from ..analysis import analyse
@@ -152,10 +151,8 @@ def run(args) -> int:
         if not front or "speed_mean_m_s" not in s:
             raise CliError("--calibrate needs front stroke (stroke_FL/stroke_FR) and speed columns")
         target = sum(s["corners"][c]["damper_velocity_rms_m_s"] for c in front) / len(front)
-        from .._cache import enable_compilation_cache
         from ..analysis import calibrate
 
-        enable_compilation_cache()
         cal = calibrate(car, s["speed_mean_m_s"], target, metric="damper_velocity_rms_m_s", point="front", seeds=args.seeds)
         s["calibration"] = cal.to_json()
         print(f"calibrated roughness Gd = {cal.gd_m3:.3g} +- {cal.gd_sem_m3:.2g} m^3 (ISO class {cal.iso_class}); "

@@ -3,13 +3,11 @@ value (Newton on ln Gd with the AD slope; the report's section 8.3)."""
 
 from __future__ import annotations
 
-import argparse
-import time
-
 from .._constants import SUMMARY_POINTS
 from .._metrics import METRIC_NAMES, UNITS
-from ._options import GRADIENT_OPTION_NAMES, CliError, add_run_options, check_output, check_run, dtype, iterations
-from ._options import load_vehicle, number, positive, run_keywords, run_spec, with_option, write_output
+from ._options import GRADIENT_OPTION_NAMES, CliError, add_control_variate, add_float64, add_run_options, check_output
+from ._options import check_run, dtype, iterations, load_vehicle, number, positive, run_keywords, run_spec, timed
+from ._options import write_output
 
 
 def add_parser(sub) -> None:
@@ -32,12 +30,11 @@ def add_parser(sub) -> None:
     p.add_argument("--tol", metavar="R", type=number("a number in [1e-06, 0.1] (relative)", lo=1e-6, hi=0.1), default=1e-4,
                    help="stop when |simulated / value - 1| < R, dimensionless (default 1e-4)")
     p.add_argument("--max-iter", metavar="N", type=iterations(1), default=12, help="Newton iterations at most (default 12)")
-    p.add_argument("--float64", action="store_true", help="integrate in double precision (default off: float32)")
-    p.add_argument("--control-variate", action=argparse.BooleanOptionalAction, default=False,
-                   help="estimate every iterate's seed mean and slope with the exact linear car as control variate "
-                   "(a pilot of 8 seeds at --gd0 gives c_eq per axle; the companion runs on the same seeds): a smaller "
-                   "Gd standard error at equal seeds; an RMS target at an axle is then the RMS over seeds and both "
-                   "corners (default off; needs --seeds >= 3)")
+    add_float64(p)
+    add_control_variate(p, "estimate every iterate's seed mean and slope with the exact linear car as control variate (a pilot "
+                        "of 8 seeds at --gd0 gives c_eq per axle; the companion runs on the same seeds): a smaller Gd "
+                        "standard error at equal seeds; an RMS target at an axle is then the RMS over seeds and both "
+                        "corners; needs --seeds >= 3")
     p.add_argument("--json", metavar="PATH", help="also write the result as JSON, written atomically (default: none)")
     p.set_defaults(func=run)
 
@@ -61,24 +58,16 @@ def prepare(args) -> dict:
     return {"json_path": json_path, "car": car, "spec": spec, "summary": summary}
 
 
-def run(args) -> int:
-    plan = prepare(args)
+def run(args, plan: dict) -> int:
     json_path, car = plan["json_path"], plan["car"]
-    from .._cache import enable_compilation_cache
-
-    enable_compilation_cache()
     from .._format import format_pm
     from .._io import write_json
     from ..analysis import calibrate
 
-    t0 = time.perf_counter()
-    try:
-        res = calibrate(car, args.speed_kmh / 3.6, args.value, metric=args.target, point=args.corner, gd0=args.gd0,
-                        seeds=args.seeds, seed=args.seed, duration=args.duration, tol=args.tol,
-                        max_iter=args.max_iter, control_variate=bool(args.control_variate), **run_keywords(args))
-    except ValueError as e:
-        raise with_option(e, GRADIENT_OPTION_NAMES) from None
-    elapsed = time.perf_counter() - t0
+    res, elapsed = timed(lambda: calibrate(
+        car, args.speed_kmh / 3.6, args.value, metric=args.target, point=args.corner, gd0=args.gd0, seeds=args.seeds,
+        seed=args.seed, duration=args.duration, tol=args.tol, max_iter=args.max_iter,
+        control_variate=bool(args.control_variate), **run_keywords(args)), GRADIENT_OPTION_NAMES)
     doc = dict(res.to_json(), cli={"vehicle": args.vehicle, "damper": args.damper, "speed_kmh": float(args.speed_kmh)},
                seconds=elapsed)
     unit = UNITS.get(args.target, "")

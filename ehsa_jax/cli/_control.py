@@ -4,11 +4,9 @@ held-out seeds (``docs/control.md``)."""
 
 from __future__ import annotations
 
-import time
-
 from .._constants import COMFORT_LIMIT_M_S2
-from ._options import CliError, add_converter_options, add_roughness, add_run_options, cli_inputs, converter_request
-from ._options import iterations, positive, run_keywords, save_plot, with_option, write_output
+from ._options import CliError, add_converter_options, cli_inputs, converter_request, iterations, positive, run_keywords
+from ._options import save_plot, timed, write_output
 
 POLICIES = ("passive", "skyhook", "groundhook", "hybrid", "linear", "mlp")
 """``dampers.POLICIES``, here without importing JAX."""
@@ -29,8 +27,6 @@ def add_parser(sub) -> None:
         "Example: ehsa-jax control --policy skyhook --speed-kmh 60 --iso-class B --seeds 8 --held-out-seeds 8 "
         "--out out/control",
     )
-    add_roughness(p, gd_alias=True, required=False)
-    add_run_options(p, seeds_default=8, duration_default=10.0, damper=False)
     p.add_argument("--policy", metavar="NAME", choices=POLICIES, required=True,
                    help=f"the control law: {', '.join(POLICIES)} (required)")
     p.add_argument("--start-ohm", metavar="R", type=positive("ohm"), default=None,
@@ -38,7 +34,7 @@ def add_parser(sub) -> None:
     p.add_argument("--awz-limit", metavar="A", type=positive("m/s^2"), default=COMFORT_LIMIT_M_S2,
                    help=f"comfort limit on a_wz at the CoG, m/s^2 (default {COMFORT_LIMIT_M_S2:g})")
     p.add_argument("--max-steps", metavar="N", type=iterations(1), default=30, help="BFGS steps per barrier weight (default 30)")
-    add_converter_options(p, held_out_default=8)
+    add_converter_options(p, seeds_default=8, held_out_default=8)
     p.set_defaults(func=run)
 
 
@@ -53,29 +49,20 @@ def prepare(args) -> dict:
     return plan
 
 
-def run(args) -> int:
-    plan = prepare(args)
+def run(args, plan: dict) -> int:
     out, gd, letter, car = (plan[k] for k in ("out", "gd", "letter", "car"))
-    from .._cache import enable_compilation_cache
-
-    enable_compilation_cache()
     from .._format import format_pm
     from .._io import write_json
     from ..analysis import optimise_control
     from ..dampers import make_policy
     from ..plots import plot_control
 
-    t0 = time.perf_counter()
-    try:
-        gen = car.damper_front if hasattr(car, "damper_front") else car.damper
-        policy = make_policy(args.policy, gen, args.start_ohm)
-        res = optimise_control(car, policy, args.speed_kmh / 3.6, gd, resistance_range=tuple(args.resistance_range),
-                               efficiency=args.efficiency, lag=args.lag, awz_limit=args.awz_limit,
-                               xi_rms_max=args.xi_rms_max, seeds=args.seeds, held_out_seeds=args.held_out_seeds,
-                               seed=args.seed, duration=args.duration, max_steps=args.max_steps, **run_keywords(args))
-    except ValueError as e:
-        raise with_option(e, OPTION_NAMES) from None
-    elapsed = time.perf_counter() - t0
+    gen = car.damper_front if hasattr(car, "damper_front") else car.damper
+    res, elapsed = timed(lambda: optimise_control(
+        car, make_policy(args.policy, gen, args.start_ohm), args.speed_kmh / 3.6, gd,
+        resistance_range=tuple(args.resistance_range), efficiency=args.efficiency, lag=args.lag,
+        awz_limit=args.awz_limit, xi_rms_max=args.xi_rms_max, seeds=args.seeds, held_out_seeds=args.held_out_seeds,
+        seed=args.seed, duration=args.duration, max_steps=args.max_steps, **run_keywords(args)), OPTION_NAMES)
     out.mkdir(exist_ok=True)
     doc = dict(res.to_json(), cli=dict(cli_inputs(args, gd, letter), policy=args.policy), seconds=elapsed)
     written = [write_output("--out", out / "control.json", lambda q: write_json(q, doc)),

@@ -4,10 +4,8 @@ policy, selected on training seeds and evaluated on held-out seeds (``docs/contr
 
 from __future__ import annotations
 
-import time
-
-from ._options import CliError, add_converter_options, add_roughness, add_run_options, cli_inputs, converter_request
-from ._options import integer, lo_hi, positive, run_keywords, save_plot, with_option, write_output
+from ._options import CliError, add_converter_options, cli_inputs, converter_request, integer, lo_hi, positive
+from ._options import run_keywords, save_plot, timed, write_output
 
 POLICIES = ("passive", "skyhook", "groundhook", "hybrid")
 """``analysis.FRONT_POLICIES``, here without importing JAX."""
@@ -30,8 +28,6 @@ def add_parser(sub) -> None:
         "--out. Example: ehsa-jax control-front --speed-kmh 60 --iso-class B --seeds 16 --held-out-seeds 16 "
         "--duration 10 --out out/front",
     )
-    add_roughness(p, gd_alias=True, required=False)
-    add_run_options(p, seeds_default=16, duration_default=10.0, damper=False)
     p.add_argument("--policies", metavar="NAME", nargs="+", choices=POLICIES, default=list(POLICIES),
                    help=f"the control laws: {', '.join(POLICIES)} (default all)")
     p.add_argument("--coefficient-range", metavar="LO:HI", type=lo_hi("N s/m at the damper"), default=None,
@@ -44,7 +40,7 @@ def add_parser(sub) -> None:
                    help="hybrid coefficients per axis besides 0, 1..16 (default 6)")
     p.add_argument("--awz-limit", metavar="A", type=positive("m/s^2"), default=None,
                    help="limit on a_wz at the CoG for a front point, m/s^2 (default none)")
-    add_converter_options(p, held_out_default=16)
+    add_converter_options(p, seeds_default=16, held_out_default=16)
     p.set_defaults(func=run)
 
 
@@ -56,28 +52,19 @@ def prepare(args) -> dict:
     return plan
 
 
-def run(args) -> int:
-    plan = prepare(args)
+def run(args, plan: dict) -> int:
     out, gd, letter, car = (plan[k] for k in ("out", "gd", "letter", "car"))
-    from .._cache import enable_compilation_cache
-
-    enable_compilation_cache()
     from .._format import format_pm
     from .._io import write_csv, write_json
     from ..analysis import control_front
     from ..plots import plot_front
 
-    t0 = time.perf_counter()
-    try:
-        res = control_front(car, tuple(args.policies), args.speed_kmh / 3.6, gd,
-                            resistance_range=tuple(args.resistance_range), efficiency=args.efficiency, lag=args.lag,
-                            xi_rms_max=args.xi_rms_max, awz_limit=args.awz_limit, n_resistance=args.n_resistance,
-                            n_coefficient=args.n_coefficient, n_hybrid=args.n_hybrid,
-                            coefficients=args.coefficient_range, seeds=args.seeds, held_out_seeds=args.held_out_seeds,
-                            seed=args.seed, duration=args.duration, **run_keywords(args))
-    except ValueError as e:
-        raise with_option(e, OPTION_NAMES) from None
-    elapsed = time.perf_counter() - t0
+    res, elapsed = timed(lambda: control_front(
+        car, tuple(args.policies), args.speed_kmh / 3.6, gd, resistance_range=tuple(args.resistance_range),
+        efficiency=args.efficiency, lag=args.lag, xi_rms_max=args.xi_rms_max, awz_limit=args.awz_limit,
+        n_resistance=args.n_resistance, n_coefficient=args.n_coefficient, n_hybrid=args.n_hybrid,
+        coefficients=args.coefficient_range, seeds=args.seeds, held_out_seeds=args.held_out_seeds, seed=args.seed,
+        duration=args.duration, **run_keywords(args)), OPTION_NAMES)
     out.mkdir(exist_ok=True)
     doc = dict(res.to_json(), cli=dict(cli_inputs(args, gd, letter), policies=list(args.policies)), seconds=elapsed)
     rows = res.rows()

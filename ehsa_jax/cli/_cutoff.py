@@ -92,12 +92,8 @@ def prepare(args) -> dict:
     return {"out": out, "car": car, "spec": spec, "summary": summary}
 
 
-def run(args) -> int:
-    plan = prepare(args)
+def run(args, plan: dict) -> int:
     out, car = plan["out"], plan["car"]
-    from .._cache import enable_compilation_cache
-
-    enable_compilation_cache()
     import numpy as np
 
     from ..studies import cutoff_study, write_cutoff_outputs

@@ -3,14 +3,12 @@ maximises the electrical power within comfort and road-holding limits."""
 
 from __future__ import annotations
 
-import argparse
 import math
-import time
 
 from .._constants import COMFORT_LIMIT_M_S2, DESIGN_VARIABLES, MAX_SCAN_POINTS, SUMMARY_POINTS, XI_RMS_MAX
-from ._options import GRADIENT_OPTION_NAMES, CliError, add_roughness, add_run_options, check_distinct, check_out
-from ._options import check_run, cli_inputs, dtype, lo_hi, load_vehicle, positive, roughness, run_keywords, run_spec
-from ._options import save_plot, scan_count, with_option, write_output
+from ._options import GRADIENT_OPTION_NAMES, CliError, add_control_variate, add_roughness, add_run_options
+from ._options import check_distinct, check_out, check_run, cli_inputs, dtype, lo_hi, load_vehicle, positive, roughness
+from ._options import run_keywords, run_spec, save_plot, scan_count, timed, with_option, write_output
 
 
 def add_parser(sub) -> None:
@@ -56,10 +54,9 @@ def add_parser(sub) -> None:
     p.add_argument("--n-scan", metavar="N", type=scan_count, default=12,
                    help=f"resistances in the scan, 2 to {MAX_SCAN_POINTS} (default 12)")
     p.add_argument("--float32", action="store_true", help="integrate in single precision (default off: float64, smoother for the optimiser)")
-    p.add_argument("--control-variate", action=argparse.BooleanOptionalAction, default=False,
-                   help="optimise the control-variate estimates of the seed means, with the exact linear car as "
-                   "companion on the same seeds (a pilot of 8 seeds at the best feasible scan point gives c_eq): far "
-                   "smaller error bars at equal seeds, twice the simulation per step (default off; needs --seeds >= 3)")
+    add_control_variate(p, "optimise the control-variate estimates of the seed means, with the exact linear car as companion "
+                        "on the same seeds (a pilot of 8 seeds at the best feasible scan point gives c_eq): far smaller "
+                        "error bars at equal seeds, twice the simulation per step; needs --seeds >= 3")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder, required (created if missing; files in it are replaced)")
     p.set_defaults(func=run)
 
@@ -123,29 +120,20 @@ def prepare(args) -> dict:
     return {"out": out, "gd": gd, "letter": letter, "car": car, "spec": spec, "summary": summary, "route": route}
 
 
-def run(args) -> int:
-    plan = prepare(args)
+def run(args, plan: dict) -> int:
     out, gd, letter, car, route = (plan[k] for k in ("out", "gd", "letter", "car", "route"))
-    from .._cache import enable_compilation_cache
-
-    enable_compilation_cache()
     from .._format import format_pm
     from .._io import write_json
     from ..analysis import optimise_ehsa
     from ..plots import plot_design
 
-    t0 = time.perf_counter()
-    try:
-        point = dict(route=route) if route is not None else dict(speed=args.speed_kmh / 3.6, gd=gd)
-        res = optimise_ehsa(car, **point, variables=tuple(args.variables), per_axle=args.per_axle,
-                            resistance_range=tuple(args.resistance_range), ratio_range=tuple(args.ratio_range),
-                            voltage_range=tuple(args.voltage_range),
-                            awz_limit=args.awz_limit, awz_points=tuple(args.awz_points), xi_rms_max=args.xi_rms_max,
-                            seeds=args.seeds, seed=args.seed, duration=args.duration, n_scan=args.n_scan,
-                            control_variate=bool(args.control_variate), **run_keywords(args))
-    except ValueError as e:
-        raise with_option(e, OPTION_NAMES) from None
-    elapsed = time.perf_counter() - t0
+    point = dict(route=route) if route is not None else dict(speed=args.speed_kmh / 3.6, gd=gd)
+    res, elapsed = timed(lambda: optimise_ehsa(
+        car, **point, variables=tuple(args.variables), per_axle=args.per_axle,
+        resistance_range=tuple(args.resistance_range), ratio_range=tuple(args.ratio_range),
+        voltage_range=tuple(args.voltage_range), awz_limit=args.awz_limit, awz_points=tuple(args.awz_points),
+        xi_rms_max=args.xi_rms_max, seeds=args.seeds, seed=args.seed, duration=args.duration, n_scan=args.n_scan,
+        control_variate=bool(args.control_variate), **run_keywords(args)), OPTION_NAMES)
     out.mkdir(exist_ok=True)
     cli = cli_inputs(args, gd, letter) if route is None else dict(vehicle=args.vehicle, damper="ehsa", route=args.route)
     doc = dict(res.to_json(), cli=cli, seconds=elapsed)

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._options import CliError, add_time, add_vehicle, add_wk, check_output, integer, load_vehicle, nonneg, positive
-from ._options import run_spec, with_option, write_output
+from ._options import CliError, add_float64, add_time, add_vehicle, add_wk, check_output, integer, load_vehicle, nonneg
+from ._options import positive, run_spec, with_option, write_output
 
 
 def add_parser(sub) -> None:
@@ -38,7 +38,7 @@ def add_parser(sub) -> None:
                    help="where the first window starts after the record's start, m (a drive file: s; default 0)")
     add_vehicle(p)
     add_wk(p)
-    p.add_argument("--float64", action="store_true", help="integrate in double precision (default off: float32)")
+    add_float64(p)
     p.add_argument("--json", metavar="PATH", help="also write the inputs and metrics as JSON, written atomically (default: none)")
     p.set_defaults(func=run)
 
@@ -87,11 +87,7 @@ def prepare(args) -> dict:
     return {"car": car, "road": road, "speed": speed, "spec": spec, "json": json_path, "summary": summary}
 
 
-def run(args) -> int:
-    plan = prepare(args)
-    from .._cache import enable_compilation_cache
-
-    enable_compilation_cache()
+def run(args, plan: dict) -> int:
     from ..analysis import drive
     from ._simulate import metric_table
 

@@ -42,8 +42,7 @@ def prepare(args) -> dict:
     return {"profile": profile, "summary": summary}
 
 
-def run(args) -> int:
-    plan = prepare(args)
+def run(args, plan: dict) -> int:
     profile = plan["profile"]
     import math
 

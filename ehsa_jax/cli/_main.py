@@ -38,9 +38,9 @@ import sys
 import warnings
 
 from .._cache import CACHE_ENV as CACHE_ENV
-from .._cache import CACHE_OFF
-from . import _analyse, _calibrate, _control, _control_front, _cutoff, _design, _drive, _iri, _reproduce, _road, _sensitivity, _simulate, _spectral
-from . import _sweep, _trip, _vehicle, _wk
+from .._cache import CACHE_OFF, enable_compilation_cache
+from . import _analyse, _calibrate, _control, _control_front, _cutoff, _design, _drive, _iri, _reproduce, _road
+from . import _sensitivity, _simulate, _spectral, _sweep, _trip, _vehicle, _wk
 from ._options import PROG, CliError, Parser, UsageError
 
 COMMANDS = (_simulate, _spectral, _road, _vehicle, _wk, _analyse, _cutoff, _sweep, _sensitivity, _calibrate,
@@ -82,7 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
             "--check", action="store_true",
             help="check the options (and the vehicle file, log or output paths they name) and print what would run, "
             "without running it; exit 0 if it would start, 2 with the message if not (default off)")
-        sub.choices[name].set_defaults(prepare=command.prepare)
+        sub.choices[name].set_defaults(prepare=command.prepare, compiles=getattr(command, "COMPILES", True))
     return parser
 
 
@@ -125,8 +125,10 @@ def main(argv=None, *, execute: bool = True) -> int:
     """Run ``ehsa-jax`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status.
 
     Each command first checks its request (its module's ``prepare(args)``: options, their
-    combinations, the files they name, the library's run specification), then runs it. With
-    ``execute=False`` (as with ``--check``) only the check runs: nothing is computed or written.
+    combinations, the files they name, the library's run specification; it returns the plan),
+    then, with JAX's compilation cache on (unless the module sets ``COMPILES = False``), runs it
+    (``run(args, plan)``). With ``execute=False`` (as with ``--check``) only the check runs:
+    nothing is computed or written.
     """
     parser = build_parser()
     try:
@@ -148,10 +150,13 @@ def main(argv=None, *, execute: bool = True) -> int:
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
-            if execute and not args.check:
-                return int(args.func(args))
-            print(check_report(args.command, args.prepare(args)))
-            return 0
+            plan = args.prepare(args)
+            if not execute or args.check:
+                print(check_report(args.command, plan))
+                return 0
+            if args.compiles:  # before the command imports the library: every program it compiles is kept
+                enable_compilation_cache()
+            return int(args.func(args, plan))
     except UsageError as e:
         print(_one_line(e), file=sys.stderr)
         return 2

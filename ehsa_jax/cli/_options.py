@@ -11,6 +11,7 @@ import errno
 import math
 import os
 import stat
+import time
 from pathlib import Path
 
 from .._constants import AXLES, DAMPER_KINDS, ISO_CLASSES, ISO_LETTERS, MAX_BATCH_SIZE, MAX_ITERATIONS, MAX_PROCESSES
@@ -456,6 +457,17 @@ def with_option(e: ValueError, names: dict = OPTION_NAMES) -> CliError:
     return CliError(f"{option}: {msg}" if option else msg)
 
 
+def timed(call, names: dict = OPTION_NAMES):
+    """``call()`` (a command's library work) and its wall time in s; the library's input errors
+    come back as the command-line option they concern (``with_option``)."""
+    t0 = time.perf_counter()
+    try:
+        result = call()
+    except ValueError as e:
+        raise with_option(e, names) from None
+    return result, time.perf_counter() - t0
+
+
 # --------------------------------------------------------------------------------------
 # the study commands (cutoff, sweep) and the gradient commands (sensitivity, calibrate, design)
 
@@ -470,7 +482,7 @@ def add_study_options(p, *, seeds_default: int) -> None:
     add_wk(p)
     p.add_argument("--awz-limit", metavar="A", type=positive("m/s^2"), default=1.6, help="comfort limit on a_wz(CoG), m/s^2 (default 1.6)")
     add_tyre(p)
-    p.add_argument("--float64", action="store_true", help="integrate in double precision (default off: float32)")
+    add_float64(p)
     p.add_argument("--chunk-seeds", metavar="N", type=chunk_count, default=32, help="seeds per chunk file; the unit of resume (default 32)")
     p.add_argument("--batch-size", metavar="N", type=batch_count, default=128, help="columns per compiled batch, rounded up to a multiple of 8 (default 128; per-seed results are bitwise identical for every value)")
     p.add_argument("--process-index", metavar="I", type=process_index, default=0,
@@ -555,12 +567,26 @@ def check_distinct(option: str, values, what: str = "value") -> None:
         raise CliError(f"{option}: list each {what} once; got {' '.join(values)}")
 
 
-def add_converter_options(p, *, held_out_default: int) -> None:
-    """The options of a controlled converter's run (``control``, ``control-front``): the held-out
-    seeds, the converter's resistance range, lag and efficiency, the road-holding limit, the
-    precision and the output folder."""
+def add_float64(p) -> None:
+    """``--float64``: integrate in double precision (the default of these commands: float32)."""
+    p.add_argument("--float64", action="store_true", help="integrate in double precision (default off: float32)")
+
+
+def add_control_variate(p, what: str, *, default: bool = False) -> None:
+    """``--control-variate`` / ``--no-control-variate``: ``what`` the estimate does with the exact
+    linear car as control variate (``docs/control_variate.md``), then the default."""
+    p.add_argument("--control-variate", action=argparse.BooleanOptionalAction, default=default,
+                   help=f"{what} (default {'on' if default else 'off'})")
+
+
+def add_converter_options(p, *, seeds_default: int, held_out_default: int) -> None:
+    """The options of a controlled converter's run (``control``, ``control-front``): the road, the
+    run (training seeds, duration, vehicle), the held-out seeds, the converter's resistance range,
+    lag and efficiency, the road-holding limit, the precision and the output folder."""
     from .._constants import XI_RMS_MAX
 
+    add_roughness(p, gd_alias=True, required=False)
+    add_run_options(p, seeds_default=seeds_default, duration_default=10.0, damper=False)
     p.add_argument("--held-out-seeds", metavar="N", type=integer(2, 4096, "held-out road seeds"), default=held_out_default,
                    help=f"seeds for the evaluation, after the training seeds, >= 2 (default {held_out_default})")
     p.add_argument("--resistance-range", metavar="LO:HI", type=lo_hi("ohm"), default=(0.05, 20.0),

@@ -7,7 +7,6 @@ reuses the finished stages.
 
 from __future__ import annotations
 
-from .._cache import enable_compilation_cache
 from .._constants import PRESETS, REPRODUCE_STAGES, ROAD_MAX_SEEDS
 from ._options import check_out, load_vehicle, seeds_count
 
@@ -54,12 +53,10 @@ def prepare(args) -> dict:
     return {"out": out, "car": car, "summary": summary}
 
 
-def run(args) -> int:
+def run(args, plan: dict) -> int:
     from ..report import Context, reproduce
 
-    plan = prepare(args)
     out, car = plan["out"], plan["car"]
-    enable_compilation_cache()
     ctx = Context(out=out, quick=args.quick, vehicle_spec=args.vehicle, vehicle=car, seeds=args.seeds,
                   progress=not args.no_progress)
     md, _ = reproduce(ctx, command_line(args))

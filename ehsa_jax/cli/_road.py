@@ -5,8 +5,9 @@ from __future__ import annotations
 import io
 import math
 
-from ._options import PLOT_SUFFIXES, add_roughness, add_seeds, add_speed, add_time, add_vehicle, add_waviness, check_output
-from ._options import check_run, load_vehicle, nonneg, roughness, run_spec, save_plot, with_option, write_output
+from ._options import PLOT_SUFFIXES, add_roughness, add_seeds, add_speed, add_time, add_vehicle, add_waviness
+from ._options import check_output, check_run, load_vehicle, nonneg, roughness, run_spec, save_plot, with_option
+from ._options import write_output
 
 
 def add_parser(sub) -> None:
@@ -48,12 +49,8 @@ def prepare(args) -> dict:
     return {"csv_path": csv_path, "plot_path": plot_path, "gd": gd, "wheelbase": wheelbase, "spec": spec, "summary": summary}
 
 
-def run(args) -> int:
-    plan = prepare(args)
+def run(args, plan: dict) -> int:
     csv_path, plot_path, gd, wheelbase = plan["csv_path"], plan["plot_path"], plan["gd"], plan["wheelbase"]
-    from .._cache import enable_compilation_cache
-
-    enable_compilation_cache()
     import jax
     import numpy as np
 

@@ -3,14 +3,11 @@ the report's one-at-a-time sweeps of Figs. 23-27 against its quoted ratios (sect
 
 from __future__ import annotations
 
-import argparse
-import time
-
 from .._constants import DEFAULT_GRADIENT_METRICS, GRADIENT_MODES, REPORT_SWEEP_FIGURES
 from .._metrics import METRIC_NAMES
-from ._options import GRADIENT_OPTION_NAMES, CliError, add_roughness, add_run_options, check_distinct
-from ._options import check_out, check_run, cli_inputs, dtype, load_vehicle, roughness, run_keywords, run_spec
-from ._options import save_plot, seeds_count2, with_option
+from ._options import GRADIENT_OPTION_NAMES, CliError, add_control_variate, add_float64, add_roughness, add_run_options
+from ._options import check_distinct, check_out, check_run, cli_inputs, dtype, load_vehicle, roughness, run_keywords
+from ._options import run_spec, save_plot, seeds_count2, timed, with_option
 
 
 def add_parser(sub) -> None:
@@ -34,12 +31,11 @@ def add_parser(sub) -> None:
                    "damper_front.force_values) or speed, gd (default: all)")
     p.add_argument("--metrics", metavar="NAME", nargs="+", choices=METRIC_NAMES, default=list(DEFAULT_GRADIENT_METRICS),
                    help=f"metrics to differentiate, of {', '.join(METRIC_NAMES)} (default {' '.join(DEFAULT_GRADIENT_METRICS)})")
-    p.add_argument("--float64", action="store_true", help="integrate in double precision (default off: float32)")
-    p.add_argument("--control-variate", action=argparse.BooleanOptionalAction, default=False,
-                   help="also estimate every elasticity with the exact linear car as control variate (a pilot of 8 "
-                   "seeds gives c_eq per axle; the companion is differentiated on the same seeds and corrected by its "
-                   "exact spectral gradient): the table then shows those estimates and the variance reduction, the "
-                   "JSON and CSV both (default off; needs --seeds >= 3)")
+    add_float64(p)
+    add_control_variate(p, "also estimate every elasticity with the exact linear car as control variate (a pilot of 8 seeds "
+                        "gives c_eq per axle; the companion is differentiated on the same seeds and corrected by its "
+                        "exact spectral gradient): the table then shows those estimates and the variance reduction, the "
+                        "JSON and CSV both; needs --seeds >= 3")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder, required (created if missing; files in it are replaced)")
     p.add_argument("--sweeps", metavar="FIG", nargs="*", choices=REPORT_SWEEP_FIGURES, default=None,
                    help="also run the report's one-at-a-time sweeps (no value: all of fig23 ... fig27; or name some) "
@@ -96,26 +92,17 @@ def prepare(args) -> dict:
     return {"out": out, "gd": gd, "letter": letter, "car": car, "cars": cars, "spec": spec, "summary": summary}
 
 
-def run(args) -> int:
-    plan = prepare(args)
+def run(args, plan: dict) -> int:
     out, gd, letter, car, cars = (plan[k] for k in ("out", "gd", "letter", "car", "cars"))
-    from .._cache import enable_compilation_cache
-
-    enable_compilation_cache()
     from .._io import write_json
     from ..analysis import sensitivity
     from ..plots import plot_sensitivity
 
     speed = args.speed_kmh / 3.6
     kw = run_keywords(args)
-    t0 = time.perf_counter()
-    try:
-        res = sensitivity(car, speed, gd, parameters=args.parameters, metrics=args.metrics, mode=args.mode,
-                          seeds=args.seeds, seed=args.seed, duration=args.duration,
-                          control_variate=bool(args.control_variate), **kw)
-    except ValueError as e:
-        raise with_option(e, GRADIENT_OPTION_NAMES) from None
-    elapsed = time.perf_counter() - t0
+    res, elapsed = timed(lambda: sensitivity(
+        car, speed, gd, parameters=args.parameters, metrics=args.metrics, mode=args.mode, seeds=args.seeds,
+        seed=args.seed, duration=args.duration, control_variate=bool(args.control_variate), **kw), GRADIENT_OPTION_NAMES)
     out.mkdir(exist_ok=True)
     rows = res.rows()
     cols = list(rows[0]) if rows else []

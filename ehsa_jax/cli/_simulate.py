@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import argparse
 import math
-import time
 
-from ._options import add_simulate_options, check_corner, check_output, check_run, dtype, load_vehicle, roughness
 from .._constants import MAX_SEEDS, SEATS
 from .._metrics import METRIC_NAMES
-from ._options import CliError, integer, memory_estimate, number, run_spec, with_option, write_output
+from ._options import CliError, add_control_variate, add_simulate_options, check_corner, check_output, check_run, dtype
+from ._options import integer, load_vehicle, memory_estimate, number, roughness, run_spec, timed, write_output
 
 
 def add_parser(sub) -> None:
@@ -24,11 +22,10 @@ def add_parser(sub) -> None:
     p.add_argument("--seats", metavar="SEAT", nargs="+", choices=tuple(SEATS), default=None,
                    help=f"also a_wz and the ISO 2631-1 comfort set (VDV, MTVV, ...) at the Sunswift VII's seats, by "
                    f"name ({', '.join(SEATS)}; assumed positions, docs/comfort.md), full car only (default none)")
-    p.add_argument("--control-variate", action=argparse.BooleanOptionalAction, default=False,
-                   help="also estimate every metric with the exact linear car as control variate (a pilot run of 8 "
-                   "seeds gives c_eq = E[F v]/E[v^2] per axle; the companion runs on the same seeds): prints the plain "
-                   "and the control-variate mean +- sem and the variance reduction (default off; with --contact-loss "
-                   "the companion runs in a second call without it)")
+    add_control_variate(p, "also estimate every metric with the exact linear car as control variate (a pilot run of 8 seeds "
+                        "gives c_eq = E[F v]/E[v^2] per axle; the companion runs on the same seeds): prints the plain and "
+                        "the control-variate mean +- sem and the variance reduction; with --contact-loss the companion "
+                        "runs in a second call without it")
     p.add_argument("--target-rel-sem", metavar="R", type=number("a number in [1e-06, 0.5] (relative standard error)",
                                                                   lo=1e-6, hi=0.5), default=None,
                    help="seeds on demand: run blocks of --seeds seeds until every point of the --target-metric "
@@ -235,19 +232,10 @@ def prepare(args) -> dict:
     return {"json_path": json_path, "gd": gd, "letter": letter, "vehicle": vehicle, "spec": spec, "summary": summary}
 
 
-def run(args) -> int:
-    plan = prepare(args)
+def run(args, plan: dict) -> int:
     json_path, gd, letter = plan["json_path"], plan["gd"], plan["letter"]
-    from .._cache import enable_compilation_cache
-
-    enable_compilation_cache()
     vehicle = plan["vehicle"]
-    t0 = time.perf_counter()
-    try:
-        result = run_simulation(vehicle, args, gd, plan["spec"])
-    except ValueError as e:
-        raise with_option(e) from None
-    elapsed = time.perf_counter() - t0
+    result, elapsed = timed(lambda: run_simulation(vehicle, args, gd, plan["spec"]))
     doc = result.to_json()
     record_inputs(doc, args, gd, letter)
     if doc["n_failed"] >= doc["n_seeds"]:  # no seed left to average: no numbers at all

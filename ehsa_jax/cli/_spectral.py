@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import time
-
-from ._options import CliError, add_simulate_options, check_corner, check_output, check_run, roughness, with_option
+from ._options import CliError, add_simulate_options, check_corner, check_output, check_run, roughness, timed
 from ._simulate import describe_model, describe_road, finish, metric_table, model_vehicle, record_inputs
 
 
@@ -63,20 +61,13 @@ def prepare(args) -> dict:
     return {"json_path": json_path, "gd": gd, "letter": letter, "vehicle": vehicle, "summary": summary}
 
 
-def run(args) -> int:
-    plan = prepare(args)
+def run(args, plan: dict) -> int:
     json_path, gd, letter, vehicle = plan["json_path"], plan["gd"], plan["letter"], plan["vehicle"]
-    from .._cache import enable_compilation_cache
     from .._spectral import spectral
 
-    enable_compilation_cache()
-    t0 = time.perf_counter()
-    try:
-        result = spectral(vehicle, speed=args.speed_kmh / 3.6, gd=gd, wk=args.wk, envelope=args.envelope,
-                          contact_loss=args.contact_loss, dtype="float64", waviness=args.waviness)
-    except ValueError as e:
-        raise with_option(e) from None
-    elapsed = time.perf_counter() - t0
+    result, elapsed = timed(lambda: spectral(
+        vehicle, speed=args.speed_kmh / 3.6, gd=gd, wk=args.wk, envelope=args.envelope, contact_loss=args.contact_loss,
+        dtype="float64", waviness=args.waviness))
     doc = result.to_json()
     record_inputs(doc, args, gd, letter)
     return finish(doc, json_path, format_spectral, f"{elapsed:.2f} s")

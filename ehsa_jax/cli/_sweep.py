@@ -6,12 +6,10 @@ same arguments resumes, different arguments in DIR are refused.
 
 from __future__ import annotations
 
-import argparse
-
 from .._constants import ISO_CLASSES
 from ._cutoff import add_speeds
-from ._options import add_study_options, check_out, check_study, gd_range, letters, load_vehicle, number_list
-from ._options import run_study, study_spec
+from ._options import add_control_variate, add_study_options, check_out, check_study, gd_range, letters, load_vehicle
+from ._options import number_list, run_study, study_spec
 
 
 def add_parser(sub) -> None:
@@ -31,11 +29,10 @@ def add_parser(sub) -> None:
     g.add_argument("--iso-classes", metavar="A,B,...", type=letters, help="comma-separated ISO 8608 class letters; their geometric-mean Gd(n0), m^3 (give --roughness, --iso-classes or --gd-range)")
     g.add_argument("--gd-range", metavar="LO:HI:N", type=gd_range, help="N geometrically spaced Gd(n0) from LO to HI, m^3 (2 <= N <= 1000; give --roughness, --iso-classes or --gd-range)")
     add_study_options(p, seeds_default=64)
-    p.add_argument("--control-variate", action=argparse.BooleanOptionalAction, default=False,
-                   help="estimate the mean power per damper with one linear companion car on the same seeds (c_eq "
-                   "from a pilot of 8 seeds at the middle speed and roughness) and its exact power at each grid point "
-                   "as control variate: the table and sweep.csv then give that estimate and its sem, the plain one "
-                   "beside it (default off)")
+    add_control_variate(p, "estimate the mean power per damper with one linear companion car on the same seeds (c_eq from a "
+                        "pilot of 8 seeds at the middle speed and roughness) and its exact power at each grid point as "
+                        "control variate: the table and sweep.csv then give that estimate and its sem, the plain one "
+                        "beside it")
     p.set_defaults(func=run)
 
 
@@ -55,12 +52,8 @@ def prepare(args) -> dict:
     return {"out": out, "gds": gds, "car": car, "spec": spec, "summary": summary}
 
 
-def run(args) -> int:
-    plan = prepare(args)
+def run(args, plan: dict) -> int:
     out, gds, car = plan["out"], plan["gds"], plan["car"]
-    from .._cache import enable_compilation_cache
-
-    enable_compilation_cache()
     import numpy as np
 
     from .._format import format_pm

@@ -3,11 +3,8 @@ the harvester's added mass (issue 18)."""
 
 from __future__ import annotations
 
-import argparse
-import time
-
-from ._options import CliError, add_seeds, add_time, add_vehicle, add_wk, check_out, check_run, dtype, load_vehicle
-from ._options import nonneg, number, run_spec, save_plot, with_option, write_output
+from ._options import CliError, add_control_variate, add_float64, add_seeds, add_time, add_vehicle, add_wk, check_out
+from ._options import check_run, dtype, load_vehicle, nonneg, number, run_spec, save_plot, timed, write_output
 
 
 def add_parser(sub) -> None:
@@ -33,10 +30,9 @@ def add_parser(sub) -> None:
     p.add_argument("--rolling-resistance", metavar="C", type=number("a number in [0, 0.1] (dimensionless)", lo=0.0, hi=0.1),
                    default=0.005, help="rolling-resistance coefficient of the tyres, for the cost of the added mass "
                    "(default 0.005, a solar-car tyre: an assumption)")
-    p.add_argument("--control-variate", action=argparse.BooleanOptionalAction, default=True,
-                   help="estimate each segment with the exact linear car as control variate (default on; "
-                   "--no-control-variate: plain Monte Carlo)")
-    p.add_argument("--float64", action="store_true", help="integrate in double precision (default off: float32)")
+    add_control_variate(p, "estimate each segment with the exact linear car as control variate (--no-control-variate: plain "
+                        "Monte Carlo)", default=True)
+    add_float64(p)
     p.add_argument("--out", metavar="DIR", required=True, help="output folder, required (created if missing; files in it are replaced)")
     p.set_defaults(func=run)
 
@@ -64,24 +60,15 @@ def prepare(args) -> dict:
     return {"out": out, "route": route, "car": car, "spec": spec, "summary": summary}
 
 
-def run(args) -> int:
-    plan = prepare(args)
+def run(args, plan: dict) -> int:
     out, route, car, spec = (plan[k] for k in ("out", "route", "car", "spec"))
-    from .._cache import enable_compilation_cache
-
-    enable_compilation_cache()
     from .._io import atomic_write_text, csv_text, write_json
     from ..analysis import AddedMass, trip
     from ..plots import plot_trip
 
-    t0 = time.perf_counter()
-    try:
-        res = trip(car, route, seeds=args.seeds, seed=args.seed, spec=spec,
-                   control_variate=bool(args.control_variate), rolling_resistance=args.rolling_resistance,
-                   added_mass=AddedMass(args.added_sprung_kg, args.added_unsprung_kg))
-    except ValueError as e:
-        raise with_option(e) from None
-    elapsed = time.perf_counter() - t0
+    res, elapsed = timed(lambda: trip(
+        car, route, seeds=args.seeds, seed=args.seed, spec=spec, control_variate=bool(args.control_variate),
+        rolling_resistance=args.rolling_resistance, added_mass=AddedMass(args.added_sprung_kg, args.added_unsprung_kg)))
     out.mkdir(exist_ok=True)
     doc = dict(res.to_json(), cli={"route": args.route, "vehicle": args.vehicle, "damper": args.damper}, seconds=elapsed)
     cols = list(res.segments[0])

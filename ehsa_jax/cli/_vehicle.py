@@ -8,6 +8,9 @@ from pathlib import Path
 from .._constants import DAMPER_KINDS, PRESETS
 from ._options import load_vehicle
 
+COMPILES = False
+"""Printing a preset or summarising a file compiles nothing (no compilation cache, no jax for a preset)."""
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
@@ -53,7 +56,7 @@ def prepare(args) -> dict:
     return {"car": car, "data": data, "kinds": kinds, "default": default, "summary": [f"summarise the vehicle file {name}"]}
 
 
-def run(args) -> int:
+def run(args, plan: dict) -> int:
     name = args.vehicle
     if name in PRESETS:
         from ..vehicle import preset_text
@@ -61,7 +64,6 @@ def run(args) -> int:
         text = preset_text(name)
         sys.stdout.write(text if text.endswith("\n") else text + "\n")
         return 0
-    plan = prepare(args)
     car, data, kinds, default = plan["car"], plan["data"], plan["kinds"], plan["default"]
 
     def f(x):

@@ -24,8 +24,8 @@ def prepare(args) -> dict:
                                               + (f"; figure to {plot_path}" if plot_path else "")]}
 
 
-def run(args) -> int:
-    plot_path = prepare(args)["plot_path"]
+def run(args, plan: dict) -> int:
+    plot_path = plan["plot_path"]
     import numpy as np
 
     from ..comfort import wk_response
