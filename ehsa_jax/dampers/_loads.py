@@ -230,13 +230,8 @@ class BatteryBridge(AbstractStatelessLoad):
 
     def __init__(self, voltage=12.0, diode_drop=0.7, voltage_scale=DEFAULT_VOLTAGE_SCALE):
         check_nonnegative("battery voltage", voltage, "V")
-        check_nonnegative("battery diode_drop", diode_drop, "V")
-        check_nonnegative("battery voltage_scale", voltage_scale, "V")
-        if np.ndim(voltage_scale):
-            raise InputError(f"battery voltage_scale must be a single number (V); got shape {np.shape(voltage_scale)}")
         self.voltage = jnp.asarray(voltage, dtype=float)
-        self.diode_drop = jnp.asarray(diode_drop, dtype=float)
-        self.voltage_scale = float(voltage_scale)
+        self.diode_drop, self.voltage_scale = _bridge_leaves("battery", diode_drop, voltage_scale)
 
     @property
     def threshold(self):
@@ -377,6 +372,16 @@ def bridge_share(emf, threshold, scale: float):
     return hi - lo + (1.0 - lo - hi) * inner / (2.0 * scale)
 
 
+def _bridge_leaves(kind: str, diode_drop, voltage_scale):
+    """A diode bridge's checked diode drop V_d (V, >= 0, as an array leaf) and dead-band
+    sharpness s (V, >= 0, one number: a static field)."""
+    check_nonnegative(f"{kind} diode_drop", diode_drop, "V")
+    check_nonnegative(f"{kind} voltage_scale", voltage_scale, "V")
+    if np.ndim(voltage_scale):
+        raise InputError(f"{kind} voltage_scale must be a single number (V); got shape {np.shape(voltage_scale)}")
+    return jnp.asarray(diode_drop, dtype=float), float(voltage_scale)
+
+
 def _infinite_when_none(x):
     return jnp.inf if x is None else x
 
@@ -435,19 +440,14 @@ class SupercapBridge(AbstractLoad):
                  load_current=0.0, voltage_scale=DEFAULT_VOLTAGE_SCALE):
         _check_capacitance("supercap capacitance", capacitance)
         check_nonnegative("supercap initial_voltage", initial_voltage, "V")
-        check_nonnegative("supercap diode_drop", diode_drop, "V")
         if load_resistance is not None:
             check_positive("supercap load_resistance", load_resistance, "ohm")
         check_nonnegative("supercap load_current", load_current, "A")
-        check_nonnegative("supercap voltage_scale", voltage_scale, "V")
-        if np.ndim(voltage_scale):
-            raise InputError(f"supercap voltage_scale must be a single number (V); got shape {np.shape(voltage_scale)}")
         self.capacitance = jnp.asarray(capacitance, dtype=float)
         self.initial_voltage = jnp.asarray(initial_voltage, dtype=float)
-        self.diode_drop = jnp.asarray(diode_drop, dtype=float)
+        self.diode_drop, self.voltage_scale = _bridge_leaves("supercap", diode_drop, voltage_scale)
         self.load_resistance = jnp.asarray(_infinite_when_none(load_resistance), dtype=float)
         self.load_current = jnp.asarray(load_current, dtype=float)
-        self.voltage_scale = float(voltage_scale)
 
     @property
     def present_voltage(self):
