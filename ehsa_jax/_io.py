@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -102,6 +103,14 @@ def json_safe(obj):
 def json_text(obj, indent: int | None = 2) -> str:
     """Strict JSON text of ``json_safe(obj)`` with a final newline."""
     return json.dumps(json_safe(obj), indent=indent, allow_nan=False) + "\n"
+
+
+class JsonRecord:
+    """Base of a result dataclass whose JSON document is its fields, as they are."""
+
+    def to_json(self) -> dict:
+        """The fields as a dict (``dataclasses.asdict``; ``write_json`` makes it strict JSON)."""
+        return dataclasses.asdict(self)
 
 
 def write_json(path: str | Path, obj) -> Path:

@@ -11,6 +11,7 @@ import numpy as np
 
 from .._constants import CALIBRATION_TARGETS, MAX_ITERATIONS
 from .._control_variate import AbstractControlVariate, as_control_variate
+from .._io import JsonRecord
 from .._stats import mean_sem
 from .._validate import InputError, check_choice, check_int, check_positive, check_range, check_roughness
 from ..dampers import GeneratorDamper
@@ -23,7 +24,7 @@ from ._problem import analysis_spec, check_point, elasticity, evaluate
 
 
 @dataclasses.dataclass
-class CalibrationResult:
+class CalibrationResult(JsonRecord):
     """Roughness at which a seed-averaged simulated metric equals a measured value.
 
     ``gd_m3`` with its Monte-Carlo standard error ``gd_sem_m3`` (the metric's sem carried
@@ -45,9 +46,6 @@ class CalibrationResult:
     history: list
     predicted: dict
     inputs: dict
-
-    def to_json(self) -> dict:
-        return dataclasses.asdict(self)
 
 
 def _harvests(vehicle) -> bool:

@@ -34,20 +34,21 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
+from .._constants import DESIGN_VARIABLES, MAX_ITERATIONS, MAX_SCAN_POINTS
 from .._control_variate import AbstractControlVariate, FixedLinear, as_control_variate, companion, pilot_ids
+from .._io import JsonRecord
+from .._limits import seed_count
 from .._metrics import BY_NAME
 from .._simulate import simulate
 from .._stats import mean_sem
-from .._constants import DESIGN_VARIABLES, MAX_ITERATIONS, MAX_SCAN_POINTS
-from .._limits import seed_count
 from .._validate import InputError, check_choice, check_finite, check_int, check_positive, check_range
 from ..comfort import COMFORT_LIMIT_M_S2, wk_filter
 from ..dampers import BatteryBridge, GeneratorDamper, SupercapBridge
 from ..road import Route, classify
 from ..solve import RunSpec, batch_width, check_dt, compiler_options, run_spec, seed_ids
 from ..vehicle import FullCar, QuarterCar, corner_model
-from ._parameters import leaf_names, reduce_outputs
 from ._cv_gradients import adjusted_values, cv_values, exact_at
+from ._parameters import leaf_names, reduce_outputs
 from ._problem import check_plain_road, check_point, column_metrics, set_up
 
 VARIABLES = DESIGN_VARIABLES
@@ -222,7 +223,7 @@ def _operating_points(entry, vehicle, speed, gd, route, seeds, seed):
 
 
 @dataclasses.dataclass
-class DesignResult:
+class DesignResult(JsonRecord):
     """Optimum of the EHSA design problem and the resistance scan around it.
 
     ``optimum`` maps each design variable, its unit in the key (``external_resistance_ohm``,
@@ -244,9 +245,6 @@ class DesignResult:
     start: dict
     iterations: list
     inputs: dict
-
-    def to_json(self) -> dict:
-        return dataclasses.asdict(self)
 
 
 def _scan(vehicle, speeds, gds, weights, resistances, seeds, seed, spec: RunSpec):

@@ -42,14 +42,15 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import ArrayLike
 
+from .._io import JsonRecord
 from .._limits import seed_count
+from .._simulate import simulate
 from .._stats import mean_sem
 from .._validate import InputError, check_choice, check_int, check_positive
 from ..dampers import AbstractPolicy, GeneratorDamper, Hybrid, Passive
 from ..dampers._control import DEFAULT_SHARPNESS, plant_of
 from ..road import classify
 from ..solve import RunSpec, run_spec
-from .._simulate import simulate
 from ..vehicle import FullCar, QuarterCar
 from ._control import controlled_car, damper_fields
 from ._design import XI_RMS_MAX
@@ -132,7 +133,7 @@ def interpolated_gain(x_i, y_i, x_ref, y_ref, flat: str):
 
 
 @dataclasses.dataclass
-class FrontResult:
+class FrontResult(JsonRecord):
     """The Pareto fronts of ``control_front``.
 
     ``fronts`` {policy: [point]}, each point {"parameters": {name: value}, "training": {output:
@@ -160,9 +161,6 @@ class FrontResult:
     at_passive: dict
     inputs: dict
     timing_s: dict
-
-    def to_json(self) -> dict:
-        return dataclasses.asdict(self)
 
     def rows(self) -> list[dict]:
         """One row per front point (the CSV): policy, parameters, held-out mean and sem of every
