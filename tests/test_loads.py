@@ -106,6 +106,28 @@ def test_dead_band_smooth_form_converges_to_the_exact_law():
         assert float(jnp.max(jnp.abs(g1.force(V) - g0.force(V)))) < 0.01 / 4 / KE_R * float(G.low_speed_coefficient)
 
 
+def test_inductance_reduces_every_load_as_in_eq_1():
+    """Eq. (1) with a load: T = Kt (E - u(E)) / (R (1 + x^2)), x = p Omega L / R (p Omega / w_p, w_p = R / L),
+    F = r T / eta, u the load's back-voltage (0 for the converter, clip(E, -V0, V0) for a bridge, exact law
+    s = 0): a formula written out here, independent of the package's, for L = 1 mH and 5 mH; a winding
+    without inductance drives the full E - u; the supercapacitor at its initial voltage is the battery."""
+    with jax.enable_x64(True):
+        kt, ke, r, eta, p = (float(x) for x in (G.torque_constant, G.emf_constant, G.transmission_ratio, G.efficiency,
+                                               G.pole_pairs))
+        res = float(G.internal_resistance + G.external_resistance)
+        v = np.asarray(V)
+        e = ke * r * v
+        v0 = 12.0 + 2 * 0.7
+        for load, u in ((EmulatedResistance(0.8), 0.0 * e), (BatteryBridge(12.0, 0.7, voltage_scale=0.0), np.clip(e, -v0, v0)),
+                        (SupercapBridge(5.0, 12.0, 0.7, voltage_scale=0.0), np.clip(e, -v0, v0))):
+            for ind in (0.0, 1e-3, 5e-3):
+                x = p * r * v * ind / res
+                want = r * kt * (e - u) / (res * (1 + x**2)) / eta
+                got = np.asarray(_generator(load, inductance=ind).force(V))
+                np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12, err_msg=f"{type(load).__name__} L={ind}")
+            assert np.any(np.abs(x) > 0.5) and np.any(np.abs(want) > 0)  # the reactance matters where current flows
+
+
 def test_converter_of_efficiency_one_is_its_emulated_resistor():
     with jax.enable_x64(True):
         resistor = _generator()
@@ -268,12 +290,22 @@ def test_bad_load_input_names_the_field(tmp_path, capsys):
         with pytest.raises(ej.InputError, match=None) as e:
             vehicle_from_dict(bad, damper="ehsa")
         assert text in str(e.value), (text, str(e.value))
-    path = tmp_path / "bad.toml"
-    path.write_text(ej.preset_text("sunswift-vii") + "\n[front.damper.ehsa.load.battery]\nvoltage = -12.0\n")
-    rc = main(["simulate", "--vehicle", str(path), "--damper", "ehsa", "--speed-kmh", "60", "--iso-class", "C",
-               "--seeds", "2", "--duration", "1", "--check"])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1 and "vehicle.damper_front.load.voltage" in err[0], err
+    # the command line: one line naming the field, exit 2 (negative voltage or capacitance, efficiency > 1)
+    preset = ej.preset_text("sunswift-vii")
+    for extra, field in (("[front.damper.ehsa.load.battery]\nvoltage = -12.0\n", "vehicle.damper_front.load.voltage"),
+                         ("[front.damper.ehsa.load.supercap]\ncapacitance = -10.0\n", "vehicle.damper_front.load.capacitance"),
+                         ("[rear.damper.ehsa.load.supercap]\ninitial_voltage = -6.0\n",
+                          "vehicle.damper_rear.load.initial_voltage"),
+                         ("[front.damper.ehsa.load.converter]\nefficiency = 1.2\n", "vehicle.damper_front.load.efficiency"),
+                         ("", "vehicle.damper_front.efficiency")):  # the transmission's
+        path = tmp_path / "bad.toml"
+        text = preset + "\n" + extra if extra else preset.replace("efficiency = 0.9 ", "efficiency = 1.5 ", 1)
+        assert text != preset
+        path.write_text(text)
+        rc = main(["simulate", "--vehicle", str(path), "--damper", "ehsa", "--speed-kmh", "60", "--iso-class", "C",
+                   "--seeds", "2", "--duration", "1", "--check"])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1 and field in err[0] and "Traceback" not in err[0], (field, err)
 
 
 def test_toml_loads_build_the_load():
@@ -363,6 +395,33 @@ def test_bridge_share_is_the_back_voltage_per_volt_of_band():
         assert np.all(np.isfinite(slope))
 
 
+def test_supercap_smooth_laws_converge_to_the_exact_laws():
+    """The supercapacitor's two smooth laws converge to their exact ones as the sharpness s falls: the
+    charging share D (V0 |D_s - D_0| <= s / 4, the dead band's bound, and 10x smaller per decade of s) and
+    the constant-current draw's cut-off at 0 V, I_load tanh(V / s) -> I_load [V > 0] (its L1 error is
+    I_load s ln 2, the error at V >= 10 s below 2 e^-20 I_load; exactly 0 at 0 V)."""
+    with jax.enable_x64(True):
+        e = jnp.linspace(-30.0, 30.0, 6001)
+        v0 = 13.4
+        exact = np.asarray(bridge_share(e, v0, 0.0))
+        np.testing.assert_allclose(exact, np.clip(np.asarray(e) / v0, -1, 1), atol=1e-15)
+        volts = jnp.linspace(0.0, 20.0, 20001)
+        step = np.asarray(SupercapBridge(1.0, 6.0, load_current=2.0, voltage_scale=0.0).load_current_at(volts))
+        np.testing.assert_array_equal(step, np.where(np.asarray(volts) > 0, 2.0, 0.0))
+        errs, draw = [], []
+        for sharp in (1.0, 0.1, 0.01):
+            err = np.abs(np.asarray(bridge_share(e, v0, sharp)) - exact) * v0
+            assert err.max() <= sharp / 4 * (1 + 1e-12), (sharp, err.max())
+            errs.append(err.max())
+            i = np.asarray(SupercapBridge(1.0, 6.0, load_current=2.0, voltage_scale=sharp).load_current_at(volts))
+            assert i[0] == 0.0 and np.all(np.diff(i) >= -1e-12)
+            far = np.asarray(volts) >= 10 * sharp
+            assert np.all(np.abs(i[far] - 2.0) <= 4.0 * np.exp(-20.0)), sharp
+            draw.append(np.trapezoid(2.0 - i, np.asarray(volts)))  # against the step's right limit at 0 V
+        np.testing.assert_allclose(errs, [0.25, 0.025, 0.0025], rtol=0.05)
+        np.testing.assert_allclose(draw, 2.0 * np.log(2.0) * np.array([1.0, 0.1, 0.01]), rtol=2e-3)
+
+
 def _road_sine(t):
     return jnp.full((1, 1), 0.03 * jnp.sin(2 * jnp.pi * 3.0 * t))
 
@@ -447,6 +506,24 @@ def test_supercap_energy_balance_closes_to_second_order(storage_runs):
     for e in (errs, charge):
         order = np.log2(np.array(e[:-1]) / np.array(e[1:]))
         assert e[-1] < 1e-6 * r["work"] and np.all((order > 1.7) & (order < 2.5)), (e, order)
+
+
+def test_supercap_own_load_discharges_it(storage_runs):
+    """The capacitor's own load, integrated with the car (the fixture's compiled program) while the bridge
+    never conducts (diode drops of 1 kV): a resistive load discharges it as V0 exp(-t / (R_load C)), a
+    constant-current draw with its cut-off as sinh(V / s) = sinh(V0 / s) exp(-I_load t / (C s)) (the
+    closed form of C dV/dt = -I_load tanh(V / s)); nothing is stored and the energy drawn is the
+    capacitor's loss 1/2 C (V0^2 - V1^2)."""
+    with jax.enable_x64(True):
+        quarter = ej.QuarterCar.from_full(ej.sunswift_vii("ehsa"))
+        gen = lambda load: GeneratorDamper(0.1, 0.1, 0.3, 1.0, 1e-3, 4.0, 300.0, 0.9, load=load)  # noqa: E731
+        t, c, v0, s = 0.6, 2.0, 6.0, 3.0
+        for kw, want in ((dict(load_resistance=0.25, load_current=0.0), v0 * np.exp(-t / (0.25 * c))),
+                         (dict(load_resistance=None, load_current=5.0), s * np.arcsinh(np.sinh(v0 / s) * np.exp(-5.0 * t / (c * s))))):
+            r = _rk4_storage(dataclasses.replace(quarter, damper=gen(_supercap(diode_drop=1e3, **kw))), 5e-4, 1200)
+            assert r["stored"] == 0.0 and r["losses"] == 0.0, r  # no current through the bridge
+            assert abs(v0 + r["dv"] - want) < 1e-9 * v0 and abs(r["dv"]) > 0.5, (r, want)
+            assert r["drawn"] == pytest.approx(-r["de_cap"], rel=1e-6), r
 
 
 def test_supercap_of_huge_capacitance_integrates_as_the_battery(storage_runs):

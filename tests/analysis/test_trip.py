@@ -68,13 +68,41 @@ def test_mass_cost_and_net(whole):
     assert sum(r["mass_cost_Wh"] for r in whole.segments) == pytest.approx(cost / 3600, rel=1e-12)
     doc = whole.to_json()
     assert doc["route"]["length_km"] == pytest.approx(2.5) and doc["net"]["mean_Wh"] == pytest.approx(whole.net[0] / 3600)
-    assert "net" in whole.table()
+    # Wh/km of the route and of every segment; the table has a line per segment and the totals
+    assert doc["harvested"]["Wh_per_km"] == pytest.approx(whole.harvested[0] / 3600 / 2.5, rel=1e-12)
+    assert doc["harvested"]["sem_Wh"] == pytest.approx(whole.harvested[1] / 3600, rel=1e-12) and whole.harvested[1] > 0
+    table = whole.table().splitlines()
+    for seg, row in zip(ROUTE.segments, whole.segments):
+        assert row["Wh_per_km"] == pytest.approx(row["energy_electrical_Wh"] / (seg.length / 1000), rel=1e-12)
+        assert sum(line.startswith(seg.name) for line in table) == 1
+    assert any(line.startswith("net ") for line in table)
+
+
+def test_added_mass_is_split_sprung_and_unsprung():
+    """The car the trip simulates: the body carries 4 x sprung (its pitch and roll inertia the point masses
+    at the corners), each wheel the unsprung mass; the static tyre loads rise by the added weight."""
+    from ehsa_jax.analysis._trip import with_mass
+    from ehsa_jax.vehicle import corner_model
+
+    full = ej.sunswift_vii("ehsa")
+    heavy = with_mass(full, MASS)
+    assert float(heavy.body_mass - full.body_mass) == pytest.approx(4 * MASS.sprung)
+    assert float(heavy.unsprung_mass_front - full.unsprung_mass_front) == pytest.approx(MASS.unsprung)
+    assert float(heavy.unsprung_mass_rear - full.unsprung_mass_rear) == pytest.approx(MASS.unsprung)
+    x = np.array([full.l_front, full.l_front, -full.l_rear, -full.l_rear], float)
+    y = np.array([full.l_left, -full.l_right, full.l_left, -full.l_right], float)
+    assert float(heavy.pitch_inertia - full.pitch_inertia) == pytest.approx(MASS.sprung * np.sum(x**2))
+    assert float(heavy.roll_inertia - full.roll_inertia) == pytest.approx(MASS.sprung * np.sum(y**2))
+    loads = [float(np.sum(corner_model(c, np.float64).static_load)) for c in (full, heavy)]
+    assert loads[1] - loads[0] == pytest.approx(4 * MASS.total * 9.80665, rel=1e-9)
 
 
 def test_the_added_mass_changes_the_ride(whole, generator_quarter):
     base = ej.trip(generator_quarter, ROUTE, seeds=8, **RUN)
     for row, b in zip(whole.segments, base.segments):
         assert row["awz_m_s2"] - b["awz_m_s2"] == pytest.approx(row["awz_change_m_s2"], rel=1e-6, abs=1e-12)
+        assert row["xi_rms_Q"] - b["xi_rms_Q"] == pytest.approx(row["xi_rms_Q_change"], rel=1e-6, abs=1e-12)
+        assert row["awz_change_m_s2"] != 0.0 and row["xi_rms_Q_change"] != 0.0  # the heavier car was simulated
         assert b["awz_change_m_s2"] == 0.0
     assert base.mass_cost == 0.0 and base.net == base.harvested
 
@@ -114,6 +142,11 @@ def test_trip_energy_gradient_agrees_with_central_differences(generator_quarter)
         assert abs(g.gradient[name][0]) > 3 * g.gradient[name][1]  # a real slope, not noise
     # below the optimum voltage: more volts store more (a lower current, more of its power kept)
     assert g.gradient["battery_voltage"][0] > 0
+    # the function differentiated is the trip's energy: ej.trip on the same seeds (plain Monte Carlo, the
+    # design's run: no contact loss, no tyre envelope) gives the same Wh and sem
+    tr = ej.trip(car, ROUTE, seeds=2, duration=1.5, warmup=0.5, control_variate=False, contact_loss=False,
+                 envelope=False, dtype="float64")
+    assert tr.harvested[0] == pytest.approx(g.energy_J[0], rel=1e-9) and tr.harvested[1] == pytest.approx(g.energy_J[1], rel=1e-6)
 
 
 def test_energy_gradient_needs_a_bridge_for_the_voltage(generator_quarter):
@@ -132,7 +165,9 @@ def test_the_shipped_route():
     for s in r.segments:
         by_class[ej.classify(s.gd)] = by_class.get(ej.classify(s.gd), 0.0) + s.length
     assert set(by_class) == {"A", "B"} and by_class["A"] > 0.7 * r.length  # mostly class A (report, section 4.3)
-    assert max(s.gd for s in r.segments) < ej.ISO_CLASSES["B"][2]  # the worst at the top of class B
+    worst = max(s.gd for s in r.segments)
+    assert ej.ISO_CLASSES["B"][1] < worst < ej.ISO_CLASSES["B"][2]  # the worst at the top of class B
+    assert all(ej.kmh(50) <= s.speed <= ej.kmh(100) for s in r.segments)  # solar-car cruising speeds (assumed)
 
 
 BAD_ROUTES = [
@@ -169,6 +204,30 @@ def test_api_bad_input(generator_quarter):
         ej.trip(generator_quarter, ROUTE, rolling_resistance=0.5)
     with pytest.raises(ej.InputError, match="length must be a number in"):
         ej.Segment(0.0, 10.0, 1e-6)
+    with pytest.raises(ej.InputError, match="it has no segments"):
+        ej.Route("empty", ())
+    # a load's leaf put out of range after it was built: the trip's vehicle check names it, before any run
+    for load, leaf, value, field in (
+            (ej.dampers.BatteryBridge(6.0, 0.3), lambda c: c.damper.load.voltage, -1.0, "load.voltage must be >= 0"),
+            (ej.dampers.SupercapBridge(5.0, 6.0), lambda c: c.damper.load.capacitance, -1.0, "load.capacitance must be > 0"),
+            (ej.dampers.SupercapBridge(5.0, 6.0), lambda c: c.damper.load.initial_voltage, -1.0, "load.initial_voltage"),
+            (ej.dampers.EmulatedResistance(0.9), lambda c: c.damper.load.efficiency, 1.2, "load.efficiency must be in")):
+        bad = eqx.tree_at(leaf, eqx.tree_at(lambda c: c.damper.load, generator_quarter, load), np.asarray(value))
+        with pytest.raises(ej.InputError, match=f"vehicle.damper.{field}"):
+            ej.trip(bad, ROUTE, seeds=3)
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--added-unsprung-kg", "-1"], "--added-unsprung-kg"),
+    (["--added-sprung-kg", "2000"], "--added-sprung-kg"),
+    (["--rolling-resistance", "0.5"], "--rolling-resistance"),
+])
+def test_cli_trip_bad_options(tmp_path, options, message):
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main(["trip", "darwin-adelaide", *options, "--out", str(tmp_path / "o")])
+    assert rc == 2 and message in err.getvalue() and err.getvalue().count("\n") == 1, err.getvalue()
+    assert not (tmp_path / "o").exists()
 
 
 def test_cli_trip(tmp_path):
@@ -184,4 +243,5 @@ def test_cli_trip(tmp_path):
     assert doc["mass_cost_Wh"] == pytest.approx(0.005 * 9.80665 * 8 * 1500 / 3600)
     assert doc["harvested"]["mean_Wh"] > 0 and "net" in out.getvalue()
     assert (tmp_path / "o" / "trip.png").stat().st_size > 10_000
-    assert (tmp_path / "o" / "trip.csv").read_text().splitlines()[0].startswith("name,length_km")
+    csv = (tmp_path / "o" / "trip.csv").read_text().splitlines()
+    assert csv[0].startswith("name,length_km") and len(csv) == 2 and csv[1].startswith("one,1.5")  # a row per segment
