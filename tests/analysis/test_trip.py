@@ -245,3 +245,20 @@ def test_cli_trip(tmp_path):
     assert (tmp_path / "o" / "trip.png").stat().st_size > 10_000
     csv = (tmp_path / "o" / "trip.csv").read_text().splitlines()
     assert csv[0].startswith("name,length_km") and len(csv) == 2 and csv[1].startswith("one,1.5")  # a row per segment
+
+
+def test_cli_design_takes_a_route(tmp_path, capsys):
+    """Item 5 at the command line: ``ehsa-jax design --route`` with the storage voltage and the transmission
+    ratio of bridge loads is accepted (checked, not run: the route design itself runs in
+    tests/analysis/test_design_optimum.py) and names the route's segments."""
+    route = tmp_path / "r.toml"
+    route.write_text('name = "two"\n[[segment]]\nlength_km = 2\nspeed_kmh = 60\niso_class = "B"\n'
+                     '[[segment]]\nlength_km = 0.5\nspeed_kmh = 30\ngd_m3 = 16e-6\n')
+    car = tmp_path / "bridge.toml"
+    car.write_text(ej.preset_text("sunswift-vii") + "".join(
+        f"\n[{a}.damper.ehsa.load.battery]\nvoltage = 6.0\ndiode_drop = 0.3\n" for a in ("front", "rear")))
+    rc = main(["design", "--route", str(route), "--vehicle", str(car), "--variables", "battery_voltage",
+               "transmission_ratio", "--voltage-range", "1:40", "--seeds", "4", "--out", str(tmp_path / "d"), "--check"])
+    out = capsys.readouterr().out
+    assert rc == 0 and "nothing was run" in out and "route two (2 segments" in out, out
+    assert not (tmp_path / "d").exists()
