@@ -49,10 +49,12 @@ def damper_fields(car) -> tuple[str, ...]:
 
 
 def controlled_car(car: FullCar | QuarterCar, policy: AbstractPolicy, resistance_range=(0.05, 20.0), efficiency=1.0,
-                   lag=0.0):
+                   lag=0.0, accel_filter=None):
     """``car`` with every generator damper behind a ``dampers.ControlledResistance`` of
-    ``policy`` (one copy per axle) within ``resistance_range`` (ohm), converter ``efficiency``
-    and actuator ``lag`` (s); dampers already controlled are kept."""
+    ``policy`` (one copy per axle) within ``resistance_range`` (ohm), converter ``efficiency``,
+    actuator ``lag`` (s) and wheel-accelerometer filter ``accel_filter`` (s; None: the
+    converter's default, 2 ms; for a policy that reads the wheel acceleration); dampers already
+    controlled are kept."""
     if not isinstance(car, (FullCar, QuarterCar)):
         raise InputError(f"vehicle must be a FullCar or QuarterCar; got {type(car).__name__}")
     if not isinstance(policy, AbstractPolicy):
@@ -65,7 +67,8 @@ def controlled_car(car: FullCar | QuarterCar, policy: AbstractPolicy, resistance
         if not isinstance(d, GeneratorDamper):
             raise InputError(f"vehicle must have generator dampers (damper 'ehsa') to control; {f} is {type(d).__name__}")
         out = eqx.tree_at(lambda c, f=f: getattr(c, f), out,
-                          controlled_generator(d, policy, resistance_range, efficiency, lag))
+                          controlled_generator(d, policy, resistance_range, efficiency, lag,
+                                               accel_filter=accel_filter))
     return out
 
 
@@ -76,6 +79,13 @@ def policy_filter(car):
     fields = damper_fields(car)
     return eqx.tree_at(lambda c: [getattr(c, f).load.policy for f in fields], spec,
                        [jax.tree.map(eqx.is_array, getattr(car, f).load.policy) for f in fields])
+
+
+def _accel_filter(car) -> float | None:
+    """The wheel-accelerometer filter's tau_a (s) of a controlled car whose policy reads the
+    wheel acceleration, else None."""
+    loads = [getattr(car, f).load for f in damper_fields(car)]
+    return next((float(ld.accel_filter) for ld in loads if ld.reads_acceleration), None)
 
 
 def _points(vehicle, speed, gd, route, seeds, seed):
@@ -173,6 +183,7 @@ def optimise_control(
     resistance_range: tuple[float, float] = (0.05, 20.0),
     efficiency: float = 1.0,
     lag: float = 0.0,
+    accel_filter: float | None = None,
     awz_limit: float = COMFORT_LIMIT_M_S2,
     xi_rms_max: float = XI_RMS_MAX,
     stroke_rms_max: float | None = None,
@@ -190,7 +201,9 @@ def optimise_control(
     """Optimise the feedback ``policy`` (``dampers.AbstractPolicy``: its array leaves, one copy
     per axle) of the generator dampers of ``car`` (full or quarter car, damper "ehsa"), each
     behind a ``dampers.ControlledResistance`` within ``resistance_range`` (R_min, R_max) ohm of
-    converter ``efficiency`` and actuator ``lag`` (s), to maximise the electrical power into
+    converter ``efficiency``, actuator ``lag`` (s) and, for a policy that reads the wheel
+    acceleration (``dampers.AbstractPolicy.reads_acceleration``), wheel-accelerometer filter
+    ``accel_filter`` tau_a (s; None: 2 ms), to maximise the electrical power into
     storage at ``speed`` (m/s) and ``gd`` (m^3), or its time-weighted mean over ``route``,
     subject to a_wz(CoG) <= ``awz_limit`` (m/s^2), RMS xi <= ``xi_rms_max`` at each axle (and
     RMS stroke <= ``stroke_rms_max``, m, when given) on every point; ``seeds`` training seeds
@@ -213,7 +226,7 @@ def optimise_control(
     check_positive("xi_rms_max", xi_rms_max)
     if stroke_rms_max is not None:
         check_positive("stroke_rms_max", stroke_rms_max, "m")
-    vehicle = controlled_car(car, policy, resistance_range, efficiency, lag)
+    vehicle = controlled_car(car, policy, resistance_range, efficiency, lag, accel_filter)
     speeds, gds, weights, labels = _points(vehicle, speed, gd, route, seeds, seed)
     n_p = speeds.size
     outs, corners, cons = _outputs(vehicle, stroke_rms_max is not None)
@@ -327,7 +340,8 @@ def optimise_control(
     inputs = dict(**point, policy=type(policy).__name__, car=type(car).__name__, training_seeds=train_ids.tolist(),
                   held_out_seeds=held_ids.tolist(), duration_s=float(spec.duration), dt_s=float(spec.dt),
                   resistance_range_ohm=[float(v) for v in resistance_range], efficiency=float(efficiency),
-                  lag_s=float(lag), awz_limit_m_s2=float(awz_limit), xi_rms_max=float(xi_rms_max),
+                  lag_s=float(lag), accel_filter_s=_accel_filter(vehicle), awz_limit_m_s2=float(awz_limit),
+                  xi_rms_max=float(xi_rms_max),
                   stroke_rms_max_m=None if stroke_rms_max is None else float(stroke_rms_max), dtype=dtype,
                   barrier=barrier)
     return ControlResult(

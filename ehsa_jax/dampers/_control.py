@@ -18,9 +18,18 @@ least damping, R_max).
 Signals (``Signals``, each (corners, n), referred to the damper through the motion ratio MR, m/s
 and m, compression positive): the damper's relative velocity v_d (what the generator's EMF
 measures), the body velocity above the corner v_b = v_c / MR (an IMU estimate), the wheel
-velocity v_w = v_u / MR (v_d = v_w - v_b exactly) and the stroke. The wheel acceleration is
-not a signal here: at the step it would be measured it depends on the force being chosen (an
-algebraic loop without a sensor filter state).
+velocity v_w = v_u / MR (v_d = v_w - v_b exactly) and the stroke; and, for a policy that reads
+it (``AbstractPolicy.reads_acceleration``: ``Linear`` with 5 weights, ``MLP`` with an
+``acceleration_scale``), the **filtered wheel acceleration** a_f (m/s^2, up positive: the
+direction that compresses the damper). The true wheel acceleration a_w = a_u / MR cannot be a
+signal: at the step it would be read it depends on the force being chosen (an algebraic loop).
+A car reads it as a real one does, through an accelerometer on the wheel and a first-order
+anti-alias filter tau_a da_f/dt = a_w - a_f (``accel_filter`` tau_a, default 2 ms, an 80 Hz
+corner): a_f is a state of the run (``vehicle.RideState.e``, the controlled load's state as the
+lag's R is), the policy reads it from the state, and a_w, computed from the forces of the present
+state, only drives its rate. A load whose policy does not read it has no such state (bit for bit
+as before). One state per corner: the actuator lag and an acceleration-reading policy are not
+combined.
 
 Force-feedback policies (skyhook, groundhook, hybrid, linear, MLP) give a desired damper force
 F* (N, at the damper, resisting compression when > 0); the semi-active damper realises the
@@ -52,6 +61,14 @@ DEFAULT_SHARPNESS = 0.02
 """Width of the smooth clip's rounding, as a share of R_max - R_min."""
 DEFAULT_VELOCITY_SCALE = 0.01
 """eps of the force-to-damping map c = F* v_d / (v_d^2 + eps^2), m/s."""
+DEFAULT_ACCEL_FILTER = 2e-3
+"""Time constant tau_a (s) of the wheel accelerometer's first-order anti-alias filter: corner
+1 / (2 pi tau_a) = 80 Hz, about 3x the Sunswift VII's wheel hops (18 and 29 Hz: gain >= 0.94 and
+lag <= 20 deg there) and well below the 500 Hz Nyquist frequency of a 1 kHz control loop (the
+run's dt = 1 ms); 1/tau_a = 500/s, inside RK4's stable 2785/s at dt = 1 ms (``docs/control.md``)."""
+DEFAULT_ACCELERATION_SCALE = 10.0
+"""Feature scale a_s (m/s^2) of the filtered wheel acceleration in ``MLP`` (its RMS on a class B
+road at 60 km/h is a few m/s^2 at the damper)."""
 POLICIES = ("passive", "skyhook", "groundhook", "hybrid", "linear", "mlp")
 """The policy names of ``make_policy`` (and ``ehsa-jax control --policy``)."""
 
@@ -59,12 +76,15 @@ POLICIES = ("passive", "skyhook", "groundhook", "hybrid", "linear", "mlp")
 class Signals(eqx.Module):
     """The measured signals at each corner, each (corners, n), referred to the damper: damper
     velocity ``relative`` v_d (m/s), body velocity above the corner ``body`` v_c / MR (m/s),
-    wheel velocity ``wheel`` v_u / MR (m/s; relative = wheel - body), ``stroke`` (m, compression +)."""
+    wheel velocity ``wheel`` v_u / MR (m/s; relative = wheel - body), ``stroke`` (m, compression +)
+    and the filtered wheel acceleration ``wheel_acceleration`` a_f (m/s^2: a_u / MR through the
+    accelerometer's filter, up (compressing) positive; None unless the policy reads it)."""
 
     relative: Float[Array, "k n"]
     body: Float[Array, "k n"]
     wheel: Float[Array, "k n"]
     stroke: Float[Array, "k n"]
+    wheel_acceleration: Float[Array, "k n"] | None = None
 
     def rows(self, lo: int, hi: int) -> "Signals":
         """The signals of corners lo..hi-1."""
@@ -121,6 +141,12 @@ class AbstractPolicy(eqx.Module):
     @abc.abstractmethod
     def resistance(self, signals: Signals, plant: Plant) -> Float[Array, "k n"]:
         """The resistance command, ohm, at each corner ((k, n))."""
+
+    @property
+    def reads_acceleration(self) -> bool:
+        """True when the law reads the filtered wheel acceleration (``Signals.wheel_acceleration``):
+        its load then carries the accelerometer filter's state."""
+        return False
 
 
 class AbstractForcePolicy(AbstractPolicy):
@@ -189,14 +215,32 @@ class Hybrid(AbstractForcePolicy):
 @typing.final
 class Linear(AbstractForcePolicy):
     """F* = w . (v_d, v_b, v_w, stroke): ``weights`` (4,) in N s/m, N s/m, N s/m, N/m (a linear
-    state feedback; skyhook is (0, -c, 0, 0), groundhook (0, 0, c, 0), passive (c, 0, 0, 0))."""
+    state feedback; skyhook is (0, -c, 0, 0), groundhook (0, 0, c, 0), passive (c, 0, 0, 0)); or
+    with 5 weights F* = w . (v_d, v_b, v_w, stroke, a_f), the 5th w_a in N s^2/m (kg) on the
+    filtered wheel acceleration a_f (m/s^2, ``Signals.wheel_acceleration``; w_a = 0 is the
+    4-weight law)."""
 
-    weights: Float[Array, "4"]
+    weights: Float[Array, "f ..."]
     velocity_scale: float = eqx.field(static=True, default=DEFAULT_VELOCITY_SCALE)
+
+    def __check_init__(self):
+        shape = np.shape(self.weights)
+        if len(shape) < 1 or shape[0] not in (4, 5):
+            raise InputError(f"linear weights must be 4 (v_d, v_b, v_w, stroke) or 5 (and the wheel acceleration) "
+                             f"numbers; got shape {shape}")
+
+    @property
+    def reads_acceleration(self) -> bool:
+        """True with a 5th weight (on the filtered wheel acceleration)."""
+        shape = np.shape(self.weights)
+        return len(shape) > 0 and shape[0] == 5
 
     def desired_force(self, signals):
         w = self.weights
-        return w[0] * signals.relative + w[1] * signals.body + w[2] * signals.wheel + w[3] * signals.stroke
+        force = w[0] * signals.relative + w[1] * signals.body + w[2] * signals.wheel + w[3] * signals.stroke
+        if self.reads_acceleration:
+            force = force + w[4] * signals.wheel_acceleration
+        return force
 
 
 @typing.final
@@ -204,7 +248,9 @@ class MLP(AbstractForcePolicy):
     """F* = c v_d + F_s mlp(v_d / v_s, v_b / v_s, v_w / v_s, stroke / x_s): a passive part
     (``relative``, N s/m) and a small ``equinox.nn.MLP`` (tanh; its last layer starts at 0, so
     the policy starts at the passive law), force scale ``force_scale`` F_s (N), feature scales
-    ``speed_scale`` v_s (m/s) and ``stroke_scale`` x_s (m)."""
+    ``speed_scale`` v_s (m/s) and ``stroke_scale`` x_s (m); with ``acceleration_scale`` a_s
+    (m/s^2; None: not read) a 5th input a_f / a_s, the filtered wheel acceleration
+    (``Signals.wheel_acceleration``)."""
 
     relative: Float[Array, ""]
     params: eqx.nn.MLP
@@ -214,13 +260,20 @@ class MLP(AbstractForcePolicy):
     speed_scale: float = eqx.field(static=True, default=0.1)
     stroke_scale: float = eqx.field(static=True, default=0.01)
     velocity_scale: float = eqx.field(static=True, default=DEFAULT_VELOCITY_SCALE)
+    acceleration_scale: float | None = eqx.field(static=True, default=None)
 
     def __init__(self, relative=1000.0, width: int = 8, depth: int = 1, seed: int = 0, force_scale=500.0,
-                 speed_scale=0.1, stroke_scale=0.01, velocity_scale=DEFAULT_VELOCITY_SCALE):
+                 speed_scale=0.1, stroke_scale=0.01, velocity_scale=DEFAULT_VELOCITY_SCALE, acceleration_scale=None):
         check_nonnegative("mlp relative", relative, "N s/m")
         if not (isinstance(width, int) and 1 <= width <= 64 and isinstance(depth, int) and 1 <= depth <= 4):
             raise InputError(f"mlp width must be 1..64 and depth 1..4; got {width!r}, {depth!r}")
-        net = eqx.nn.MLP(4, "scalar", width, depth, activation=jnp.tanh, key=jax.random.PRNGKey(seed))
+        if acceleration_scale is not None:
+            check_positive("mlp acceleration_scale", acceleration_scale, "m/s^2")
+            if np.ndim(acceleration_scale) or is_traced(acceleration_scale):
+                raise InputError(f"mlp acceleration_scale must be a single number (m/s^2); got {acceleration_scale!r}")
+            self.acceleration_scale = float(acceleration_scale)
+        n_in = 4 if acceleration_scale is None else 5
+        net = eqx.nn.MLP(n_in, "scalar", width, depth, activation=jnp.tanh, key=jax.random.PRNGKey(seed))
         last = net.layers[-1]
         net = eqx.tree_at(lambda m: (m.layers[-1].weight, m.layers[-1].bias), net,
                           (jnp.zeros_like(last.weight), jnp.zeros_like(last.bias)))
@@ -231,20 +284,38 @@ class MLP(AbstractForcePolicy):
         self.stroke_scale = float(stroke_scale)
         self.velocity_scale = float(velocity_scale)
 
+    @property
+    def reads_acceleration(self) -> bool:
+        """True with an ``acceleration_scale`` (a 5th input, the filtered wheel acceleration)."""
+        return self.acceleration_scale is not None
+
     def desired_force(self, signals):
         x = signals.features()
-        scale = jnp.asarray([self.speed_scale] * 3 + [self.stroke_scale], x.dtype)
-        flat = (x / scale.reshape(4, 1, 1)).reshape(4, -1).T  # (k n, 4)
+        scales = [self.speed_scale] * 3 + [self.stroke_scale]
+        if self.reads_acceleration:
+            x = jnp.concatenate([x, signals.wheel_acceleration[None]])
+            scales.append(self.acceleration_scale)
+        m = len(scales)
+        scale = jnp.asarray(scales, x.dtype)
+        flat = (x / scale.reshape(m, 1, 1)).reshape(m, -1).T  # (k n, 4 or 5)
         out = jax.vmap(eqx.combine(self.params, self.structure))(flat).reshape(x.shape[1:])
         return self.relative * signals.relative + self.force_scale * out
 
 
-def make_policy(name: str, generator: GeneratorDamper | None = None, value: float | None = None) -> AbstractPolicy:
+def make_policy(name: str, generator: GeneratorDamper | None = None, value: float | None = None, *,
+                wheel_acceleration: bool = False) -> AbstractPolicy:
     """A policy by name (``POLICIES``) at a neutral start: the passive law of the generator's
     own resistance (``value`` ohm, default its external resistance) or damping coefficient
-    c = K^2 / (R_i + R) (the force policies; skyhook and groundhook at that c)."""
+    c = K^2 / (R_i + R) (the force policies; skyhook and groundhook at that c).
+    ``wheel_acceleration`` (linear and mlp only): the law also reads the filtered wheel
+    acceleration (a 5th linear weight, starting at 0; an MLP input of scale
+    ``DEFAULT_ACCELERATION_SCALE``)."""
     if name not in POLICIES:
         raise InputError(f"policy must be one of {', '.join(POLICIES)}; got {name!r}")
+    if wheel_acceleration not in (False, True):
+        raise InputError(f"wheel_acceleration must be True or False; got {wheel_acceleration!r}")
+    if wheel_acceleration and name not in ("linear", "mlp"):
+        raise InputError(f"wheel_acceleration applies to the linear and mlp policies only; got policy {name!r}")
     r = float(np.asarray(generator.external_resistance if value is None else value).ravel()[0]) if (
         generator is not None or value is not None) else 1.0
     if name == "passive":
@@ -258,8 +329,8 @@ def make_policy(name: str, generator: GeneratorDamper | None = None, value: floa
     if name == "hybrid":
         return Hybrid(sky=jnp.asarray(c), ground=jnp.asarray(c))
     if name == "linear":
-        return Linear(weights=jnp.asarray([c, 0.0, 0.0, 0.0]))
-    return MLP(relative=c)
+        return Linear(weights=jnp.asarray([c, 0.0, 0.0, 0.0] + [0.0] * bool(wheel_acceleration)))
+    return MLP(relative=c, acceleration_scale=DEFAULT_ACCELERATION_SCALE if wheel_acceleration else None)
 
 
 def plant_of(generator: GeneratorDamper, r_min, r_max) -> Plant:
@@ -277,7 +348,15 @@ class ControlledResistance(AbstractLoad):
     ``lag`` tau (s, static; 0: none; > 0: R is a state of the run, starting at R_max, what the
     simulator's storage metrics then report as ``storage_voltage_V``, in ohm). Built by
     ``controlled_generator``; in a run the generator's external resistance is R(t)
-    (``controlled_at``), outside one it is R_min (the stiffest damping, for the step check)."""
+    (``controlled_at``), outside one it is R_min (the stiffest damping, for the step check).
+
+    A policy that reads the wheel acceleration (``AbstractPolicy.reads_acceleration``) reads it
+    through the wheel accelerometer's first-order filter of time constant ``accel_filter``
+    tau_a (s, > 0, a leaf: parameter sets may differ; default ``DEFAULT_ACCEL_FILTER``; None, no
+    leaf, when the policy does not read it): tau_a da_f/dt = a_w - a_f, a_f the
+    load's state (m/s^2 at the damper, starting at 0, the car at rest; what ``storage_voltage_V``
+    then reports), a_w = a_u / MR the wheel's acceleration at the present state (``measure``).
+    The lag and such a policy are not combined (one state per corner)."""
 
     policy: AbstractPolicy
     resistance_min: Float[Array, "*b"]
@@ -285,13 +364,19 @@ class ControlledResistance(AbstractLoad):
     efficiency: Float[Array, "*b"]
     lag: float = eqx.field(static=True, default=0.0)
     sharpness: float = eqx.field(static=True, default=DEFAULT_SHARPNESS)
+    accel_filter: Float[Array, "*b"] | None = None
+    """tau_a (s) of the wheel accelerometer's filter (None: the policy does not read it)."""
     present: Float[Array, "..."] | None = None
     """The lagged R (ohm), bound from the run's state (None outside a run)."""
     command: Float[Array, "..."] | None = None
     """The clipped command (ohm) at the present signals, bound by ``controlled_at``."""
+    filtered: Float[Array, "..."] | None = None
+    """The filtered wheel acceleration a_f (m/s^2), bound from the run's state (None: 0)."""
+    measured: Float[Array, "..."] | None = None
+    """The wheel acceleration a_w (m/s^2, at the damper) at the present state, bound by ``measure``."""
 
     def __init__(self, policy, resistance_min=0.05, resistance_max=20.0, efficiency=1.0, lag=0.0,
-                 sharpness=DEFAULT_SHARPNESS):
+                 sharpness=DEFAULT_SHARPNESS, accel_filter=None):
         if not isinstance(policy, AbstractPolicy):
             raise InputError(f"policy must be a dampers.AbstractPolicy (Passive, Skyhook, Groundhook, Hybrid, Linear, "
                              f"MLP); got {type(policy).__name__}")
@@ -301,6 +386,15 @@ class ControlledResistance(AbstractLoad):
         if np.ndim(lag) or is_traced(lag):
             raise InputError(f"control lag must be a single number (s); got {lag!r}")
         check_range("control sharpness", sharpness, 0.0, 0.25)
+        accel_filter = _check_accel_filter("control accel_filter", accel_filter)
+        # without an acceleration-reading policy no leaf: the program of such a car is unchanged
+        self.accel_filter = jnp.asarray(accel_filter, dtype=float) if policy.reads_acceleration else None
+        # every field set (equinox tells a module's wrapper fields apart by the number of its
+        # attributes: leaving some unset could make a copy's tree structure differ from its own)
+        self.present = self.command = self.filtered = self.measured = None
+        if float(lag) > 0.0 and policy.reads_acceleration:
+            raise InputError(f"control lag must be 0 with a policy that reads the wheel acceleration (the corner's one "
+                             f"state is the accelerometer filter's); got lag {lag!r} s")
         self.policy = policy
         self.resistance_min = jnp.asarray(resistance_min, dtype=float)
         self.resistance_max = jnp.asarray(resistance_max, dtype=float)
@@ -309,9 +403,20 @@ class ControlledResistance(AbstractLoad):
         self.sharpness = float(sharpness)
 
     @property
+    def reads_acceleration(self) -> bool:
+        """True when the policy reads the filtered wheel acceleration (a_f is then the state)."""
+        return self.policy.reads_acceleration
+
+    @property
+    def time_constant(self):
+        """tau_a (s) of the wheel accelerometer's filter (``DEFAULT_ACCEL_FILTER`` without a leaf)."""
+        return DEFAULT_ACCEL_FILTER if self.accel_filter is None else self.accel_filter
+
+    @property
     def is_stateful(self) -> bool:
-        """True with an actuator lag (R is then a state of the run)."""
-        return self.lag > 0.0
+        """True with an actuator lag (R is then a state of the run) or an accelerometer filter
+        (a_f is)."""
+        return self.lag > 0.0 or self.reads_acceleration
 
     def driving_speed(self, omega, emf_constant):
         return omega
@@ -332,34 +437,55 @@ class ControlledResistance(AbstractLoad):
         return eqx.tree_at(lambda c: c.efficiency, self, jnp.ones_like(self.efficiency))
 
     def initial_state(self):
-        return self.resistance_max if self.is_stateful else None
+        if self.lag > 0.0:
+            return self.resistance_max
+        return jnp.zeros_like(self.resistance_max) if self.reads_acceleration else None
 
     def bind(self, state) -> "ControlledResistance":
-        return _replace(self, present=state) if self.is_stateful else self
+        if self.lag > 0.0:
+            return _replace(self, present=state)
+        return _replace(self, filtered=state) if self.reads_acceleration else self
+
+    def measure(self, acceleration) -> "ControlledResistance":
+        """The load with its accelerometer reading the wheel acceleration ``acceleration``
+        (m/s^2 at the damper, a_u / MR, up positive) at the present state: the filter's input,
+        for ``state_rate``; a load that does not read it as is."""
+        return _replace(self, measured=acceleration) if self.reads_acceleration else self
 
     def state_rate(self, current, emf):
-        if not self.is_stateful:
-            return None
-        return (self.command - self.present) / self.lag
+        if self.lag > 0.0:
+            return (self.command - self.present) / self.lag
+        if self.reads_acceleration:
+            return (self.measured - self.filtered) / self.time_constant
+        return None
 
     def drawn(self):
-        return None if not self.is_stateful else jnp.zeros_like(self.present)
+        if not self.is_stateful:
+            return None
+        return jnp.zeros_like(self.present if self.lag > 0.0 else self.filtered)
 
     def storage_capacitance(self):
         return None if not self.is_stateful else jnp.zeros_like(self.resistance_max)
 
     def rate_bound(self, resistance):
-        return 1.0 / self.lag if self.is_stateful else 0.0
+        if self.lag > 0.0:
+            return 1.0 / self.lag
+        return 1.0 / self.time_constant if self.reads_acceleration else 0.0
 
     def batch_last(self, dtype) -> "ControlledResistance":
         policy = jax.tree.map(lambda x: jnp.asarray(x, dtype), self.policy)  # same shapes, the run's dtype
-        return eqx.tree_at(lambda c: (c.policy, c.resistance_min, c.resistance_max, c.efficiency), self,
-                           (policy,) + tuple(column(x, dtype) for x in (self.resistance_min, self.resistance_max,
-                                                                        self.efficiency)))
+        out = eqx.tree_at(lambda c: (c.policy, c.resistance_min, c.resistance_max, c.efficiency), self,
+                          (policy,) + tuple(column(x, dtype) for x in (self.resistance_min, self.resistance_max,
+                                                                       self.efficiency)))
+        if self.accel_filter is None:
+            return out
+        return eqx.tree_at(lambda c: c.accel_filter, out, column(self.accel_filter, dtype))
 
     def check(self, name: str) -> None:
         _check_bounds(name, self.resistance_min, self.resistance_max)
         check_range(f"{name}.efficiency", self.efficiency, 1e-6, 1.0)
+        if self.accel_filter is not None:
+            check_positive(f"{name}.accel_filter", self.accel_filter, "s")
 
 
 def _replace(load: ControlledResistance, **fields) -> ControlledResistance:
@@ -371,6 +497,19 @@ def _replace(load: ControlledResistance, **fields) -> ControlledResistance:
             continue  # is_stateful
         object.__setattr__(out, f.name, fields.get(f.name, getattr(load, f.name)))
     return out
+
+
+def _check_accel_filter(name: str, value):
+    """The filter's time constant tau_a (None: ``DEFAULT_ACCEL_FILTER``) if every element is a
+    finite number > 0 (s), else InputError naming ``name`` and the range."""
+    if value is None:
+        return DEFAULT_ACCEL_FILTER
+    try:
+        check_positive(name, value, "s")
+    except InputError as err:
+        raise InputError(f"{name} must be a finite number > 0 (s: the wheel accelerometer filter's time constant "
+                         f"tau_a, default {DEFAULT_ACCEL_FILTER:g}); {str(err).split('; ', 1)[-1]}") from None
+    return value
 
 
 def _check_bounds(name: str, lo, hi) -> None:
@@ -387,15 +526,16 @@ def is_controlled(damper) -> bool:
 
 
 def controlled_generator(generator: GeneratorDamper, policy: AbstractPolicy, resistance_range=(0.05, 20.0),
-                         efficiency=1.0, lag=0.0, sharpness=DEFAULT_SHARPNESS) -> GeneratorDamper:
+                         efficiency=1.0, lag=0.0, sharpness=DEFAULT_SHARPNESS, accel_filter=None) -> GeneratorDamper:
     """``generator`` behind a ``ControlledResistance`` of ``policy`` within ``resistance_range``
-    (R_min, R_max) ohm, converter ``efficiency`` and actuator ``lag`` (s); its external
-    resistance (outside a run) R_min."""
+    (R_min, R_max) ohm, converter ``efficiency``, actuator ``lag`` (s) and wheel-accelerometer
+    filter ``accel_filter`` tau_a (s, > 0; None: ``DEFAULT_ACCEL_FILTER``; used when the policy
+    reads the wheel acceleration); its external resistance (outside a run) R_min."""
     if not isinstance(generator, GeneratorDamper):
         raise InputError(f"generator must be a dampers.GeneratorDamper; got {type(generator).__name__}")
     if np.shape(resistance_range) != (2,):
         raise InputError(f"resistance_range must be (R_min, R_max) ohm; got {resistance_range!r}")
-    load = ControlledResistance(policy, resistance_range[0], resistance_range[1], efficiency, lag, sharpness)
+    load = ControlledResistance(policy, resistance_range[0], resistance_range[1], efficiency, lag, sharpness, accel_filter)
     return eqx.tree_at(lambda g: (g.external_resistance, g.load), generator,
                        (jnp.asarray(resistance_range[0], dtype=float), load))
 
@@ -403,12 +543,18 @@ def controlled_generator(generator: GeneratorDamper, policy: AbstractPolicy, res
 def controlled_at(damper: GeneratorDamper, signals: Signals) -> GeneratorDamper:
     """The damper at the present ``signals``: its external resistance the converter's R(t)
     (the clipped command, or the lagged state clipped into the bounds) and the command bound
-    for the lag's rate. Any other damper is returned as is."""
+    for the lag's rate. A policy that reads the wheel acceleration gets the load's filtered
+    a_f (its bound state; 0 unbound) as ``Signals.wheel_acceleration``. Any other damper is
+    returned as is."""
     if not is_controlled(damper):
         return damper
     load: ControlledResistance = damper.load
     lo, hi = load.resistance_min, load.resistance_max
     plant = plant_of(damper, lo, hi)
+    if load.reads_acceleration:  # the accelerometer's filtered output: a state, no algebraic loop
+        af = (jnp.zeros_like(signals.relative) if load.filtered is None
+              else jnp.broadcast_to(load.filtered, jnp.shape(signals.relative)))
+        signals = Signals(signals.relative, signals.body, signals.wheel, signals.stroke, af)
     command = smooth_clip(load.policy.resistance(signals, plant), lo, hi, load.sharpness)
-    r = jnp.clip(load.present, lo, hi) if load.is_stateful else command
+    r = jnp.clip(load.present, lo, hi) if load.lag > 0.0 else command
     return eqx.tree_at(lambda g: (g.external_resistance, g.load), damper, (r, _replace(load, command=command)))

@@ -121,8 +121,9 @@ class CornerModel(eqx.Module):
 
     @property
     def has_state(self) -> bool:
-        """True when some damper's load has a state of its own (a supercapacitor): the ride
-        state then carries the electrical state ``RideState.e``, (nc, n)."""
+        """True when some damper's load has a state of its own (a supercapacitor, a controlled
+        load's lagged R or filtered wheel acceleration): the ride state then carries the
+        electrical state ``RideState.e``, (nc, n)."""
         return any(_stateful(d) for d in self.dampers)
 
     def _stateful_parts(self, fn, like):
@@ -161,9 +162,27 @@ class CornerModel(eqx.Module):
         dampers = tuple(controlled_at(d, sig.rows(a, b)) for d, (a, b) in zip(self.dampers, self.damper_corners))
         return eqx.tree_at(lambda m: m.dampers, self, dampers)
 
+    @property
+    def has_accelerometer(self) -> bool:
+        """True when some controlled load's policy reads the filtered wheel acceleration
+        (``dampers.ControlledResistance.reads_acceleration``): its state is the filter's output."""
+        return any(is_controlled(d) and d.load.reads_acceleration for d in self.dampers)
+
+    def with_wheel_acceleration(self, au) -> "CornerModel":
+        """The model with every wheel accelerometer (``has_accelerometer``) reading the wheel
+        accelerations ``au`` (nc, n; m/s^2, up positive) of the present state, referred to the
+        damper (a_u / MR): the filters' input for ``electrical_rates``; the model as is without one."""
+        if not self.has_accelerometer:
+            return self
+        aw = au / self.motion_ratio
+        dampers = tuple(eqx.tree_at(lambda g: g.load, d, d.load.measure(aw[a:b])) if is_controlled(d) else d
+                        for d, (a, b) in zip(self.dampers, self.damper_corners))
+        return eqx.tree_at(lambda m: m.dampers, self, dampers)
+
     def electrical_rates(self, vd):
         """d e / dt (nc, n; V/s, 0 at a corner without a stateful load) at damper velocities
-        ``vd`` (m/s), on a model whose loads are bound (``with_electrical``)."""
+        ``vd`` (m/s), on a model whose loads are bound (``with_electrical``; the wheel
+        accelerometers also ``with_wheel_acceleration``)."""
         return self._stateful_parts(lambda d, a, b: d.state_rate(vd[a:b]), vd)
 
     def storage_drawn(self, like):

@@ -51,7 +51,10 @@ def ride_forces(model: CornerModel, state: RideState, zg, contact_loss: bool = F
     ``fv`` (the force laws alone at vd, N: what the electrical load sees). With an electrical
     state (``state.e``, a supercapacitor's voltage) the loads are evaluated at it
     (``CornerModel.with_electrical``) and the dict also has ``de`` (its rate, V/s) and ``pdraw``
-    (the power the storage's own load draws, W), each (nc, n).
+    (the power the storage's own load draws, W), each (nc, n). A controlled load whose policy
+    reads the wheel acceleration has its filtered a_f as that state: the policy reads a_f, and
+    the wheel acceleration a_u of these forces (``ride_accelerations``) drives its rate
+    (``CornerModel.with_wheel_acceleration``): no algebraic loop.
 
     The suspension's other elements (``docs/suspension.md``) add, where the model has them:
     ``ff`` (friction force at the damper, N) and ``pf`` (its power ff vd, W, a loss), ``fs`` (stop
@@ -62,6 +65,8 @@ def ride_forces(model: CornerModel, state: RideState, zg, contact_loss: bool = F
     if state.e is not None:  # the loads at their present electrical state
         model = model.with_electrical(state.e).with_signals(state)  # controlled loads: at the signals
         f = _mechanical_forces(model, state, zg, contact_loss, vg)
+        if model.has_accelerometer:  # the wheel accelerometers read a_u of these forces: their filters' input
+            model = model.with_wheel_acceleration(ride_accelerations(model, f)[1])
         return dict(f, de=model.electrical_rates(f["vd"]), pdraw=model.storage_drawn(f["vd"]))
     return _mechanical_forces(model.with_signals(state), state, zg, contact_loss, vg)
 

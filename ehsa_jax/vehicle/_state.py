@@ -14,7 +14,9 @@ class RideState(eqx.Module):
     wheels (nc, n)): no slicing in the vector field.
 
     ``e``: the electrical state, one value per corner (nc, n) (a ``dampers.SupercapBridge``'s
-    voltage V_c, V; 0 at a corner whose load has no state), integrated with q and v; None when
+    voltage V_c, V; a ``dampers.ControlledResistance``'s lagged R, ohm, or its wheel
+    accelerometer's filtered a_f, m/s^2; 0 at a corner whose load has no state), integrated with
+    q and v; None when
     no damper's load has a state (``CornerModel.has_state``): the state is then q, v alone and
     everything is computed exactly as without it."""
 

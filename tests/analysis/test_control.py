@@ -1,5 +1,6 @@
-"""Controlled regenerative suspension (issue 21): the controlled load (``dampers._control``) and
-its optimisation by gradient (``analysis.optimise_control``).
+"""Controlled regenerative suspension (issue 21): the controlled load (``dampers._control``), the
+wheel accelerometer's filtered signal, and the optimisation by gradient
+(``analysis.optimise_control``).
 
 Quarter car with the Sunswift front generator, 60 km/h, class B, 2 seeds x 0.6 s: cheap runs."""
 
@@ -57,25 +58,32 @@ def _random_policy(kind, rng):
         return D.Groundhook(ground=jnp.asarray(rng.normal() * c))
     if kind == "hybrid":
         return D.Hybrid(sky=jnp.asarray(rng.normal() * c), ground=jnp.asarray(rng.normal() * c))
-    if kind == "linear":
-        return D.Linear(weights=jnp.asarray(rng.normal(size=4) * np.array([c, c, c, 1e5])))
-    pol = D.MLP(relative=float(abs(rng.normal()) * c), seed=int(rng.integers(100)))
+    if kind in ("linear", "linear+a"):  # +a: a 5th weight on the filtered wheel acceleration (kg)
+        n = 5 if kind == "linear+a" else 4
+        return D.Linear(weights=jnp.asarray(rng.normal(size=n) * np.array([c, c, c, 1e5, 50.0])[:n]))
+    pol = D.MLP(relative=float(abs(rng.normal()) * c), seed=int(rng.integers(100)),
+                acceleration_scale=10.0 if kind == "mlp+a" else None)
     return eqx.tree_at(lambda p: p.params, pol, jax.tree.map(lambda x: jnp.asarray(rng.normal(size=x.shape)), pol.params))
 
 
 @pytest.mark.parametrize("lag", [0.0, 0.01])
 def test_passivity_the_converter_only_takes_power(lag):
     """Property test: random policies (coefficients of either sign: active demands), random
-    signals and lagged states; the power into storage and every loss is >= 0 and R stays in its
-    bounds, at every point."""
+    signals and lagged states (without a lag, also the laws that read the filtered wheel
+    acceleration, at random filter states); the power into storage and every loss is >= 0 and
+    R stays in its bounds, at every point."""
     rng = np.random.default_rng(7)
-    for kind in D.POLICIES:
+    for kind in D.POLICIES + (() if lag else ("linear+a", "mlp+a")):
         for _ in range(3):
-            d = D.controlled_generator(GEN, _random_policy(kind, rng), RANGE, efficiency=0.9, lag=lag).batch_last(float)
+            pol = _random_policy(kind, rng)
+            assert pol.reads_acceleration == kind.endswith("+a")
+            d = D.controlled_generator(GEN, pol, RANGE, efficiency=0.9, lag=lag).batch_last(float)
             sig = D.Signals(*(jnp.asarray(rng.normal(size=(1, 256)) * s) for s in (0.3, 0.3, 0.3, 0.02)))
             sig = eqx.tree_at(lambda s: s.relative, sig, sig.wheel - sig.body)
             if lag:
                 d = d.with_state(jnp.asarray(rng.uniform(*RANGE, size=(1, 256))))
+            elif pol.reads_acceleration:
+                d = d.with_state(jnp.asarray(rng.normal(size=(1, 256)) * 30.0))  # a_f, m/s^2
             b = D.controlled_at(d, sig)
             r = np.asarray(b.external_resistance)
             assert np.all((r >= RANGE[0]) & (r <= RANGE[1])), kind
@@ -85,24 +93,107 @@ def test_passivity_the_converter_only_takes_power(lag):
             assert np.all(np.asarray(b.force(sig.relative)) * np.asarray(sig.relative) >= 0.0), kind
 
 
-def test_passivity_at_every_step_of_a_recorded_run():
-    """A random linear law (negative skyhook: it asks for active forces) on a random road:
-    the electrical power into storage, rebuilt from the recorded states, is >= 0 at every step."""
-    pol = D.Linear(weights=jnp.asarray([-3000.0, 5000.0, -2000.0, 2e5]))
-    car = controlled_car(quarter(damper=GEN), pol, RANGE, efficiency=0.9)
-    res = ej.simulate(car, SPEED, GD, seeds=1, duration=0.5, warmup=0.1, record=True)
-    rec = res.record
+W_RANDOM = [-3000.0, 5000.0, -2000.0, 2e5]  # N s/m x 3, N/m: a negative skyhook, asking for active forces
+ACCEL_SETS = ((0.0, 1e-3), (0.0, None), (20.0, None))
+"""(acceleration weight w_a kg, filter tau_a s; None: the default) of the recorded run's parameter sets."""
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    """One recorded run (1 seed x 0.5 s, efficiency 0.9) of the random linear law with a 5th
+    weight on the filtered wheel acceleration, three parameter sets (``ACCEL_SETS``): the filter
+    a pure observer (w_a = 0) at a short and at the default tau_a, and w_a = 20 kg."""
+    cars = [controlled_car(quarter(damper=GEN), D.Linear(weights=jnp.asarray(W_RANDOM + [wa])), RANGE, efficiency=0.9,
+                           accel_filter=tau) for wa, tau in ACCEL_SETS]
+    res = ej.simulate(cars, SPEED, GD, seeds=1, duration=0.5, warmup=0.1, record=True)
+    return cars, res.record
+
+
+def test_passivity_at_every_step_of_a_recorded_run(recorded):
+    """A random linear law (negative skyhook: it asks for active forces; a 5th weight on the
+    filtered wheel acceleration, 0 or 20 kg) on a random road: the electrical power into
+    storage, rebuilt from the recorded states (mechanical and filter), is >= 0 at every step."""
+    cars, rec = recorded
+
+    @eqx.filter_jit  # one program for the three sets (same structure)
+    def power(model, q, v, e):
+        return jax.vmap(lambda qi, vi, ei: model.with_electrical(ei).with_signals(RideState(qi, vi, ei)).power_flows(
+            (vi[1:] - vi[:1]) / model.motion_ratio)["power_electrical_W"])(q, v, e)
+
+    for i, car in enumerate(cars):
+        q, v, e = (jnp.asarray(np.transpose(np.asarray(rec[k][i]), (1, 2, 0))) for k in ("q", "v", "storage_voltage"))
+        p = np.asarray(power(corner_model(car, jnp.float64), q, v, e))  # q, v (steps, 2, n); e: a_f (steps, 1, n)
+        assert p.shape[0] > 400 and np.all(p >= 0.0) and np.max(p) > 0.0, ACCEL_SETS[i]
+
+
+def test_the_filtered_wheel_acceleration_obeys_the_first_order_law(recorded):
+    """The accelerometer's filter, tau_a da_f/dt = a_w - a_f with a_w = a_u / MR (MR = 1 here):
+    (1) in a recorded run a_f (the controlled load's state, ``storage_voltage``) is the exact
+    first-order response to the recorded wheel acceleration a_u (``wheel_acc``, from the
+    equations), taken linear between steps: within 5 % RMS (measured 1.3-3.3 %: RK4 sees a_u at
+    its stages, not the interpolant); (2) it tracks a_u as the first-order law bounds it:
+    |1 - H(j w)| <= w tau_a, so RMS(a_f - a_u) <= tau_a RMS(da_u/dt) (finite differences, +10 %),
+    and closer for the shorter tau_a; (3) with w_a = 0 the filter only observes: the mechanics
+    are those of the same law at another tau_a (to rounding: one program, two columns)."""
+    cars, rec = recorded
+    af, au = (np.asarray(rec[k])[:, 0, :, 0] for k in ("storage_voltage", "wheel_acc"))  # (sets, steps)
+    dt = float(np.diff(rec["t_s"][:2])[0])
+    rms = lambda x: float(np.sqrt(np.mean(np.square(x))))  # noqa: E731
+    errs = []
+    for i, car in enumerate(cars):
+        tau = float(car.damper.load.accel_filter)  # ACCEL_SETS's, or the default (2 ms)
+        a = np.exp(-dt / tau)  # the exact law over a step, a_u linear between the steps' ends
+        b1 = 1.0 - tau / dt * (1.0 - a)
+        pred = a * af[i, :-1] + (1.0 - a - b1) * au[i, :-1] + b1 * au[i, 1:]
+        assert rms(af[i, 1:] - pred) < 0.05 * rms(af[i]), ACCEL_SETS[i]
+        err = rms(af[i] - au[i])
+        assert err <= 1.1 * tau * rms(np.diff(au[i]) / dt), ACCEL_SETS[i]
+        errs.append(err / rms(au[i]))
+    assert errs[0] < 0.7 * errs[1] and np.corrcoef(af[0], au[0])[0, 1] > 0.95  # tau_a 1 ms vs the default 2 ms
+    for k in ("q", "v"):
+        np.testing.assert_allclose(np.asarray(rec[k][0]), np.asarray(rec[k][1]), rtol=1e-9, atol=1e-12, err_msg=k)
+    assert rms(af[0] - af[1]) > 0.1 * rms(af[0])  # the filter states differ
+
+
+def test_the_filter_rate_at_a_state_is_the_first_order_law():
+    """At random states of the quarter car (the wheel accelerometer reading a_f from the state),
+    ``ride_forces`` gives the filter's rate (a_u / MR - a_f) / tau_a with a_u the wheel
+    acceleration of the same forces (``ride_accelerations``), to rounding; and a law with
+    w_a = 0 realises the 4-weight law's resistance bit for bit."""
+    from ehsa_jax.vehicle import ride_accelerations, ride_forces
+
+    rng = np.random.default_rng(3)
+    w = jnp.asarray(W_RANDOM + [20.0])
+    car = controlled_car(quarter(damper=GEN, mr=0.8), D.Linear(weights=w), RANGE, accel_filter=3e-3)
     model = corner_model(car, jnp.float64)
-    q, v = (jnp.asarray(np.transpose(np.asarray(rec[k]), (1, 2, 0))) for k in ("q", "v"))  # (steps, 2, n)
-    flows = jax.vmap(lambda qi, vi: model.with_signals(RideState(qi, vi)).power_flows(
-        (vi[1:] - vi[:1]) / model.motion_ratio))(q, v)
-    p = np.asarray(flows["power_electrical_W"])
-    assert p.shape[0] > 400 and np.all(p >= 0.0) and np.max(p) > 0.0
+    n = 64
+    q, v = jnp.asarray(rng.normal(size=(2, n)) * 0.01), jnp.asarray(rng.normal(size=(2, n)) * 0.3)
+    e = jnp.asarray(rng.normal(size=(1, n)) * 20.0)
+
+    @eqx.filter_jit
+    def rates(model, state, zg):  # (the filter's rate, the wheel accelerations a_u of the same forces)
+        f = ride_forces(model, state, zg)
+        return f["de"], ride_accelerations(model, f)[1]
+
+    de, au = rates(model, RideState(q, v, e), jnp.asarray(rng.normal(size=(1, n)) * 0.01))
+    np.testing.assert_allclose(np.asarray(de), np.asarray((au / 0.8 - e) / 3e-3), rtol=1e-12, atol=1e-9)
+    assert np.std(np.asarray(au)) > 10.0  # a_u varies over the states (not a trivial 0 = 0)
+    # w_a = 0: the resistance of the 4-weight law, bit for bit (signals from the same state)
+    sig = D.Signals(*(jnp.asarray(rng.normal(size=(1, n)) * s) for s in (0.3, 0.3, 0.3, 0.02)))
+    four = D.controlled_generator(GEN, D.Linear(weights=w[:4]), RANGE).batch_last(jnp.float64)
+    five = D.controlled_generator(GEN, D.Linear(weights=w.at[4].set(0.0)), RANGE).batch_last(jnp.float64)
+    r4 = np.asarray(D.controlled_at(four, sig).external_resistance)
+    r5 = np.asarray(D.controlled_at(five.with_state(e), sig).external_resistance)
+    assert not four.has_state and five.has_state and np.array_equal(r4, r5) and np.ptp(r4) > 0
 
 
 @pytest.fixture(scope="module")
 def gradient_problem():
-    car = controlled_car(quarter(damper=GEN), D.Hybrid(sky=jnp.asarray(3000.0), ground=jnp.asarray(1500.0)), RANGE)
+    """A linear law with the hybrid's skyhook and groundhook terms (-3000 v_b + 1500 v_w), small
+    relative-velocity and stroke terms and a 5th weight on the filtered wheel acceleration (kg):
+    its gradient runs through the accelerometer filter's state too."""
+    law = D.Linear(weights=jnp.asarray([300.0, -3000.0, 1500.0, 2e4, 8.0]))
+    car = controlled_car(quarter(damper=GEN), law, RANGE)
     spec = run_spec(None, duration=0.3, warmup=0.1, dtype="float64").replace(contact_loss=False, envelope=False)
     setup = set_up(car, SPEED, GD, seeds=2, seed=0, spec=spec)
     problem = setup.problem(car, np.array([SPEED]), np.array([GD]))
@@ -118,8 +209,10 @@ def gradient_problem():
 
 
 def test_ad_gradient_agrees_with_central_differences(gradient_problem):
+    """Reverse mode through the checkpointed scan against central differences on the same 2
+    seeds, for every weight, the acceleration weight's (through the filter state) included."""
     f, x0 = gradient_problem
-    jac = np.asarray(jax.jacrev(f)(x0))  # (2 outputs, 2 parameters): W and m/s^2 per N s/m
+    jac = np.asarray(jax.jacrev(f)(x0))  # (2 outputs, 5 parameters): W and m/s^2 per N s/m, N/m, kg
     for j in range(x0.size):
         h = 1e-4 * float(x0[j])
         e = jnp.zeros_like(x0).at[j].set(h)
@@ -161,3 +254,25 @@ def test_bad_input(capsys):
         assert main(base + extra) == 2
         err = capsys.readouterr().err.strip()
         assert needle in err and len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+def test_bad_input_wheel_accelerometer():
+    """The filter's time constant, the linear law's weights, the MLP's scale and the lag with an
+    acceleration-reading law: one-line InputErrors naming the parameter and its range."""
+    five = D.Linear(weights=jnp.zeros(5))
+    for bad in (0.0, -1e-3, float("nan"), float("inf"), "2 ms", [1e-3, -1.0]):
+        with pytest.raises(ej.InputError, match=r"accel_filter must be a finite number > 0 \(s"):
+            D.ControlledResistance(five, accel_filter=bad)
+    with pytest.raises(ej.InputError, match="accel_filter must be a finite number > 0"):
+        controlled_car(quarter(damper=GEN), five, RANGE, accel_filter=0.0)
+    with pytest.raises(ej.InputError, match="control lag must be 0 with a policy that reads the wheel acceleration"):
+        D.controlled_generator(GEN, five, RANGE, lag=0.01)
+    with pytest.raises(ej.InputError, match="linear weights must be 4 .* or 5"):
+        D.Linear(weights=jnp.zeros(3))
+    with pytest.raises(ej.InputError, match="mlp acceleration_scale must be > 0"):
+        D.MLP(acceleration_scale=0.0)
+    with pytest.raises(ej.InputError, match="wheel_acceleration applies to the linear and mlp policies"):
+        D.make_policy("skyhook", GEN, wheel_acceleration=True)
+    lin, mlp = (D.make_policy(k, GEN, wheel_acceleration=True) for k in ("linear", "mlp"))
+    assert lin.reads_acceleration and mlp.reads_acceleration and float(lin.weights[4]) == 0.0
+    assert not D.make_policy("linear", GEN).reads_acceleration and D.make_policy("linear", GEN).weights.shape == (4,)
