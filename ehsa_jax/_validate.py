@@ -94,6 +94,11 @@ def check_nonnegative(name: str, value, unit: str = ""):
     return _check_bound(name, value, unit, lambda x: x >= 0, ">= 0")
 
 
+def check_fraction(name: str, value):
+    """``value`` (any shape) if every element is in (0, 1] (an efficiency), else InputError."""
+    return _check_bound(name, value, "", lambda x: (x > 0) & (x <= 1), "in (0, 1] (dimensionless)")
+
+
 def check_range(name: str, value, lo: float, hi: float, unit: str = ""):
     """``value`` (any shape) if every element is in [lo, hi], else InputError."""
     return _check_bound(name, value, unit, lambda x: (x >= lo) & (x <= hi), f"in [{lo:g}, {hi:g}]")

@@ -106,14 +106,8 @@ class GeneratorDamper(AbstractDamper):
         power_scale=DEFAULT_POWER_SCALE,
         load=None,
     ):
-        check_positive("generator torque_constant", torque_constant, "N m/A")
-        check_positive("generator emf_constant", emf_constant, "V s/rad")
-        check_nonnegative("generator internal_resistance", internal_resistance, "ohm")
-        check_positive("generator external_resistance", external_resistance, "ohm")
-        check_nonnegative("generator inductance", inductance, "H")
-        check_nonnegative("generator pole_pairs", pole_pairs)
-        check_positive("generator transmission_ratio", transmission_ratio, "rad/m")
-        check_range("generator efficiency", efficiency, 1e-6, 1.0)
+        _check_leaves("generator ", torque_constant, emf_constant, internal_resistance, external_resistance, inductance,
+                      pole_pairs, transmission_ratio, efficiency, rotor_inertia)
         check_nonnegative("generator power_scale", power_scale, "W")
         if np.ndim(power_scale):
             raise InputError(f"generator power_scale must be a single number (W); got shape {np.shape(power_scale)}")
@@ -126,7 +120,6 @@ class GeneratorDamper(AbstractDamper):
         self.transmission_ratio = jnp.asarray(transmission_ratio, dtype=float)
         self.efficiency = jnp.asarray(efficiency, dtype=float)
         if rotor_inertia is not None:
-            check_nonnegative("generator rotor_inertia", rotor_inertia, "kg m^2")
             self.rotor_inertia = jnp.asarray(rotor_inertia, dtype=float)
         self.power_scale = float(power_scale)
         if load is None:
@@ -262,8 +255,24 @@ class GeneratorDamper(AbstractDamper):
         return jax.tree.map(lambda x: x.batch_last(dtype) if is_load(x) else column(x, dtype), self, is_leaf=is_load)
 
     def check(self, name: str) -> None:
-        """Checked when built (``__init__``); the rotor inertia and the load again (they may be
-        replaced)."""
-        if self.rotor_inertia is not None:
-            check_nonnegative(f"{name}.rotor_inertia", self.rotor_inertia, "kg m^2")
+        """Checked when built (``__init__``); every leaf and the load again (they may be replaced,
+        e.g. by ``eqx.tree_at`` or ``dataclasses.replace``)."""
+        _check_leaves(f"{name}.", self.torque_constant, self.emf_constant, self.internal_resistance,
+                      self.external_resistance, self.inductance, self.pole_pairs, self.transmission_ratio,
+                      self.efficiency, self.rotor_inertia)
         self.load.check(f"{name}.load")
+
+
+def _check_leaves(prefix: str, kt, ke, ri, re, inductance, pole_pairs, ratio, efficiency, inertia) -> None:
+    """A generator's numbers in their ranges (names ``prefix + field``): Kt, Ke, R_e and the
+    transmission ratio > 0; R_i, L, p and J >= 0; the efficiency in [1e-6, 1]."""
+    check_positive(f"{prefix}torque_constant", kt, "N m/A")
+    check_positive(f"{prefix}emf_constant", ke, "V s/rad")
+    check_nonnegative(f"{prefix}internal_resistance", ri, "ohm")
+    check_positive(f"{prefix}external_resistance", re, "ohm")
+    check_nonnegative(f"{prefix}inductance", inductance, "H")
+    check_nonnegative(f"{prefix}pole_pairs", pole_pairs)
+    check_positive(f"{prefix}transmission_ratio", ratio, "rad/m")
+    check_range(f"{prefix}efficiency", efficiency, 1e-6, 1.0)
+    if inertia is not None:
+        check_nonnegative(f"{prefix}rotor_inertia", inertia, "kg m^2")

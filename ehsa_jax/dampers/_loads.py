@@ -28,7 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from .._validate import InputError, check_nonnegative, check_positive, check_range, is_traced
+from .._validate import InputError, check_fraction, check_nonnegative, check_positive, is_traced
 from ._base import column
 
 DEFAULT_VOLTAGE_SCALE = 0.1
@@ -286,9 +286,7 @@ class EmulatedResistance(AbstractStatelessLoad):
     """Input powers of the efficiency curve, W (None: a constant efficiency)."""
 
     def __init__(self, efficiency=0.9, power=None):
-        check_range("converter efficiency", efficiency, 0.0, 1.0)
-        if not is_traced(efficiency) and np.any(np.asarray(efficiency) <= 0.0):
-            raise InputError(f"converter efficiency must be in (0, 1]; got {efficiency!r}")
+        check_fraction("converter efficiency", efficiency)
         if power is None:
             if np.ndim(efficiency):
                 raise InputError("converter efficiency must be one number without a power curve (power=...); "
@@ -340,9 +338,7 @@ class EmulatedResistance(AbstractStatelessLoad):
                            (_curve_rows(self.efficiency, dtype), _curve_rows(self.power, dtype)))
 
     def check(self, name: str) -> None:
-        check_range(f"{name}.efficiency", self.efficiency, 0.0, 1.0)
-        if not is_traced(self.efficiency) and np.any(np.asarray(self.efficiency) <= 0.0):
-            raise InputError(f"{name}.efficiency must be in (0, 1]; got {np.asarray(self.efficiency)!r}")
+        check_fraction(f"{name}.efficiency", self.efficiency)
         if self.power is not None:
             check_nonnegative(f"{name}.power", self.power, "W")
 

@@ -211,7 +211,10 @@ def test_api_bad_input(generator_quarter):
             (ej.dampers.BatteryBridge(6.0, 0.3), lambda c: c.damper.load.voltage, -1.0, "load.voltage must be >= 0"),
             (ej.dampers.SupercapBridge(5.0, 6.0), lambda c: c.damper.load.capacitance, -1.0, "load.capacitance must be > 0"),
             (ej.dampers.SupercapBridge(5.0, 6.0), lambda c: c.damper.load.initial_voltage, -1.0, "load.initial_voltage"),
-            (ej.dampers.EmulatedResistance(0.9), lambda c: c.damper.load.efficiency, 1.2, "load.efficiency must be in")):
+            (ej.dampers.EmulatedResistance(0.9), lambda c: c.damper.load.efficiency, 1.2,
+             r"load.efficiency must be in \(0, 1\]"),
+            (ej.dampers.ResistorLoad(), lambda c: c.damper.efficiency, 1.5, r"efficiency must be in \[1e-06, 1\]"),
+            (ej.dampers.ResistorLoad(), lambda c: c.damper.torque_constant, -0.1, "torque_constant must be > 0")):
         bad = eqx.tree_at(leaf, eqx.tree_at(lambda c: c.damper.load, generator_quarter, load), np.asarray(value))
         with pytest.raises(ej.InputError, match=f"vehicle.damper.{field}"):
             ej.trip(bad, ROUTE, seeds=3)
