@@ -19,8 +19,8 @@ Signals (``Signals``, each (corners, n), referred to the damper through the moti
 and m, compression positive): the damper's relative velocity v_d (what the generator's EMF
 measures), the body velocity above the corner v_b = v_c / MR (an IMU estimate), the wheel
 velocity v_w = v_u / MR (v_d = v_w - v_b exactly) and the stroke; and, for a policy that reads
-it (``AbstractPolicy.reads_acceleration``: ``Linear`` with 5 weights, ``MLP`` with an
-``acceleration_scale``), the **filtered wheel acceleration** a_f (m/s^2, up positive: the
+it (``AbstractPolicy.reads_acceleration``: ``Linear`` with an ``acceleration`` weight, ``MLP``
+with an ``acceleration_scale``), the **filtered wheel acceleration** a_f (m/s^2, up positive: the
 direction that compresses the damper). The true wheel acceleration a_w = a_u / MR cannot be a
 signal: at the step it would be read it depends on the force being chosen (an algebraic loop).
 A car reads it as a real one does, through an accelerometer on the wheel and a first-order
@@ -66,9 +66,9 @@ DEFAULT_ACCEL_FILTER = 2e-3
 1 / (2 pi tau_a) = 80 Hz, about 3x the Sunswift VII's wheel hops (18 and 29 Hz: gain >= 0.94 and
 lag <= 20 deg there) and well below the 500 Hz Nyquist frequency of a 1 kHz control loop (the
 run's dt = 1 ms); 1/tau_a = 500/s, inside RK4's stable 2785/s at dt = 1 ms (``docs/control.md``)."""
-DEFAULT_ACCELERATION_SCALE = 10.0
-"""Feature scale a_s (m/s^2) of the filtered wheel acceleration in ``MLP`` (its RMS on a class B
-road at 60 km/h is a few m/s^2 at the damper)."""
+DEFAULT_ACCELERATION_SCALE = 30.0
+"""Feature scale a_s (m/s^2) of the filtered wheel acceleration in ``make_policy``'s MLP (its RMS
+at the Sunswift VII's dampers on a class B road at 60 km/h, tau_a 2 ms: 22-40 m/s^2)."""
 POLICIES = ("passive", "skyhook", "groundhook", "hybrid", "linear", "mlp")
 """The policy names of ``make_policy`` (and ``ehsa-jax control --policy``)."""
 
@@ -215,31 +215,36 @@ class Hybrid(AbstractForcePolicy):
 @typing.final
 class Linear(AbstractForcePolicy):
     """F* = w . (v_d, v_b, v_w, stroke): ``weights`` (4,) in N s/m, N s/m, N s/m, N/m (a linear
-    state feedback; skyhook is (0, -c, 0, 0), groundhook (0, 0, c, 0), passive (c, 0, 0, 0)); or
-    with 5 weights F* = w . (v_d, v_b, v_w, stroke, a_f), the 5th w_a in N s^2/m (kg) on the
-    filtered wheel acceleration a_f (m/s^2, ``Signals.wheel_acceleration``; w_a = 0 is the
-    4-weight law)."""
+    state feedback; skyhook is (0, -c, 0, 0), groundhook (0, 0, c, 0), passive (c, 0, 0, 0));
+    with ``acceleration`` w_a (N s^2/m = kg; None: not read) F* + w_a a_f, a_f the filtered
+    wheel acceleration (m/s^2, ``Signals.wheel_acceleration``; w_a = 0 is the 4-weight law).
+    w_a is its own leaf: ``analysis.optimise_control`` scales it apart from the velocity weights."""
 
-    weights: Float[Array, "f ..."]
+    weights: Float[Array, "4 ..."]
     velocity_scale: float = eqx.field(static=True, default=DEFAULT_VELOCITY_SCALE)
+    acceleration: Float[Array, "..."] | None = None
+
+    def __init__(self, weights, velocity_scale=DEFAULT_VELOCITY_SCALE, acceleration=None):
+        self.weights = weights
+        self.velocity_scale = velocity_scale
+        self.acceleration = None if acceleration is None else jnp.asarray(acceleration, dtype=float)
 
     def __check_init__(self):
         shape = np.shape(self.weights)
-        if len(shape) < 1 or shape[0] not in (4, 5):
-            raise InputError(f"linear weights must be 4 (v_d, v_b, v_w, stroke) or 5 (and the wheel acceleration) "
-                             f"numbers; got shape {shape}")
+        if len(shape) < 1 or shape[0] != 4:
+            raise InputError(f"linear weights must be 4 numbers (v_d, v_b, v_w, stroke; the wheel acceleration's "
+                             f"weight is acceleration=, kg); got shape {shape}")
 
     @property
     def reads_acceleration(self) -> bool:
-        """True with a 5th weight (on the filtered wheel acceleration)."""
-        shape = np.shape(self.weights)
-        return len(shape) > 0 and shape[0] == 5
+        """True with an ``acceleration`` weight (on the filtered wheel acceleration)."""
+        return self.acceleration is not None
 
     def desired_force(self, signals):
         w = self.weights
         force = w[0] * signals.relative + w[1] * signals.body + w[2] * signals.wheel + w[3] * signals.stroke
         if self.reads_acceleration:
-            force = force + w[4] * signals.wheel_acceleration
+            force = force + self.acceleration * signals.wheel_acceleration
         return force
 
 
@@ -308,8 +313,8 @@ def make_policy(name: str, generator: GeneratorDamper | None = None, value: floa
     own resistance (``value`` ohm, default its external resistance) or damping coefficient
     c = K^2 / (R_i + R) (the force policies; skyhook and groundhook at that c).
     ``wheel_acceleration`` (linear and mlp only): the law also reads the filtered wheel
-    acceleration (a 5th linear weight, starting at 0; an MLP input of scale
-    ``DEFAULT_ACCELERATION_SCALE``)."""
+    acceleration (the linear law's ``acceleration`` weight, starting at 0 kg; an MLP input of
+    scale ``DEFAULT_ACCELERATION_SCALE``)."""
     if name not in POLICIES:
         raise InputError(f"policy must be one of {', '.join(POLICIES)}; got {name!r}")
     if wheel_acceleration not in (False, True):
@@ -329,7 +334,7 @@ def make_policy(name: str, generator: GeneratorDamper | None = None, value: floa
     if name == "hybrid":
         return Hybrid(sky=jnp.asarray(c), ground=jnp.asarray(c))
     if name == "linear":
-        return Linear(weights=jnp.asarray([c, 0.0, 0.0, 0.0] + [0.0] * bool(wheel_acceleration)))
+        return Linear(weights=jnp.asarray([c, 0.0, 0.0, 0.0]), acceleration=0.0 if wheel_acceleration else None)
     return MLP(relative=c, acceleration_scale=DEFAULT_ACCELERATION_SCALE if wheel_acceleration else None)
 
 

@@ -58,9 +58,9 @@ def _random_policy(kind, rng):
         return D.Groundhook(ground=jnp.asarray(rng.normal() * c))
     if kind == "hybrid":
         return D.Hybrid(sky=jnp.asarray(rng.normal() * c), ground=jnp.asarray(rng.normal() * c))
-    if kind in ("linear", "linear+a"):  # +a: a 5th weight on the filtered wheel acceleration (kg)
-        n = 5 if kind == "linear+a" else 4
-        return D.Linear(weights=jnp.asarray(rng.normal(size=n) * np.array([c, c, c, 1e5, 50.0])[:n]))
+    if kind in ("linear", "linear+a"):  # +a: a weight on the filtered wheel acceleration (kg)
+        w = jnp.asarray(rng.normal(size=4) * np.array([c, c, c, 1e5]))
+        return D.Linear(weights=w, acceleration=rng.normal() * 50.0 if kind == "linear+a" else None)
     pol = D.MLP(relative=float(abs(rng.normal()) * c), seed=int(rng.integers(100)),
                 acceleration_scale=10.0 if kind == "mlp+a" else None)
     return eqx.tree_at(lambda p: p.params, pol, jax.tree.map(lambda x: jnp.asarray(rng.normal(size=x.shape)), pol.params))
@@ -100,17 +100,17 @@ ACCEL_SETS = ((0.0, 1e-3), (0.0, None), (20.0, None))
 
 @pytest.fixture(scope="module")
 def recorded():
-    """One recorded run (1 seed x 0.5 s, efficiency 0.9) of the random linear law with a 5th
+    """One recorded run (1 seed x 0.5 s, efficiency 0.9) of the random linear law with a
     weight on the filtered wheel acceleration, three parameter sets (``ACCEL_SETS``): the filter
     a pure observer (w_a = 0) at a short and at the default tau_a, and w_a = 20 kg."""
-    cars = [controlled_car(quarter(damper=GEN), D.Linear(weights=jnp.asarray(W_RANDOM + [wa])), RANGE, efficiency=0.9,
-                           accel_filter=tau) for wa, tau in ACCEL_SETS]
+    cars = [controlled_car(quarter(damper=GEN), D.Linear(weights=jnp.asarray(W_RANDOM), acceleration=wa), RANGE,
+                           efficiency=0.9, accel_filter=tau) for wa, tau in ACCEL_SETS]
     res = ej.simulate(cars, SPEED, GD, seeds=1, duration=0.5, warmup=0.1, record=True)
     return cars, res.record
 
 
 def test_passivity_at_every_step_of_a_recorded_run(recorded):
-    """A random linear law (negative skyhook: it asks for active forces; a 5th weight on the
+    """A random linear law (negative skyhook: it asks for active forces; a weight on the
     filtered wheel acceleration, 0 or 20 kg) on a random road: the electrical power into
     storage, rebuilt from the recorded states (mechanical and filter), is >= 0 at every step."""
     cars, rec = recorded
@@ -163,8 +163,8 @@ def test_the_filter_rate_at_a_state_is_the_first_order_law():
     from ehsa_jax.vehicle import ride_accelerations, ride_forces
 
     rng = np.random.default_rng(3)
-    w = jnp.asarray(W_RANDOM + [20.0])
-    car = controlled_car(quarter(damper=GEN, mr=0.8), D.Linear(weights=w), RANGE, accel_filter=3e-3)
+    w = jnp.asarray(W_RANDOM)
+    car = controlled_car(quarter(damper=GEN, mr=0.8), D.Linear(weights=w, acceleration=20.0), RANGE, accel_filter=3e-3)
     model = corner_model(car, jnp.float64)
     n = 64
     q, v = jnp.asarray(rng.normal(size=(2, n)) * 0.01), jnp.asarray(rng.normal(size=(2, n)) * 0.3)
@@ -180,8 +180,8 @@ def test_the_filter_rate_at_a_state_is_the_first_order_law():
     assert np.std(np.asarray(au)) > 10.0  # a_u varies over the states (not a trivial 0 = 0)
     # w_a = 0: the resistance of the 4-weight law, bit for bit (signals from the same state)
     sig = D.Signals(*(jnp.asarray(rng.normal(size=(1, n)) * s) for s in (0.3, 0.3, 0.3, 0.02)))
-    four = D.controlled_generator(GEN, D.Linear(weights=w[:4]), RANGE).batch_last(jnp.float64)
-    five = D.controlled_generator(GEN, D.Linear(weights=w.at[4].set(0.0)), RANGE).batch_last(jnp.float64)
+    four = D.controlled_generator(GEN, D.Linear(weights=w), RANGE).batch_last(jnp.float64)
+    five = D.controlled_generator(GEN, D.Linear(weights=w, acceleration=0.0), RANGE).batch_last(jnp.float64)
     r4 = np.asarray(D.controlled_at(four, sig).external_resistance)
     r5 = np.asarray(D.controlled_at(five.with_state(e), sig).external_resistance)
     assert not four.has_state and five.has_state and np.array_equal(r4, r5) and np.ptp(r4) > 0
@@ -190,9 +190,9 @@ def test_the_filter_rate_at_a_state_is_the_first_order_law():
 @pytest.fixture(scope="module")
 def gradient_problem():
     """A linear law with the hybrid's skyhook and groundhook terms (-3000 v_b + 1500 v_w), small
-    relative-velocity and stroke terms and a 5th weight on the filtered wheel acceleration (kg):
+    relative-velocity and stroke terms and a weight on the filtered wheel acceleration (8 kg):
     its gradient runs through the accelerometer filter's state too."""
-    law = D.Linear(weights=jnp.asarray([300.0, -3000.0, 1500.0, 2e4, 8.0]))
+    law = D.Linear(weights=jnp.asarray([300.0, -3000.0, 1500.0, 2e4]), acceleration=8.0)
     car = controlled_car(quarter(damper=GEN), law, RANGE)
     spec = run_spec(None, duration=0.3, warmup=0.1, dtype="float64").replace(contact_loss=False, envelope=False)
     setup = set_up(car, SPEED, GD, seeds=2, seed=0, spec=spec)
@@ -259,7 +259,7 @@ def test_bad_input(capsys):
 def test_bad_input_wheel_accelerometer():
     """The filter's time constant, the linear law's weights, the MLP's scale and the lag with an
     acceleration-reading law: one-line InputErrors naming the parameter and its range."""
-    five = D.Linear(weights=jnp.zeros(5))
+    five = D.Linear(weights=jnp.zeros(4), acceleration=0.0)
     for bad in (0.0, -1e-3, float("nan"), float("inf"), "2 ms", [1e-3, -1.0]):
         with pytest.raises(ej.InputError, match=r"accel_filter must be a finite number > 0 \(s"):
             D.ControlledResistance(five, accel_filter=bad)
@@ -267,12 +267,13 @@ def test_bad_input_wheel_accelerometer():
         controlled_car(quarter(damper=GEN), five, RANGE, accel_filter=0.0)
     with pytest.raises(ej.InputError, match="control lag must be 0 with a policy that reads the wheel acceleration"):
         D.controlled_generator(GEN, five, RANGE, lag=0.01)
-    with pytest.raises(ej.InputError, match="linear weights must be 4 .* or 5"):
-        D.Linear(weights=jnp.zeros(3))
+    for shape in ((3,), (5,)):
+        with pytest.raises(ej.InputError, match=r"linear weights must be 4 numbers .*got shape"):
+            D.Linear(weights=jnp.zeros(shape))
     with pytest.raises(ej.InputError, match="mlp acceleration_scale must be > 0"):
         D.MLP(acceleration_scale=0.0)
     with pytest.raises(ej.InputError, match="wheel_acceleration applies to the linear and mlp policies"):
         D.make_policy("skyhook", GEN, wheel_acceleration=True)
     lin, mlp = (D.make_policy(k, GEN, wheel_acceleration=True) for k in ("linear", "mlp"))
-    assert lin.reads_acceleration and mlp.reads_acceleration and float(lin.weights[4]) == 0.0
-    assert not D.make_policy("linear", GEN).reads_acceleration and D.make_policy("linear", GEN).weights.shape == (4,)
+    assert lin.reads_acceleration and mlp.reads_acceleration and float(lin.acceleration) == 0.0
+    assert not D.make_policy("linear", GEN).reads_acceleration and D.make_policy("linear", GEN).acceleration is None
