@@ -41,7 +41,7 @@ def main():
     a = ap.parse_args()
     car = ej.sunswift_vii("table")
     kw = dict(seeds=4, duration=2.0)
-    ej.simulate(car, ej.kmh(60), 64e-6, **kw)  # compile
+    ej.simulate(car, ej.kmh(60), 64e-6, control_variate=False, **kw)  # compile
     # the compiled program of the run, called alone on the same inputs
     spec = ej.solve.RunSpec(duration=2.0)
     vehicle, p = sim._stack_vehicles(car, np.asarray(ej.kmh(60)), np.asarray(64e-6))
@@ -52,7 +52,7 @@ def main():
     take = np.arange(width).clip(max=cols.n - 1)
     batch = sim._batch(vehicle, p, cols, take, spec, wkf, jnp.float32, 0, sim._run_settings(cfg, spec), width)
     fn = sim.compiled_run(*batch)
-    pairs = np.array([(timed(lambda: ej.simulate(car, ej.kmh(60), 64e-6, **kw).metrics["power_mean_W"]),
+    pairs = np.array([(timed(lambda: ej.simulate(car, ej.kmh(60), 64e-6, control_variate=False, **kw).metrics["power_mean_W"]),
                        timed(lambda: fn(*batch))) for _ in range(a.reps)])
     t_call, t_compiled = np.median(pairs, axis=0)
     fixed = np.median(pairs[:, 0] - pairs[:, 1])

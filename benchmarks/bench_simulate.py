@@ -458,11 +458,11 @@ _CHILD = textwrap.dedent(
     car = ehsa_jax.sunswift_vii("table")
     rss0 = hwm()
     kw = dict(seeds=int(sys.argv[1]), duration=float(sys.argv[2]), wk="iso2631")
-    t0 = time.perf_counter(); r = ehsa_jax.simulate(car, 60 / 3.6, 64e-6, **kw); t1 = time.perf_counter()
+    t0 = time.perf_counter(); r = ehsa_jax.simulate(car, 60 / 3.6, 64e-6, control_variate=False, **kw); t1 = time.perf_counter()
     rss1 = hwm()
     t2 = None
     if int(sys.argv[3]) > 1:
-        r = ehsa_jax.simulate(car, 60 / 3.6, 64e-6, **kw); t2 = time.perf_counter() - t1
+        r = ehsa_jax.simulate(car, 60 / 3.6, 64e-6, control_variate=False, **kw); t2 = time.perf_counter() - t1
     print(json.dumps(dict(first_s=t1 - t0, second_s=t2, hwm_import_kib=rss0, hwm_first_kib=rss1, hwm_peak_kib=hwm(),
                           n_failed=int(r.failed.sum()), awz_cog=float(r.mean("awz_m_s2")[0]))))
     """
@@ -545,11 +545,11 @@ def main(argv=None):
         f"workers; {reps} interleaved timed calls each ...")
     kw = dict(seeds=n, duration=d, wk=WK, dtype="float32")
     cases = {
-        "simulate": lambda: ehsa_jax.simulate(car, SPEED, GD, **kw),
+        "simulate": lambda: ehsa_jax.simulate(car, SPEED, GD, control_variate=False, **kw),
         "A": lambda: run_scan(car, n, d, threads=thr),
     }
     if thr > 1:
-        cases["simulate, workers=1"] = lambda: ehsa_jax.simulate(car, SPEED, GD, workers=1, **kw)
+        cases["simulate, workers=1"] = lambda: ehsa_jax.simulate(car, SPEED, GD, workers=1, control_variate=False, **kw)
         cases["A, 1 thread"] = lambda: run_scan(car, n, d, threads=1)
     first_call, times, cpu, out = {}, {k: [] for k in cases}, {k: [] for k in cases}, {}
     for k, f in cases.items():
@@ -652,7 +652,7 @@ def main(argv=None):
     scan_rows = []
     for w in P["scan_widths"]:
         thr_w = default_workers(ns, w)
-        call_w = lambda w=w: ehsa_jax.simulate(car, SPEED, GD, seeds=ns, duration=dsn, wk=WK, batch_size=w)  # noqa: E731
+        call_w = lambda w=w: ehsa_jax.simulate(car, SPEED, GD, seeds=ns, duration=dsn, wk=WK, batch_size=w, control_variate=False)  # noqa: E731
         call_wa = lambda w=w, t=thr_w: run_scan(car, ns, dsn, batch_size=w, threads=t)  # noqa: E731
         t0 = time.perf_counter(); call_w(); f_ = time.perf_counter() - t0
         call_wa()
@@ -678,17 +678,17 @@ def main(argv=None):
     diag.append(("road generator alone (Road.advance per chunk, 1 thread)", r_ms, 1))
     if not q:
         tiny = dict(seeds=32, duration=10 * DT, warmup=0.0, wk=WK)
-        _, b_h, _, _ = timed(lambda: ehsa_jax.simulate(car, SPEED, GD, **tiny), max(reps, 3))
+        _, b_h, _, _ = timed(lambda: ehsa_jax.simulate(car, SPEED, GD, control_variate=False, **tiny), max(reps, 3))
         log(f"    fixed cost of one simulate call (32 seeds x 10 steps, compiled): {1e3 * b_h:.1f} ms")
         diag.append(("fixed cost of one simulate call (32 seeds x 10 steps; ms per call, not per realisation)",
                      1e3 * b_h, None))
     if not q:
         d2 = dsn + 1.0
         t0 = time.perf_counter()
-        ehsa_jax.simulate(car, SPEED, GD, seeds=BATCH, duration=d2, wk=WK)
+        ehsa_jax.simulate(car, SPEED, GD, seeds=BATCH, duration=d2, wk=WK, control_variate=False)
         t_new = time.perf_counter() - t0
         t0 = time.perf_counter()
-        ehsa_jax.simulate(car, SPEED, GD, seeds=BATCH, duration=d2, wk=WK)
+        ehsa_jax.simulate(car, SPEED, GD, seeds=BATCH, duration=d2, wk=WK, control_variate=False)
         t_again = time.perf_counter() - t0
         verdict = "recompiles" if t_new - t_again > 0.5 else "no recompile (step counts at run time)"
         log(f"    new duration {d2:g} s (else identical): first call {t_new:.2f} s, again {t_again:.2f} s "

@@ -107,7 +107,7 @@ def main(argv=None):
     mc = {}
     for dtype in ("float32", "float64"):
         for n in (1, 128):
-            call = lambda n=n, dtype=dtype: ehsa_jax.simulate(car, SPEED, GD, seeds=n, duration=mc_dur, dtype=dtype)  # noqa: E731
+            call = lambda n=n, dtype=dtype: ehsa_jax.simulate(car, SPEED, GD, seeds=n, duration=mc_dur, dtype=dtype, control_variate=False)  # noqa: E731
             t0 = time.perf_counter()
             r = call()
             first = time.perf_counter() - t0

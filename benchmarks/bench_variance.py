@@ -56,7 +56,7 @@ def timed(fn):
 def measure(car, letter: str, kmh: float, contact_loss: bool, seeds: int, duration: float, batch: int) -> list[dict]:
     gd = ej.iso_class_gd(letter)
     kw = dict(seeds=seeds, duration=duration, contact_loss=contact_loss, batch_size=batch)
-    t_plain, _ = timed(lambda: ej.simulate(car, kmh / 3.6, gd, **kw))
+    t_plain, _ = timed(lambda: ej.simulate(car, kmh / 3.6, gd, control_variate=False, **kw))
     t_cv, res = timed(lambda: ej.simulate(car, kmh / 3.6, gd, control_variate=True, **kw))
     cv = res.control_variate
     rows = []

@@ -56,7 +56,8 @@ def main():
     u, gd = ej.kmh(60), 64e-6
     programs = {
         f"simulate, linear full car, 2 sets x 64 seeds x {dur:g} s, float64":
-            lambda: ej.simulate([lin, lin], np.full(2, u), np.full(2, gd), seeds=64, duration=dur, dtype="float64"),
+            lambda: ej.simulate([lin, lin], np.full(2, u), np.full(2, gd), seeds=64, duration=dur, dtype="float64",
+                                control_variate=False),
         f"sensitivity, table dampers, forward mode, 4 seeds x {sdur:g} s, float64":
             lambda: ej.sensitivity(tab, u, gd, seeds=4, duration=sdur, warmup=1.0, dtype="float64", mode="forward"),
     }

@@ -63,7 +63,7 @@ from ._metrics import METRICS
 from ._spectral import spectral_metrics
 from ._limits import MAX_SEED
 from ._validate import InputError, check_int
-from .dampers import AbstractDamper, GeneratorDamper, LinearDamper, TableDamper
+from .dampers import AbstractDamper, GeneratorDamper, LinearDamper, TableDamper, is_controlled
 from .vehicle import QuarterCar
 
 __all__ = ["AbstractControlVariate", "ControlVariateEstimate", "EquivalentLinear", "FixedLinear", "as_control_variate",
@@ -352,9 +352,41 @@ class FixedLinear(AbstractControlVariate):
         return {"damper_front": float(self.front), "damper_rear": float(self.front if self.rear is None else self.rear)}
 
 
+DEFAULT_MIN_SEEDS = 8
+"""``simulate``'s default (``control_variate=None``) turns the control variate on from this
+many seeds per parameter set: with fewer the regression interval under-covers (its t on n - 2
+degrees of freedom and a beta fitted on the same few seeds; docs/control_variate.md)."""
+
+
+def default_off_reason(vehicle, n_seeds: int, spec, record: bool) -> str | None:
+    """Why ``simulate``'s default leaves the control variate off for a request (None: it applies:
+    basic comfort, the default road, no record, at least ``DEFAULT_MIN_SEEDS`` seeds, a companion
+    for every damper (``check_companion_possible``) and no controlled load: the companion of a
+    control law, the generator at a fixed load, correlates little with it (rho 0.03 measured for
+    a skyhook quarter car), so there it would cost without reducing the variance)."""
+    if record:
+        return "record=True"
+    if spec.full_comfort:
+        return "comfort='full' or seats (the control variate gives the basic metrics)"
+    if not spec.plain_road:
+        return "a coherent road, events or waviness != 2 (no exact stationary companion)"
+    if n_seeds < DEFAULT_MIN_SEEDS:
+        return f"{n_seeds} seeds, fewer than {DEFAULT_MIN_SEEDS}"
+    for car in vehicle if isinstance(vehicle, (list, tuple)) else [vehicle]:
+        try:
+            check_companion_possible(car)
+        except InputError as e:
+            return str(e).removeprefix("control_variate: ").split(";")[0]
+        for name, d in _dampers(car).items():
+            if is_controlled(d):  # the companion (the generator at a fixed load) barely correlates with a control law
+                return f"vehicle.{name} is controlled ({type(d.load).__name__}: no equivalent linear companion)"
+    return None
+
+
 def as_control_variate(value) -> AbstractControlVariate | None:
-    """``simulate``'s ``control_variate`` argument as a strategy: None / False: plain Monte
-    Carlo; True: ``EquivalentLinear()``; a strategy as it is."""
+    """``simulate``'s ``control_variate`` argument as a strategy (None, the default, is decided
+    per request by ``default_off_reason``): False: plain Monte Carlo; True:
+    ``EquivalentLinear()``; a strategy as it is."""
     if value is None or value is False:
         return None
     if value is True:

@@ -52,6 +52,7 @@ from jaxtyping import Array, ArrayLike, Float
 from ._cache import export_cache_dir, exported_key, load_exported, load_value, save_exported, save_value
 from ._constants import CONSTRAINTS
 from ._control_variate import AbstractControlVariate, ControlVariateEstimate, as_control_variate
+from ._control_variate import default_off_reason
 from ._control_variate import pool_estimates, run_with_control_variate
 from ._sequential import TargetSem, as_target_sem, run_until
 from ._metrics import METRIC_NAMES, PER_CORNER, POWER_FLOWS
@@ -736,11 +737,16 @@ def simulate(
       workers); its fields may also be given as keywords (``duration=``, ``dt=``, ...; the
       older names ``cutoff=`` and ``chunk=`` too), which change those of ``spec``.
     - ``record``: keep time histories.
-    - ``control_variate``: None / False (default): plain Monte Carlo; True
-      (``EquivalentLinear()``: a pilot run gives c_eq = E[F v] / E[v^2] per axle) or a strategy
-      of ``ehsa_jax._control_variate``: the linear companion car is run beside the car on the
-      same seeds and ``result.control_variate`` holds, per metric, the plain and the
-      control-variate mean and sem and the variance reduction (docs/control_variate.md).
+    - ``control_variate``: None (default): on where it applies (basic comfort, the default
+      road, no record, at least 8 seeds per parameter set, table/generator/linear dampers), else
+      off; ``result.inputs["control_variate"]`` says which and why. True
+      (``EquivalentLinear()``: a pilot run of 8 seeds gives c_eq = E[F v] / E[v^2] per axle) or
+      a strategy of ``ehsa_jax._control_variate``: on (an InputError where it cannot be). With it
+      the linear companion car runs beside the car on the same seeds and
+      ``result.control_variate`` holds, per metric, the plain and the control-variate mean and
+      sem and the variance reduction (docs/control_variate.md); a linear car is its own exact
+      companion (no second car, sem 0). ``result.mean``/``sem`` stay the plain estimates of the
+      per-seed ``metrics``. False: plain Monte Carlo.
     - ``target_sem``: seeds on demand: a relative standard error (e.g. 0.01, for mean power)
       or a ``TargetSem(rel, metrics, max_seeds)``: blocks of seeds (the first: ``seeds``) run
       until every point of the named metrics has sem / |mean| <= rel (the control-variate
@@ -758,8 +764,40 @@ def simulate(
     speed = np.asarray(check_speed("speed", speed, "m/s"), dtype=float)
     gd = np.asarray(check_roughness(gd), dtype=float)
     n_seeds = seed_count(seeds, seed)
-    strategy = as_control_variate(control_variate)
     rule = as_target_sem(target_sem)
+    stacked, p = _stack_vehicles(vehicle, speed, gd)
+    if spec.seats and not isinstance(stacked, FullCar):
+        raise InputError("seats need a full car (a seat's vertical motion combines heave, pitch and roll)")
+    _check_request(stacked, p, speed, n_seeds, spec, record)  # every request, before any run
+    if control_variate is None:
+        off = default_off_reason(vehicle, n_seeds, spec, record) or _too_large_with_companion(
+            stacked, p, speed, n_seeds, spec)
+        strategy = as_control_variate(off is None)
+        note = "on (default)" if off is None else f"off (default: {off})"
+    else:
+        strategy = as_control_variate(control_variate)
+        note = "off" if strategy is None else "on"
+    return _noted(_simulate(vehicle, (stacked, p), speed, gd, seeds, seed, spec, record, strategy, rule), note)
+
+
+def _too_large_with_companion(stacked, p, speed, n_seeds: int, spec: RunSpec) -> str | None:
+    """Why the car and its companion (twice the parameter sets) would not fit the run's limits
+    when the car alone does (None: they fit)."""
+    try:
+        _check_request(stacked, 2 * (p or 1), speed, n_seeds, spec, False)
+    except InputError as e:
+        return f"the car with its companion would exceed the run's limits ({' '.join(str(e).split())[:120]})"
+    return None
+
+
+def _noted(res: SimResult, note: str) -> SimResult:
+    """``res`` with ``inputs["control_variate"]``: whether the control variate ran, and why not."""
+    return dataclasses.replace(res, inputs=dict(res.inputs, control_variate=note))
+
+
+def _simulate(vehicle, checked, speed, gd, seeds, seed, spec, record, strategy, rule) -> SimResult:
+    """``simulate`` of a checked request (``checked``: the stacked vehicle and P) with its
+    control-variate strategy (None: plain) and seeds-on-demand rule chosen."""
     if strategy is not None and spec.full_comfort:
         raise InputError("control_variate gives the basic metrics: run comfort='full' (or seats) as plain Monte Carlo")
     if strategy is not None and not spec.plain_road:
@@ -775,11 +813,8 @@ def simulate(
         if record:
             raise InputError("control_variate with record=True is not supported; record a plain run")
         return _with_control_variate(strategy, vehicle, speed, gd, seed_ids(seeds, seed), spec, None)
-    vehicle, p = _stack_vehicles(vehicle, speed, gd)
-    if spec.seats and not isinstance(vehicle, FullCar):
-        raise InputError("seats need a full car (a seat's vertical motion combines heave, pitch and roll)")
-    _check_request(vehicle, p, speed, n_seeds, spec, record)
-    return _run_checked(vehicle, p, speed, gd, seed_ids(seeds, seed), spec, record)
+    stacked, p = checked
+    return _run_checked(stacked, p, speed, gd, seed_ids(seeds, seed), spec, record)
 
 
 def _run_checked(vehicle, p, speed, gd, ids, spec: RunSpec, record: bool, replay=None) -> SimResult:
@@ -836,7 +871,7 @@ def simulate_inputs(
 def _with_control_variate(strategy, vehicle, speed, gd, ids, spec: RunSpec, first: SimResult | None) -> SimResult:
     """``simulate`` of seed ``ids`` with the control variate of ``strategy`` (None: plain); a
     later block of seeds (``first``: the first block's result) keeps its companion."""
-    plain = lambda v, u, g, s, sp: simulate(v, u, g, seeds=s, spec=sp)  # noqa: E731
+    plain = lambda v, u, g, s, sp: simulate(v, u, g, seeds=s, spec=sp, control_variate=False)  # noqa: E731
     if strategy is None:
         return plain(vehicle, speed, gd, ids, spec)
     given = None if first is None else first.control_variate.coefficients

@@ -269,7 +269,7 @@ def status(key):  # kB -> bytes
 with open("/proc/self/clear_refs", "w") as fh:  # reset the peak (VmHWM) to the current RSS
     fh.write("5")
 base = status("VmRSS")
-ej.simulate(car, speed, 64e-6, seeds=seeds, spec=spec)
+ej.simulate(car, speed, 64e-6, seeds=seeds, spec=spec, control_variate=False)
 peak = status("VmHWM")
 estimate = _limits.check_run("simulate", spec, n_seeds=seeds, n_sets=1, n_points=4,
                              delay_max_s=float(car.l_front + car.l_rear) / speed, in_flight=1)

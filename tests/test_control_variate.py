@@ -110,12 +110,12 @@ def blocks():
     """A pilot (16 seeds of its own) gives c_eq; then one batched run of the table car and its
     companion on BLOCKS x PER_BLOCK seeds (the same seed ids, hence the same road noise)."""
     car = table_quarter()
-    pilot = ej.simulate(car, U, GD, seeds=np.arange(10**6, 10**6 + 16), **RUN)
+    pilot = ej.simulate(car, U, GD, seeds=np.arange(10**6, 10**6 + 16), control_variate=False, **RUN)
     c = CV.equivalent_coefficients(car, pilot.metrics["power_mean_W"], pilot.metrics["damper_velocity_rms_m_s"],
                                    pilot.failed)
     sim, exact_car = CV.companion(car, c)
     with optimised():  # a long Monte-Carlo run: XLA's default level (conftest.py)
-        res = ej.simulate([car, sim], U, GD, seeds=BLOCKS * PER_BLOCK, **BIG)
+        res = ej.simulate([car, sim], U, GD, seeds=BLOCKS * PER_BLOCK, control_variate=False, **BIG)
     assert not res.failed.any()
     exact = ej.spectral(exact_car, U, GD).metrics
     return res, exact, c
@@ -177,13 +177,13 @@ def other_blocks(request):
     make, u, gd, loss = OTHER_CASES[request.param]
     car = make()
     kw = dict(RUN, contact_loss=loss)
-    pilot = ej.simulate(car, u, gd, seeds=np.arange(10**6, 10**6 + 16), **kw)
+    pilot = ej.simulate(car, u, gd, seeds=np.arange(10**6, 10**6 + 16), control_variate=False, **kw)
     c = CV.equivalent_coefficients(car, pilot.metrics["power_mean_W"], pilot.metrics["damper_velocity_rms_m_s"],
                                    pilot.failed)
     sim, exact_car = CV.companion(car, c)
     with optimised():  # long Monte-Carlo runs: XLA's default level (conftest.py)
-        y = ej.simulate(car, u, gd, seeds=BLOCKS * PER_BLOCK, **dict(BIG, contact_loss=loss))
-        x = ej.simulate(sim, u, gd, seeds=BLOCKS * PER_BLOCK, **BIG)
+        y = ej.simulate(car, u, gd, seeds=BLOCKS * PER_BLOCK, control_variate=False, **dict(BIG, contact_loss=loss))
+        x = ej.simulate(sim, u, gd, seeds=BLOCKS * PER_BLOCK, control_variate=False, **BIG)
     assert not (y.failed.any() or x.failed.any())
     if loss:  # the case is one with contact loss: most seeds lift the wheel off at least once
         assert np.mean(y.metrics["xi_max"] > 1.0) > 0.5
@@ -297,6 +297,9 @@ def test_cli_control_variate(tmp_path, capsys):
     assert "control variate mean ± sem" in out and "plain MC (no exact companion mean)" in out
     doc = json.loads(path.read_text())
     assert doc["control_variate"]["metrics"]["power_mean_W"]["method"] == "control variate"
+    assert doc["inputs"]["control_variate"] == "on"
+    assert cli.main(base) == 0  # the default: off below 8 seeds, and it says so
+    assert "control variate: off (default: 4 seeds, fewer than 8); --control-variate to ask for it" in capsys.readouterr().out
     assert cli.main(base[:8] + ["2", "--control-variate", "--check"]) == 2
     assert "--seeds >= 3" in capsys.readouterr().err
 
@@ -402,7 +405,7 @@ def test_target_sem_with_the_control_variate():
     for name in ("power_mean_W", "xi_rms", "awz_m_s2", "xi_max"):
         np.testing.assert_allclose(again[name]["mean"], cv.mean(name), rtol=1e-12, err_msg=name)
         np.testing.assert_allclose(again[name]["sem"], cv.sem(name), rtol=1e-12, err_msg=name)
-    one = ej.simulate(car, U, GD, seeds=res.seeds, **RUN)  # the same seeds in one call (another batch layout)
+    one = ej.simulate(car, U, GD, seeds=res.seeds, control_variate=False, **RUN)  # the same seeds in one call (another batch layout)
     np.testing.assert_allclose(res.metrics["power_mean_W"], one.metrics["power_mean_W"], rtol=1e-9)
     pilot = np.arange(2**32 - 8, 2**32)  # the pilot's seeds are none of the estimate's
     assert not np.isin(res.seeds, pilot).any()
@@ -418,7 +421,8 @@ def test_target_sem_with_the_control_variate():
 def test_target_sem_plain_linear_and_limits():
     car = table_quarter()
     with pytest.warns(UserWarning, match="target_sem: relative sem"):
-        capped = ej.simulate(car, U, GD, seeds=8, target_sem=ej.TargetSem(1e-4, max_seeds=24), **RUN)
+        capped = ej.simulate(car, U, GD, seeds=8, target_sem=ej.TargetSem(1e-4, max_seeds=24), control_variate=False,
+                             **RUN)
     st = capped.stopping
     assert not st["met"] and st["seeds"] == 24 and not st["control_variate"]
     assert st["rel_sem"] == st["plain_rel_sem"] and st["rel_sem"]["power_mean_W"] > 1e-4
@@ -438,6 +442,45 @@ def test_target_sem_plain_linear_and_limits():
         ej.simulate(car, U, GD, seeds=8, target_sem=0.01, record=True, **RUN)
     with pytest.raises(ej.InputError, match="one row of seed ids"):
         ej.simulate([car, car], U, GD, seeds=[[0, 1, 2], [3, 4, 5]], target_sem=0.01, **RUN)
+
+
+def test_simulate_default_is_on_where_it_applies():
+    """``control_variate=None`` (simulate's default): from 8 seeds, with the basic metrics on the
+    default road, the same estimate as ``control_variate=True``; a linear car exact; off (and
+    saying why) below 8 seeds, with a record, the full comfort set, a non-default road or a
+    damper without a companion; ``False`` plain."""
+    car = table_quarter()
+    default = ej.simulate(car, U, GD, seeds=8, **RUN)
+    asked = ej.simulate(car, U, GD, seeds=8, control_variate=True, **RUN)
+    assert default.inputs["control_variate"] == "on (default)" and asked.inputs["control_variate"] == "on"
+    assert default.control_variate.coefficients == asked.control_variate.coefficients
+    for name in CV.MEAN_METRICS + CV.RMS_METRICS:
+        for f in ("mean", "sem", "plain_mean", "plain_sem"):
+            np.testing.assert_array_equal(default.control_variate.estimates[name][f],
+                                          asked.control_variate.estimates[name][f], err_msg=(name, f))
+    for name in default.metrics:  # the per-seed values and their plain means: as a plain run's
+        np.testing.assert_allclose(default.metrics[name], asked.metrics[name], rtol=0, atol=0, err_msg=name)
+    assert default.control_variate.estimates["power_mean_W"]["sem"] < default.sem("power_mean_W")
+    exact = ej.simulate(quarter(), U, GD, seeds=8, **RUN).control_variate
+    assert exact.estimates["power_mean_W"]["method"] == "exact (linear car)" and np.all(exact.sem("xi_rms") == 0.0)
+    few = ej.simulate(car, U, GD, seeds=4, **RUN)
+    assert few.control_variate is None and few.inputs["control_variate"] == "off (default: 4 seeds, fewer than 8)"
+    off = ej.simulate(car, U, GD, seeds=8, control_variate=False, **RUN)
+    assert off.control_variate is None and off.inputs["control_variate"] == "off"
+    spec = ej.solve.run_spec(None, **RUN)
+    reasons = {
+        "record=True": (car, spec, True),
+        "comfort='full'": (car, spec.replace(comfort="full"), False),
+        "waviness != 2": (car, spec.replace(waviness=2.5), False),
+        "ControlledResistance": (None, spec, False),
+    }
+    for want, (vehicle, sp, record) in reasons.items():
+        if vehicle is None:  # a controlled converter has no linear companion here
+            gen = ej.QuarterCar.from_full(ej.sunswift_vii("ehsa"), "front")
+            vehicle = ej.analysis.controlled_car(gen, ej.dampers.Skyhook(1000.0), (0.05, 20.0))
+        why = CV.default_off_reason(vehicle, 8, sp, record)
+        assert why is not None and want.split("=")[0] in why, (want, why)
+    assert CV.default_off_reason(car, 8, spec, False) is None
 
 
 def test_cli_target_rel_sem(tmp_path, capsys):

@@ -53,12 +53,12 @@ def _random_state(model, n, key=0):
 
 @pytest.fixture(scope="module")
 def quarter_mc():
-    return ej.simulate(INERTER, U, GD, seeds=24, duration=6.0, cutoff=1e-3, dtype="float64")
+    return ej.simulate(INERTER, U, GD, seeds=24, duration=6.0, cutoff=1e-3, dtype="float64", control_variate=False)
 
 
 @pytest.fixture(scope="module")
 def full_mc():
-    return ej.simulate(FULL, U, GD, seeds=16, duration=5.0, dtype="float64")
+    return ej.simulate(FULL, U, GD, seeds=16, duration=5.0, dtype="float64", control_variate=False)
 
 
 def _agree(mc, exact, n_sem=4.0):

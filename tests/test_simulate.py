@@ -20,7 +20,7 @@ def test_quarter_car_law_any_linear_parameters():
     ]
     kt = np.array([262300.0, 200000.0, 300000.0])
     with optimised():  # a long Monte-Carlo run (3 cars x 64 seeds x 50 s): XLA's default level (conftest.py)
-        r = ej.simulate(cars, U, 64e-6, seeds=64, duration=50.0, cutoff=1e-3, dtype="float64")
+        r = ej.simulate(cars, U, 64e-6, seeds=64, duration=50.0, cutoff=1e-3, dtype="float64", control_variate=False)
     target = quarter_car_power(U, 64e-6, kt)
     p, s = r.mean("power_mean_W")[:, 0], r.sem("power_mean_W")[:, 0]
     assert within(p, target, 0.02, s), (p / target, s / target)
@@ -34,7 +34,8 @@ def test_quarter_car_law_table_damper():
         quarter(ms=220, mu=24, k=72000, kt=255200, mr=1.09, damper=sunswift_table("rear")),
     ):
         with optimised():  # a long Monte-Carlo run: XLA's default level (conftest.py)
-            r = ej.simulate(car, 40 / 3.6, 128e-6, seeds=64, duration=50.0, cutoff=1e-3, dtype="float64")
+            r = ej.simulate(car, 40 / 3.6, 128e-6, seeds=64, duration=50.0, cutoff=1e-3, dtype="float64",
+                            control_variate=False)
         target = quarter_car_power(40 / 3.6, 128e-6, float(car.tyre_rate))
         p, s = r.mean("power_mean_W")[0], r.sem("power_mean_W")[0]
         assert within(p, target, 0.02, s), (p / target, s / target)

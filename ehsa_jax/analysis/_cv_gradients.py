@@ -293,7 +293,8 @@ def evaluate_with_control_variate(strategy: AbstractControlVariate, vehicle, spe
                                       quadratic=True)
     if coefficients is None:
         coefficients = {} if has_linear_dampers(vehicle) else strategy.coefficients(
-            vehicle, lambda k: simulate(vehicle, speed, gd, seeds=pilot_ids(ids, k), spec=spec))
+            vehicle, lambda k: simulate(vehicle, speed, gd, seeds=pilot_ids(ids, k), spec=spec,
+                                        control_variate=False))
     sim, _ = companion(vehicle, coefficients)
     if spec.contact_loss:  # the companion keeps its linear tyre: another program
         _, x, dx, failed_x = evaluate(sim, speed, gd, names, outputs, mode, seeds=ids, seed=seed,

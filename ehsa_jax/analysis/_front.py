@@ -350,7 +350,7 @@ def control_front(
         stack = all(np.ndim(v) <= 1 for v in jax.tree.leaves([c[2] for c in cands]))
         ys, offset = [], 0
         for batch in ([runs] if stack else runs):
-            res = simulate(batch, float(speed), float(gd), seeds=ids, spec=spec)
+            res = simulate(batch, float(speed), float(gd), seeds=ids, spec=spec, control_variate=False)
             failed, y = np.asarray(res.failed), _outputs(res, full)
             if not stack:  # one car: add the parameter-set axis
                 failed, y = failed[None], {k: v[None] for k, v in y.items()}

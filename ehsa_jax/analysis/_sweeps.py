@@ -109,7 +109,7 @@ def one_at_a_time(
         g, cars = g * f, vehicle
     else:
         cars = [with_factor(vehicle, parameter, x) for x in f]
-    res = simulate(cars, sp, g, seeds=seeds, seed=seed, spec=run)
+    res = simulate(cars, sp, g, seeds=seeds, seed=seed, spec=run, control_variate=False)
     full = isinstance(vehicle, FullCar)
     cols = {k: np.moveaxis(v, -1, 0).reshape(v.shape[-1], -1) for k, v in res.metrics.items()}  # (points, F*N)
     vals = np.asarray(reduce_outputs(cols, outputs, full)).reshape(len(outputs), f.size, -1)

@@ -177,7 +177,7 @@ def trip(
     heavier = added.total > 0
     cars = [car] * p + ([vehicle] * p if heavier else [])
     uu, gg = (np.concatenate([u, u]), np.concatenate([g, g])) if heavier else (u, g)
-    res = simulate(cars, uu, gg, seeds=seeds, seed=seed, spec=run, control_variate=strategy)
+    res = simulate(cars, uu, gg, seeds=seeds, seed=seed, spec=run, control_variate=False if strategy is None else strategy)
     cv = res.control_variate
     ok = ~np.any(np.asarray(res.failed, bool), axis=0)
     if cv is not None and cv.companion_metrics is not None:

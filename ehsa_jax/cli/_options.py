@@ -572,11 +572,13 @@ def add_float64(p) -> None:
     p.add_argument("--float64", action="store_true", help="integrate in double precision (default off: float32)")
 
 
-def add_control_variate(p, what: str, *, default: bool = False) -> None:
+def add_control_variate(p, what: str, *, default: bool | None = False) -> None:
     """``--control-variate`` / ``--no-control-variate``: ``what`` the estimate does with the exact
-    linear car as control variate (``docs/control_variate.md``), then the default."""
+    linear car as control variate (``docs/control_variate.md``), then the default (None: the
+    library's, on where it applies)."""
+    said = {True: "on", False: "off", None: "on where it applies: basic comfort, the default road, >= 8 seeds"}[default]
     p.add_argument("--control-variate", action=argparse.BooleanOptionalAction, default=default,
-                   help=f"{what} (default {'on' if default else 'off'})")
+                   help=f"{what} (default {said})")
 
 
 def add_converter_options(p, *, seeds_default: int, held_out_default: int) -> None:

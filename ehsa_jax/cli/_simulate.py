@@ -25,7 +25,7 @@ def add_parser(sub) -> None:
     add_control_variate(p, "also estimate every metric with the exact linear car as control variate (a pilot run of 8 seeds "
                         "gives c_eq = E[F v]/E[v^2] per axle; the companion runs on the same seeds): prints the plain and "
                         "the control-variate mean +- sem and the variance reduction; with --contact-loss the companion "
-                        "runs in a second call without it")
+                        "runs in a second call without it", default=None)
     p.add_argument("--target-rel-sem", metavar="R", type=number("a number in [1e-06, 0.5] (relative standard error)",
                                                                   lo=1e-6, hi=0.5), default=None,
                    help="seeds on demand: run blocks of --seeds seeds until every point of the --target-metric "
@@ -107,6 +107,8 @@ def format_simulation(doc: dict) -> str:
         lines.append(f"  {p:<4} a_wz = {format_pm(m, metrics['awz_m_s2'][p]['sem'])} m/s^2: {rating}")
     if doc.get("control_variate"):
         lines += format_control_variate(doc["control_variate"])
+    elif str(inp.get("control_variate", "")).startswith("off (default"):
+        lines += ["", f"control variate: {inp['control_variate']}; --control-variate to ask for it"]
     if doc.get("stopping"):
         lines += format_stopping(doc["stopping"])
     counts = doc["first_violation_counts"]
@@ -127,7 +129,7 @@ def run_simulation(vehicle, args, gd: float, spec):
 
         target = TargetSem(args.target_rel_sem, tuple(args.target_metric), args.max_seeds)
     return simulate(vehicle, speed=args.speed_kmh / 3.6, gd=gd, seeds=args.seeds, seed=args.seed, spec=spec,
-                    control_variate=bool(getattr(args, "control_variate", False)), target_sem=target)
+                    control_variate=getattr(args, "control_variate", False), target_sem=target)
 
 
 def format_stopping(st: dict) -> list[str]:
@@ -225,7 +227,10 @@ def prepare(args) -> dict:
         raise CliError(f"--waviness {args.waviness:g}: the control variate needs waviness 2 (its exact means are the "
                        "shape-filter road's); run plain Monte Carlo")
     check_target(args)
-    if getattr(args, "control_variate", False):
+    if getattr(args, "control_variate", False) is None:
+        summary.append("control variate: on where it applies (basic comfort, the default road, >= 8 seeds; "
+                       "--no-control-variate: plain Monte Carlo)")
+    elif getattr(args, "control_variate", False):
         summary.append("control variate: a pilot of 8 seeds, then the car and its linear companion on the same seeds "
                        "(twice the columns of the estimate below, checked again when it runs)")
     summary.append(memory_estimate("simulate", spec, vehicle, args.speed_kmh / 3.6, args.seeds))

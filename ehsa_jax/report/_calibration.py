@@ -63,7 +63,7 @@ def calibration_run(ctx: Context) -> list[Entry]:
     # variate the calibration's companion on them too (no new pilot)
     coeff = (cal["inputs"].get("control_variate") or {}).get("coefficients")
     res = simulate(ctx.vehicle, p["speed_kmh"] / 3.6, result.gd_m3, seeds=p["seeds"], duration=p["duration_s"],
-                   control_variate=FixedLinear(coeff["damper_front"], coeff["damper_rear"]) if coeff else None)
+                   control_variate=FixedLinear(coeff["damper_front"], coeff["damper_rear"]) if coeff else False)
     ok = ~np.asarray(res.failed)
     idx = list(p["corners"])
     per_seed = {k: np.mean(np.asarray(res.metrics[k])[:, idx], axis=1)[ok]

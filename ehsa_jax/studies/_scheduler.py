@@ -67,7 +67,7 @@ def simulate_columns(vehicle, speed, gd, seeds, spec, width: int, speed_min: flo
     floor = speed_floor(float(np.min(speed)) if speed_min is None else speed_min)
     with floor:
         r = simulate(vehicle, speed=speed[idx].astype(float), gd=gd[idx].astype(float), seeds=seeds[idx].reshape(-1, 1),
-                     spec=spec)
+                     spec=spec, control_variate=False)
     metrics = {k: v[:n, 0] for k, v in r.metrics.items()}
     return metrics, r.violation[:n, 0], r.failed[:n, 0]
 

@@ -130,7 +130,8 @@ def _companion(vehicle, speeds, gds, ids, spec, control_variate):
     else:
         u0, g0 = float(speeds[speeds.size // 2]), float(gds[gds.size // 2])
         coefficients = {} if has_linear_dampers(vehicle) else strategy.coefficients(
-            vehicle, lambda k: simulate(vehicle, u0, g0, seeds=pilot_ids(ids, k), spec=spec))
+            vehicle, lambda k: simulate(vehicle, u0, g0, seeds=pilot_ids(ids, k), spec=spec,
+                                        control_variate=False))
         comp, exact_car = companion(vehicle, coefficients)
     S, G = np.meshgrid(speeds, gds, indexing="ij")  # every grid point in one vectorised call
     exact = exact_metrics(exact_car, S.ravel(), G.ravel(), spec)["power_mean_W"].reshape(S.shape + (-1,))

@@ -43,9 +43,9 @@ def test_every_compiled_program_gets_the_options(entry):
 def test_levels_agree_to_rounding():
     """float64 runs agree to the rounding of the road's float32 normals (measured 1-5e-8
     relative: the two levels evaluate the normals' log/sqrt/cos differently), not bit for bit."""
-    a = ej.simulate(CAR, 16.7, 64e-6, seeds=8, duration=1.0, dtype="float64")
+    a = ej.simulate(CAR, 16.7, 64e-6, seeds=8, duration=1.0, dtype="float64", control_variate=False)
     with xla_options({"xla_backend_optimization_level": 2}):
-        b = ej.simulate(CAR, 16.7, 64e-6, seeds=8, duration=1.0, dtype="float64")
+        b = ej.simulate(CAR, 16.7, 64e-6, seeds=8, duration=1.0, dtype="float64", control_variate=False)
     for k in a.metrics:
         np.testing.assert_allclose(b.metrics[k], a.metrics[k], rtol=5e-7, atol=1e-12, err_msg=k)
 
@@ -58,7 +58,7 @@ def test_bitwise_layout_recipe_at_the_default_level():
     car = quarter(damper=ej.sunswift_vii("table").damper_front)
     kw = dict(duration=1.0, warmup=0.25, dtype="float32")
     with xla_options({"xla_backend_optimization_level": 2, "xla_cpu_use_fusion_emitters": False}):
-        one = ej.simulate(car, 40 / 3.6, 5e-5, seeds=np.arange(8), batch_size=8, **kw)
-        two = ej.simulate(car, 40 / 3.6, 5e-5, seeds=np.arange(16), batch_size=16, **kw)
+        one = ej.simulate(car, 40 / 3.6, 5e-5, seeds=np.arange(8), batch_size=8, control_variate=False, **kw)
+        two = ej.simulate(car, 40 / 3.6, 5e-5, seeds=np.arange(16), batch_size=16, control_variate=False, **kw)
     for k in one.metrics:
         np.testing.assert_array_equal(one.metrics[k], two.metrics[k][:8], err_msg=k)

@@ -57,7 +57,7 @@ def test_passive_damper_power_nonnegative_and_metrics_finite(cases):
 @given(cases=st.lists(st.tuples(vehicles(symmetric=True), st.floats(16e-6, 128e-6)), min_size=3, max_size=3))
 def test_symmetric_vehicle_has_symmetric_left_right_statistics(cases):
     cars, gds = zip(*cases)
-    r = ej.simulate(list(cars), np.full(3, 60 / 3.6), np.array(gds), seeds=24, duration=10.0)
+    r = ej.simulate(list(cars), np.full(3, 60 / 3.6), np.array(gds), seeds=24, duration=10.0, control_variate=False)
     for name in ("power_mean_W", "damper_velocity_rms_m_s", "xi_rms"):
         for m, s in zip(r.mean(name), r.sem(name)):  # each car
             for left, right in ((0, 1), (2, 3)):  # FL vs FR, RL vs RR
@@ -90,7 +90,7 @@ def test_spectral_equals_monte_carlo_for_random_linear_cars(cases):
     cars = [eqx.tree_at(lambda c: (c.damper_front, c.damper_rear, c.body_mass), base,
                         (LinearDamper(cf), LinearDamper(cr), jnp.asarray(mass))) for cf, cr, mass, _ in cases]
     speeds = np.array([v for *_, v in cases]) / 3.6
-    mc = ej.simulate(cars, speeds, np.full(3, 64e-6), seeds=32, duration=30.0, dtype="float64")
+    mc = ej.simulate(cars, speeds, np.full(3, 64e-6), seeds=32, duration=30.0, dtype="float64", control_variate=False)
     for i, (car, speed) in enumerate(zip(cars, speeds)):
         exact = ej.spectral(car, float(speed), 64e-6)
         for name in ("power_mean_W", "damper_velocity_rms_m_s", "xi_rms", "awz_m_s2"):

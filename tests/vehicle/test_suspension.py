@@ -42,7 +42,8 @@ def _state(model, n, key=0, scale=1.0):
 @pytest.fixture(scope="module")
 def pair():
     """The car without and with tyre damping on common seeds (one call, two parameter sets)."""
-    return ej.simulate([dataclasses.replace(BASE, tyre_damping=jnp.asarray(0.0)), DAMPED], U, GD, **RUN)
+    return ej.simulate([dataclasses.replace(BASE, tyre_damping=jnp.asarray(0.0)), DAMPED], U, GD, control_variate=False,
+                       **RUN)
 
 
 # ------------------------------------------------------------------------------------------
