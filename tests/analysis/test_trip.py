@@ -149,6 +149,77 @@ def test_trip_energy_gradient_agrees_with_central_differences(generator_quarter)
     assert tr.harvested[0] == pytest.approx(g.energy_J[0], rel=1e-9) and tr.harvested[1] == pytest.approx(g.energy_J[1], rel=1e-6)
 
 
+GRADIENT_RUN = {"route": ROUTE, "seeds": 2, "duration": 1.5, "warmup": 0.5}  # the gradient tests' run (float64, as above)
+
+
+def _with_load(car, load):
+    return eqx.tree_at(lambda c: c.damper.load, car, load)
+
+
+def test_design_with_a_converter_load_is_the_resistor_scaled(generator_quarter):
+    """Item 5 with the emulated resistance behind a converter: the design's objective and its AD
+    gradient (``energy_gradient``) with respect to R_e and the transmission ratio, for a generator
+    feeding an ``EmulatedResistance(0.8)``, are 0.8 x those at efficiency 1, seed by seed on the
+    same seeds, to rounding (1e-12). At efficiency 1 the converter is the plain resistor, force and
+    flows bit for bit (tests/test_loads.py::test_converter_of_efficiency_one_is_its_emulated_resistor);
+    one compiled program serves both efficiencies (a leaf).
+
+    Exact in the model, not within error bars: the converter holds no back-voltage (its driving
+    speed is Omega itself, ``dampers.EmulatedResistance.driving_speed``), so the force, the ride and
+    the power into R_e do not depend on eta_c; a constant eta_c only scales the power into storage
+    (measured: the ratios print as 0.8 in float64). So the optimum R_e and ratio are the resistor's."""
+    conv, ideal = (ej.analysis.energy_gradient(_with_load(generator_quarter, ej.dampers.EmulatedResistance(eta)),
+                                               variables=("external_resistance", "transmission_ratio"), **GRADIENT_RUN)
+                   for eta in (0.8, 1.0))
+    assert conv.units == {"external_resistance": "ohm", "transmission_ratio": "rad/m"} and conv.values == ideal.values
+    for key in ("power_W", "external_resistance", "transmission_ratio"):
+        assert np.all(ideal.per_seed[key] != 0.0), key
+        np.testing.assert_allclose(conv.per_seed[key], 0.8 * ideal.per_seed[key], rtol=1e-12, err_msg=key)
+    assert conv.energy_J[0] == pytest.approx(0.8 * ideal.energy_J[0], rel=1e-12)
+    assert conv.energy_gradient["external_resistance"][0] == pytest.approx(
+        0.8 * ideal.energy_gradient["external_resistance"][0], rel=1e-12)
+    # a larger R_e keeps a larger share R_e / (R_i + R_e) of the road's power (which the quarter-car law fixes)
+    assert conv.gradient["external_resistance"][0] > 3 * conv.gradient["external_resistance"][1] > 0
+
+
+def test_supercap_voltage_gradient_agrees_with_central_differences(generator_quarter):
+    """Item 5's supercapacitor: the AD derivative of the design's objective (``energy_gradient``)
+    with respect to a ``SupercapBridge``'s initial voltage (``variables=("supercap_voltage",)``),
+    through the capacitor's voltage, a state of the run, equals central differences of the same
+    function on the same 2 seeds, seed by seed (C = 5 F from 6 V, diode drop 0.3 V: the voltage
+    ends a run at 6.6-6.8 V on the class B segment, 6.1 V on the class A one, ``storage_voltage_V``).
+
+    Step h = 1e-5 x 6 V: measured relative errors 1e-4 (h = 1e-3 x V), 7e-6 (1e-4), 6e-10 (1e-5),
+    2e-9 (1e-6: the float64 rounding floor, ~1e-13 of the power over 2h); as in the battery's test the
+    dead band's Huber rounding makes the energy only C1 in V, an O(h / s) error on steps within h of
+    a kink. The tolerance 1e-6 is 500x above the measured floor.
+
+    The limit C -> inf (the same compiled program, C a leaf) is the battery: power and d P / d V
+    equal the ``BatteryBridge``'s at the same voltage on the same seeds (to 1e-12); and the finite
+    capacitor's derivative is smaller, seed by seed (the state's own sensitivity dV(t)/dV(0) =
+    exp(-int d rate/dV dt) < 1: a higher voltage charges more slowly; and the voltage has risen
+    where the power's slope in V is smaller)."""
+    car = _with_load(generator_quarter, ej.dampers.SupercapBridge(5.0, 6.0, 0.3))
+    kw = {"variables": ("supercap_voltage",), **GRADIENT_RUN}
+    g = ej.analysis.energy_gradient(car, **kw)
+    assert g.units == {"supercap_voltage": "V"} and g.values == {"supercap_voltage": pytest.approx(6.0)}
+    x = g.values["supercap_voltage"]
+    h = 1e-5 * x
+    up, down = (ej.analysis.energy_gradient(eqx.tree_at(lambda c: c.damper.load.initial_voltage, car, np.asarray(x + s * h)),
+                                            **kw) for s in (1, -1))
+    cd = (up.per_seed["power_W"] - down.per_seed["power_W"]) / (2 * h)  # W/V per seed
+    np.testing.assert_allclose(g.per_seed["supercap_voltage"], cd, rtol=1e-6)
+    assert g.energy_gradient["supercap_voltage"][0] == pytest.approx(np.mean(cd) * ROUTE.duration, rel=1e-6)
+    assert g.gradient["supercap_voltage"][0] > 3 * g.gradient["supercap_voltage"][1] > 0  # a real slope, not noise
+    # C = inf: the battery at the same voltage, on the same seeds
+    inf = ej.analysis.energy_gradient(eqx.tree_at(lambda c: c.damper.load.capacitance, car, np.asarray(np.inf)), **kw)
+    bat = ej.analysis.energy_gradient(_with_load(generator_quarter, ej.dampers.BatteryBridge(6.0, 0.3)),
+                                      variables=("battery_voltage", "transmission_ratio"), **GRADIENT_RUN)
+    np.testing.assert_allclose(inf.per_seed["power_W"], bat.per_seed["power_W"], rtol=1e-12)
+    np.testing.assert_allclose(inf.per_seed["supercap_voltage"], bat.per_seed["battery_voltage"], rtol=1e-12)
+    assert np.all(g.per_seed["supercap_voltage"] < 0.97 * bat.per_seed["battery_voltage"])  # measured 0.85-0.89 x
+
+
 def test_energy_gradient_needs_a_bridge_for_the_voltage(generator_quarter):
     with pytest.raises(ej.InputError, match="variables battery_voltage needs a battery behind a diode bridge.*ResistorLoad"):
         ej.analysis.energy_gradient(generator_quarter, route=ROUTE, variables=("battery_voltage",), seeds=2)
@@ -249,6 +320,35 @@ def test_cli_trip(tmp_path):
     csv = (tmp_path / "o" / "trip.csv").read_text().splitlines()
     assert csv[0].startswith("name,length_km") and len(csv) == 2 and csv[1].startswith("one,1.5")  # a row per segment
 
+
+def test_trip_figure_has_a_bar_per_segment(whole, tmp_path, monkeypatch):
+    """The trip figure (``plots.plot_trip``, trip.png of ``ehsa-jax trip``): per segment one bar of the
+    harvested energy with its error bar (the segment's sem) and one of the added mass's cost, the
+    energy per km on the right axis; both axes labelled with their units, a tick per segment."""
+    import matplotlib.pyplot as plt
+    from matplotlib.container import BarContainer
+
+    from ehsa_jax import plots
+
+    seen = []
+    monkeypatch.setattr(plots._trip, "save_figure", lambda fig, path: seen.append(fig) or plots.save_figure(fig, path))
+    path = plots.plot_trip(whole, tmp_path / "trip.png")
+    assert path == str(tmp_path / "trip.png") and (tmp_path / "trip.png").stat().st_size > 10_000
+    ax, right = seen[0].axes
+    rows = whole.segments
+    harvested, cost = (c for c in ax.containers if isinstance(c, BarContainer))  # in drawing order
+    assert len(harvested) == len(cost) == len(ROUTE.segments) and len(ax.patches) == 2 * len(ROUTE.segments)
+    assert [p.get_height() for p in harvested] == pytest.approx([r["energy_electrical_Wh"] for r in rows], rel=1e-12)
+    assert [p.get_height() for p in cost] == pytest.approx([r["mass_cost_Wh"] for r in rows], rel=1e-12)
+    (spans,) = harvested.errorbar.lines[2]  # the harvested bars' error bars: +- the segment's sem
+    e, se = (np.array([r[k] for r in rows]) for k in ("energy_electrical_Wh", "energy_electrical_sem_Wh"))
+    np.testing.assert_allclose([(a[1], b[1]) for a, b in spans.get_segments()], np.stack([e - se, e + se], 1), rtol=1e-12)
+    (points,) = right.get_lines()
+    assert list(points.get_ydata()) == pytest.approx([r["Wh_per_km"] for r in rows], rel=1e-12)
+    assert [t.get_text().split("\n")[0] for t in ax.get_xticklabels()] == [s.name for s in ROUTE.segments]
+    assert ax.get_xlabel().startswith("segment") and ax.get_ylabel().endswith("(Wh)")
+    assert right.get_ylabel().endswith("(Wh/km)") and f"{whole.harvested_wh[0]:.4g}" in ax.get_title()
+    plt.close("all")
 
 def test_cli_design_takes_a_route(tmp_path, capsys):
     """Item 5 at the command line: ``ehsa-jax design --route`` with the storage voltage and the transmission

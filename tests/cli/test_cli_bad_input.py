@@ -41,6 +41,9 @@ def make_files(d):
         "latin1.toml": ("# Sunswift VII", "# Sunswift VII caf\xe9", "latin-1"),
     }.items():
         (d / name).write_bytes(good.replace(old, new, 1).encode(encoding))
+    # issue 18: a supercapacitor load of negative capacitance (the preset's generator dampers); a route without segments
+    (d / "capneg.toml").write_text(good + "\n[front.damper.ehsa.load.supercap]\ncapacitance = -10.0\n")
+    (d / "empty.toml").write_text("")
     rows = [f"{k / 1000:.3f},{2 * math.sin(k / 7):.4f},{2 * math.cos(k / 5):.4f},16.7" for k in range(2000)]
     (d / "log.csv").write_text("t,stroke_FL [mm],stroke_FR [mm],speed\n" + "\n".join(rows) + "\n")
     # measured profiles for iri and drive: a good one (200 m at 0.1 m) and one fault each
@@ -114,6 +117,8 @@ BAD = [
     (SIM + ["--model", "quarter", "--corner", "middle"], ["--corner", "'middle'", "front"]),
     (SIM + ["--speed-kmh", "inf"], ["--speed-kmh", "'inf'", "> 0 (km/h)"]),
     (SIM + ["--duration", "1e999"], ["--duration", "'1e999'", "> 0 (s)"]),
+    (SIM + ["--damper", "ehsa", "--vehicle", "{d}/capneg.toml"],
+     ["--vehicle", "vehicle.damper_front.load.capacitance", "> 0", "-10"]),
     # spectral
     (["spectral", "--speed-kmh", "60", "--roughness", "16e-6", "--corner", "rear"], ["--corner rear", "--model quarter"]),
     (["spectral", "--speed-kmh", "60", "--roughness", "16e-6", "--contact-loss"], ["--contact-loss", "linear"]),
@@ -225,6 +230,10 @@ BAD = [
      ["--resistance-range", "0 < LO < HI"]),
     (["control-front", "--speed-kmh", "60", "--iso-class", "B", "--out", "{d}/f", "--policies", "skyhook", "skyhook"],
      ["--policies", "repeat"]),
+    # trip (issue 18)
+    (["trip", "darwin-adelaide", "--out", "{d}/trip", "--rolling-resistance", "0.5"],
+     ["--rolling-resistance", "'0.5'", "[0, 0.1]"]),
+    (["trip", "{d}/empty.toml", "--out", "{d}/trip"], ["ROUTE", "empty.toml", "has no segments"]),
     # wk and the top level
     (["wk", "--plot", "{d}/nodir/wk.png"], ["--plot", "does not exist"]),
     (["wk", "--plot", "{d}/wk.bmpx"], ["--plot", ".png"]),
