@@ -63,6 +63,10 @@ COMFORT_LIMIT_M_S2 = 1.6
 XI_RMS_MAX = 1.0 / 3.0
 """Road-holding limit on RMS xi used by the design optimiser (3-sigma lift-off margin)."""
 
+ACCEL_FILTER_S = 2e-3
+"""Time constant tau_a (s) of a controlled load's wheel-accelerometer filter by default
+(``dampers.DEFAULT_ACCEL_FILTER``; why this value: its docstring, ``docs/control.md``)."""
+
 CONSTRAINTS = ("none", "xi", "stroke", "awz")
 """First constraint broken in a run: none, wheel lift-off (xi >= 1), stroke limits, a_wz(CoG)."""
 

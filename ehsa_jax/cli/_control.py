@@ -4,7 +4,7 @@ held-out seeds (``docs/control.md``)."""
 
 from __future__ import annotations
 
-from .._constants import COMFORT_LIMIT_M_S2
+from .._constants import ACCEL_FILTER_S, COMFORT_LIMIT_M_S2
 from ._options import CliError, add_converter_options, cli_inputs, converter_request, iterations, positive, run_keywords
 from ._options import save_plot, timed, write_output
 
@@ -12,7 +12,8 @@ POLICIES = ("passive", "skyhook", "groundhook", "hybrid", "linear", "mlp")
 """``dampers.POLICIES``, here without importing JAX."""
 OPTION_NAMES = {"resistance_min": "--resistance-range", "resistance_max": "--resistance-range", "lag": "--lag",
                 "efficiency": "--efficiency", "held_out_seeds": "--held-out-seeds", "awz_limit": "--awz-limit",
-                "xi_rms_max": "--xi-rms-max", "stroke_rms_max": "--stroke-rms-max", "starting policy": "--start-ohm"}
+                "xi_rms_max": "--xi-rms-max", "stroke_rms_max": "--stroke-rms-max", "starting policy": "--start-ohm",
+                "control accel_filter": "--accel-filter", "accel_filter": "--accel-filter"}
 
 
 def add_parser(sub) -> None:
@@ -34,6 +35,12 @@ def add_parser(sub) -> None:
     p.add_argument("--awz-limit", metavar="A", type=positive("m/s^2"), default=COMFORT_LIMIT_M_S2,
                    help=f"comfort limit on a_wz at the CoG, m/s^2 (default {COMFORT_LIMIT_M_S2:g})")
     p.add_argument("--max-steps", metavar="N", type=iterations(1), default=30, help="BFGS steps per barrier weight (default 30)")
+    p.add_argument("--wheel-acceleration", action="store_true",
+                   help="the law also reads the wheel acceleration, through a first-order accelerometer filter "
+                   "(--policy linear or mlp only; docs/control.md) (default off)")
+    p.add_argument("--accel-filter", metavar="S", type=positive("s"), default=None,
+                   help="time constant tau_a of the wheel accelerometer's filter, s, with --wheel-acceleration "
+                   f"(default {ACCEL_FILTER_S:g})")
     add_converter_options(p, seeds_default=8, held_out_default=8)
     p.set_defaults(func=run)
 
@@ -46,6 +53,16 @@ def prepare(args) -> dict:
     lo, hi = args.resistance_range
     if args.start_ohm is not None and not lo < args.start_ohm < hi:
         raise CliError(f"--start-ohm: must be inside --resistance-range {lo:g}:{hi:g} ohm; got {args.start_ohm:g}")
+    if args.wheel_acceleration and args.policy not in ("linear", "mlp"):
+        raise CliError(f"--wheel-acceleration: only the linear and mlp policies read it; got --policy {args.policy}")
+    if args.accel_filter is not None and not args.wheel_acceleration:
+        raise CliError("--accel-filter needs --wheel-acceleration (the filter of the signal the law reads)")
+    if args.wheel_acceleration and args.lag > 0:
+        raise CliError("--wheel-acceleration with --lag: a corner holds one state (the lagged resistance or the "
+                       "accelerometer's filter); use one of them")
+    if args.wheel_acceleration:
+        plan["summary"].append(f"the law reads the wheel acceleration through a first-order filter of "
+                               f"{ACCEL_FILTER_S if args.accel_filter is None else args.accel_filter:g} s")
     return plan
 
 
@@ -59,8 +76,9 @@ def run(args, plan: dict) -> int:
 
     gen = car.damper_front if hasattr(car, "damper_front") else car.damper
     res, elapsed = timed(lambda: optimise_control(
-        car, make_policy(args.policy, gen, args.start_ohm), args.speed_kmh / 3.6, gd,
-        resistance_range=tuple(args.resistance_range), efficiency=args.efficiency, lag=args.lag,
+        car, make_policy(args.policy, gen, args.start_ohm, wheel_acceleration=args.wheel_acceleration),
+        args.speed_kmh / 3.6, gd, resistance_range=tuple(args.resistance_range), efficiency=args.efficiency, lag=args.lag,
+        accel_filter=args.accel_filter,
         awz_limit=args.awz_limit, xi_rms_max=args.xi_rms_max, seeds=args.seeds, held_out_seeds=args.held_out_seeds,
         seed=args.seed, duration=args.duration, max_steps=args.max_steps, **run_keywords(args)), OPTION_NAMES)
     out.mkdir(exist_ok=True)

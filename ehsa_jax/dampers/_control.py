@@ -52,6 +52,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from .._constants import ACCEL_FILTER_S
 from .._validate import InputError, check_nonnegative, check_positive, check_range, is_traced
 from ._base import column
 from ._generator import GeneratorDamper
@@ -61,7 +62,7 @@ DEFAULT_SHARPNESS = 0.02
 """Width of the smooth clip's rounding, as a share of R_max - R_min."""
 DEFAULT_VELOCITY_SCALE = 0.01
 """eps of the force-to-damping map c = F* v_d / (v_d^2 + eps^2), m/s."""
-DEFAULT_ACCEL_FILTER = 2e-3
+DEFAULT_ACCEL_FILTER = ACCEL_FILTER_S
 """Time constant tau_a (s) of the wheel accelerometer's first-order anti-alias filter: corner
 1 / (2 pi tau_a) = 80 Hz, about 3x the Sunswift VII's wheel hops (18 and 29 Hz: gain >= 0.94 and
 lag <= 20 deg there) and well below the 500 Hz Nyquist frequency of a 1 kHz control loop (the

@@ -250,10 +250,16 @@ def test_bad_input(capsys):
         controlled_car(quarter(), D.Passive(1.0))
     base = ["control", "--speed-kmh", "60", "--iso-class", "B", "--out", "out-never"]
     for extra, needle in ((["--policy", "bang-bang"], "invalid choice"), (["--policy", "skyhook", "--lag", "-1"], "--lag"),
-                          (["--policy", "skyhook", "--resistance-range", "5:1"], "--resistance-range")):
+                          (["--policy", "skyhook", "--resistance-range", "5:1"], "--resistance-range"),
+                          (["--policy", "skyhook", "--wheel-acceleration"], "--wheel-acceleration: only the linear and mlp"),
+                          (["--policy", "linear", "--accel-filter", "0.001"], "--accel-filter needs --wheel-acceleration"),
+                          (["--policy", "linear", "--wheel-acceleration", "--accel-filter", "0"], "--accel-filter"),
+                          (["--policy", "mlp", "--wheel-acceleration", "--lag", "0.01"], "--wheel-acceleration with --lag")):
         assert main(base + extra) == 2
         err = capsys.readouterr().err.strip()
         assert needle in err and len(err.splitlines()) == 1 and "Traceback" not in err
+    assert main(base + ["--policy", "linear", "--wheel-acceleration", "--accel-filter", "0.001", "--check"]) == 0
+    assert "the law reads the wheel acceleration through a first-order filter of 0.001 s" in capsys.readouterr().out
 
 
 def test_bad_input_wheel_accelerometer():
