@@ -70,3 +70,16 @@ for name in ("power_mean_W", "power_rms_W", "damper_velocity_rms_m_s", "xi_rms",
     print(f"{name:26s}", "  ".join(f"{k} {v['mean']:.4g}±{v['sem']:.2g}" for k, v in s.items()))
 print("quarter-car law (front tyre):", np.pi**2 * ej.N0**2 * gd * speed * float(car.tyre_rate_front), "W")
 print("comfort at the CoG:", ej.comfort_rating(res.mean("awz_m_s2")[0]))
+
+# %% [markdown]
+# From 8 seeds `simulate` also runs, by default, the exact linear car on the same road seeds as a
+# control variate (`res.inputs["control_variate"]` says so; `control_variate=False` turns it off):
+# the same mean with a standard error about ten times smaller here, for about 1.4x the run time.
+
+# %%
+cv = res.control_variate
+print("control variate:", res.inputs["control_variate"], "| companion c_eq (N s/m):", cv.coefficients)
+for name in ("power_mean_W", "xi_rms", "awz_m_s2"):
+    e = cv.estimates[name]
+    print(f"{name:14s}", "  ".join(f"{k} {m:.4g}±{s:.2g} (plain ±{sp:.2g})" for k, m, s, sp
+                                   in zip(cv.points(name), e["mean"], e["sem"], e["plain_sem"])))

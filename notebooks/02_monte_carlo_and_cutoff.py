@@ -58,7 +58,7 @@ speed, gd = ej.kmh(60), 48e-6           # 60 km/h; Gd(n0) = 48e-6 m^3 (class B),
 
 # %%
 lin = ej.sunswift_vii("linear")
-res = ej.simulate(lin, speed, gd, seeds=N_SEEDS, duration=DURATION)
+res = ej.simulate(lin, speed, gd, seeds=N_SEEDS, duration=DURATION, control_variate=False)  # plain Monte Carlo
 exact = ej.spectral(lin, speed, gd)
 p_exact = float(np.mean(exact.metrics["power_mean_W"][:2]))              # front damper (FL = FR), W
 p_law = np.pi**2 * ej.N0**2 * gd * speed * float(lin.tyre_rate_front)    # quarter-car law, W
@@ -106,7 +106,7 @@ for k in 2 ** np.arange(1, int(np.log2(p_seed.size)) + 1):
 # %%
 car = ej.sunswift_vii("table")
 durations = (DURATION / 10, DURATION)
-runs = {T: ej.simulate(car, speed, gd, seeds=N_SEEDS, duration=T) for T in durations}
+runs = {T: ej.simulate(car, speed, gd, seeds=N_SEEDS, duration=T, control_variate=False) for T in durations}
 per_seed = {T: (r.metrics["power_mean_W"][:, :2].mean(axis=1), r.metrics["xi_max"].max(axis=1)) for T, r in runs.items()}
 bins_p = np.histogram_bin_edges(np.concatenate([v[0] for v in per_seed.values()]), 40)   # W
 bins_x = np.histogram_bin_edges(np.concatenate([v[1] for v in per_seed.values()]), 40)   # -

@@ -292,7 +292,7 @@ print(f"d ln P[front] / d ln k_t,front: MC {E_mc[o, j]:.4f} ± {S_mc[o, j]:.4f},
 t0 = time.perf_counter()
 again = ej.sensitivity(car, speed, gd, **run_kw)
 t_sens = time.perf_counter() - t0
-sim_kw = {k: v for k, v in run_kw.items() if k != "metrics"}
+sim_kw = dict({k: v for k, v in run_kw.items() if k != "metrics"}, control_variate=False)  # the plain run
 ej.simulate(car, speed, gd, **sim_kw)                 # compiles
 t0 = time.perf_counter()
 sim = ej.simulate(car, speed, gd, **sim_kw)
@@ -307,9 +307,9 @@ print(f"the same values: mean front power {sim.mean('power_mean_W')[:2].mean():.
       f"{sens.mean[sens.index('power_mean_W', 'front')]:.4f} W (sensitivity)")
 
 # %% [markdown]
-# On a small run like this one (2 shared CPU cores), one reverse-mode sensitivity costs some 50-70
-# plain simulations, about 6 per output, which is more than central differences of all 19 parameters
-# would. What it buys: exact derivatives of the sample-average metrics (no step size to choose, no
+# On a small run like this one (2 shared CPU cores), one reverse-mode sensitivity costs the number of
+# plain simulations printed above: 8 to 70 in our builds (a ratio of two sub-second timings on shared
+# cores), so about as much as central differences of all 19 parameters, or less. What it buys: exact derivatives of the sample-average metrics (no step size to choose, no
 # truncation error, no trouble at the kink where the rear road delay crosses a whole number of time
 # steps as the speed changes), per seed (so standard errors of the elasticities come free), and a cost
 # set by the number of outputs rather than of parameters (a vehicle with more parameters, or per-corner
