@@ -146,7 +146,8 @@ def full_mc():
     speeds = np.array([kmh(s) for _, s, _ in FULL_SETS])
     gds = np.array([g for _, _, g in FULL_SETS])
     with optimised():  # (runtime-bound: 8 sets x 64 seeds x 1e5 steps)
-        res = ej.simulate(vehicles, speeds, gds, seeds=MC_SEEDS, duration=MC_DURATION, dtype="float64")
+        res = ej.simulate(vehicles, speeds, gds, seeds=MC_SEEDS, duration=MC_DURATION, dtype="float64",
+                          control_variate=False)
     spec = [ej.spectral(v, s, g).metrics for v, s, g in zip(vehicles, speeds, gds)]
     return res, spec
 
@@ -163,7 +164,7 @@ def test_monte_carlo_agrees_with_spectral_quarter_car():
     cars = [ej.QuarterCar.from_full(ej.sunswift_vii("linear"), "front"), ej.QuarterCar.from_full(passenger_car(), "rear")]
     speeds, gds = np.array([kmh(40.0), kmh(90.0)]), np.array([64e-6, 256e-6])
     with optimised():
-        res = ej.simulate(cars, speeds, gds, seeds=MC_SEEDS, duration=MC_DURATION, dtype="float64")
+        res = ej.simulate(cars, speeds, gds, seeds=MC_SEEDS, duration=MC_DURATION, dtype="float64", control_variate=False)
     for i, car in enumerate(cars):
         bad = mc_disagreements(res, i, ej.spectral(car, speeds[i], gds[i]).metrics)
         assert not bad, (i, bad)
@@ -175,7 +176,8 @@ def test_monte_carlo_agrees_with_spectral_enveloping():
     cars = [ej.sunswift_vii("linear"), passenger_car()]
     speeds, gd = np.array([kmh(20.0), kmh(60.0)]), np.array([64e-6, 64e-6])
     with optimised():
-        res = ej.simulate(cars, speeds, gd, seeds=MC_SEEDS, duration=60.0, envelope=True, dtype="float64")
+        res = ej.simulate(cars, speeds, gd, seeds=MC_SEEDS, duration=60.0, envelope=True, dtype="float64",
+                          control_variate=False)
     for i, car in enumerate(cars):
         env = ej.spectral(car, speeds[i], gd[i], envelope=True).metrics
         plain = ej.spectral(car, speeds[i], gd[i]).metrics

@@ -385,7 +385,7 @@ def measured():
     """Synthetic measurements at a known roughness, per seed: the table-damper car at Gd = 64e-6.
     Two identical parameter sets with one row of 64 seeds each make 128 columns, the batch of
     the finite-difference run, so its compilation is reused."""
-    res = ej.simulate([TABLE, TABLE], np.full(2, SPEED), np.full(2, GD), seeds=SEEDS, **CAL_KW)
+    res = ej.simulate([TABLE, TABLE], np.full(2, SPEED), np.full(2, GD), seeds=SEEDS, control_variate=False, **CAL_KW)
     assert not res.failed.any()
     m = {k: v.reshape((-1,) + v.shape[2:]) for k, v in res.metrics.items()}  # (128 seeds, points)
     vd = 0.5 * (m["damper_velocity_rms_m_s"][:, 0] + m["damper_velocity_rms_m_s"][:, 1])
