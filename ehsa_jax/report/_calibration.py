@@ -20,7 +20,7 @@ def calibration_params(ctx: Context) -> dict:
     plain."""
     seeds = max(2, ctx.n_seeds(16, 8))
     return dict(vehicle=ctx.vehicle_signature(), speed_kmh=CAL_SPEED_KMH, target_m_s=CAL_TARGET_M_S,
-                seeds=seeds, control_variate=not ctx.quick and seeds >= 3, duration_s=10.0 if ctx.quick else 100.0,
+                seeds=seeds, control_variate=not ctx.quick and seeds >= 3, duration_s=5.0 if ctx.quick else 100.0,
                 corners=[0, 1], method="ehsa_jax.calibrate (Newton on ln Gd, AD slope)", tol=CAL_TOL)
 
 

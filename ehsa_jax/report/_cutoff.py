@@ -22,8 +22,10 @@ def cutoff_params(ctx: Context) -> dict:
     return dict(
         vehicle=ctx.vehicle_signature(), speeds_kmh=list(REPORT_SPEEDS_KMH), seeds=seeds, sweep_seeds=ctx.n_seeds(16, 4),
         sweep_control_variate=True,
-        duration_s=10.0 if q else 100.0, dt_s=1e-3, warmup_s=2.0, tol=0.01, chunk_seeds=4 if q else 32,
-        fig20_gd_m3=_gd_grid(4e-6, 512e-6, 5 if q else 15), fig22_gd_m3=[8e-6, 16e-6, 48e-6, 96e-6],
+        duration_s=4.0 if q else 100.0, dt_s=1e-3, warmup_s=1.0 if q else 2.0, tol=0.05 if q else 0.01,
+        chunk_seeds=4 if q else 32,
+        # --quick: Fig. 20's grid has Fig. 22's 4 points, so both sweeps share their programs
+        fig20_gd_m3=_gd_grid(4e-6, 512e-6, 4 if q else 15), fig22_gd_m3=[8e-6, 16e-6, 48e-6, 96e-6],
     )
 
 
@@ -69,6 +71,8 @@ def cutoff_run(ctx: Context) -> list[Entry]:
     # 16 seeds with it give 3-5x smaller error bars on the power than the 64 plain seeds used before, in half the time
     sweep_kw = dict(common, seeds=p["sweep_seeds"], chunk_seeds=min(32, p["sweep_seeds"]),
                     control_variate=p["sweep_control_variate"])
+    if ctx.quick:  # the sweeps in the cut-off search's batch width: one compiled program of the car for all three
+        sweep_kw["batch_size"] = speeds.size * p["chunk_seeds"]  # (a column's result does not depend on it: solve.LANES)
     s20 = run_study(lambda d: studies.sweep_study(car, speeds, np.asarray(p["fig20_gd_m3"]), out=d, **sweep_kw), out / "fig20_21")
     w20 = studies.write_sweep_outputs(s20, out / "fig20_21")
     s22 = run_study(lambda d: studies.sweep_study(car, speeds, np.asarray(p["fig22_gd_m3"]), out=d, **sweep_kw), out / "fig22")
@@ -105,7 +109,7 @@ def cutoff_run(ctx: Context) -> list[Entry]:
             f"ours {g / rep['gd_max_m3']:.2f} x its printed Gd, {g / iso_rep:.2f} x its road's ISO Gd (eq. 13: x2); "
             f"one seed: ±{100 * spread:.0f} % per seed; " + (
                 "its run length is unknown (10-s runs raise ours x1.37)" if p["duration_s"] >= 100 else
-                f"our {p['duration_s']:g}-s runs raise the cut-off (x1.37 at 10 s vs 100 s)"),
+                f"our {p['duration_s']:g}-s runs raise the cut-off (x1.52 at 5 s, x1.37 at 10 s vs 100 s)"),
             "1e-6 m^3", files=t10_files))
         entries.append(Entry(
             f"Table 10, {u:g} km/h: power per front / rear damper at the cut-off",

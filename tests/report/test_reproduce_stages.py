@@ -20,10 +20,10 @@ import numpy as np
 import pytest
 
 from ehsa_jax import report
-from helpers import optimised
 from ehsa_jax.cli import main
 from ehsa_jax.report import Context, Entry, Stage
 from ehsa_jax.report._cutoff import run_study
+from ehsa_jax.solve import xla_options
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 STAGE_NAMES = ["static", "road", "wk", "cutoff", "calibration", "sensitivity", "design", "suspension"]
@@ -44,6 +44,11 @@ EXPECTED = {
     "suspension": ["suspension.png", "suspension.csv", "suspension.json"],
 }
 STAGE_LINE = re.compile(r"^reproduce \[(\d+)/(\d+)\] (\w+): (reused|[\d.]+ s)")
+QUICK_XLA = {"xla_backend_optimization_level": 1}
+"""The quick run's XLA options: level 1 compiles its programs about as fast as the suite's level 0
+and runs them about as fast as the default level 2 (its Monte Carlo and derivative programs run
+longer than they compile at level 0 and compile longer than they run at level 2): 61-65 s for the
+run on a cold cache against 67-72 s at level 2 (one process alone, 2026-12-25)."""
 REFERENCE_WK = Path(__file__).resolve().parents[2] / "shared" / "reference" / "iso2631_wk_table.csv"
 if not REFERENCE_WK.exists():
     REFERENCE_WK = Path("/work/shared/reference/iso2631_wk_table.csv")
@@ -73,7 +78,7 @@ def quick(tmp_path_factory):
         if not done.is_file():
             out = shared / "reproduce_quick" / "report"
             out.parent.mkdir(exist_ok=True)
-            with optimised():  # its Monte Carlo and derivative programs run faster than they compile slower
+            with xla_options(QUICK_XLA):
                 rc, stdout, stderr, wall = _main(["reproduce", "--quick", "--out", str(out)])
             done.write_text(json.dumps(dict(rc=rc, out=str(out), stdout=stdout, stderr=stderr, wall=wall, pid=os.getpid())))
     run = json.loads(done.read_text())
@@ -165,7 +170,7 @@ def test_report_json_has_report_and_our_values(quick):
     row60 = _find(cutoff, "60 km/h: cut-off Gd(n0)")
     assert row60["report"].startswith("92 (B)") and row60["why"]
     ours60 = float(row60["ours"].split()[0])
-    assert 20 < ours60 < 150  # 1e-6 m^3 (51 for 256 seeds x 100 s; higher for 10-s runs)
+    assert 20 < ours60 < 150  # 1e-6 m^3 (51 for 256 seeds x 100 s; higher for short runs: 92 for --quick's 4 x 4 s)
     assert "xi" in _find(cutoff, "binding constraint")["ours"]
     cal = _entries(doc, "calibration")
     gd = _find(cal, "roughness Gd(n0)")
