@@ -33,6 +33,10 @@ def load_fraction(car, r_ext):
 
 
 LEVEL0 = {"xla_backend_optimization_level": 0}  # the suite's level (conftest.py), made explicit
+LEVEL1 = {"xla_backend_optimization_level": 1}
+"""XLA's level 1 for the route design (its BFGS solve runs ~40 % of the fixture's time at level 0):
+it compiles these programs about as fast as level 0 and runs them ~3x faster (the fixture alone,
+cold: 22-24 s instead of 30-33 s, measured 2026-12-25; its numbers agree with level 0's to rounding)."""
 
 
 @pytest.fixture(scope="module")
@@ -129,9 +133,11 @@ def test_optimum_is_one_common_resistance(design):
     assert ratio == pytest.approx(load_fraction(EHSA, r_opt), rel=1e-9)
     car = eqx.tree_at(lambda c: (c.damper_front.external_resistance, c.damper_rear.external_resistance), EHSA,
                       (jnp.asarray(r_opt), jnp.asarray(r_opt)))
-    # one parameter set in batches of 8 columns, as the design's own runs: their compiled program
-    res = ej.simulate([car], np.array([SPEED]), np.array([GD]), seeds=KW["seeds"], duration=KW["duration"],
-                      dtype="float64", batch_size=8, control_variate=False)
+    # one parameter set in batches of 8 columns, as the design's own runs, under the options they
+    # were compiled with (the fixture's LEVEL0): their compiled program
+    with ej.solve.xla_options(LEVEL0):
+        res = ej.simulate([car], np.array([SPEED]), np.array([GD]), seeds=KW["seeds"], duration=KW["duration"],
+                          dtype="float64", batch_size=8, control_variate=False)
     m = {k: v[0] for k, v in res.metrics.items()}
     total = np.sum(m["power_electrical_W"], axis=-1)  # four dampers, per seed
     assert design.power_electrical_W["mean"] == pytest.approx(total.mean(), rel=1e-9)
@@ -151,16 +157,17 @@ def cv_route_design():
     """A route (issue 18): the fixture's operating point for 1/3 of the time, class A at 90 km/h
     for 2/3, with the linear companion as control variate (issue 17): 4 seeds x 2 s."""
     # 4 seeds x 2 s, two barrier weights (the last is the single-point design's): the claims below
-    # hold with margin (the CV sems are 30-250x below plain at these sizes)
-    return ej.optimise_ehsa(EHSA, route=ROUTE, xi_rms_max=XI_MAX, resistance_range=R_RANGE, control_variate=True,
-                            seeds=4, duration=2.0, n_scan=4, barrier=(1e-3, 1e-4), max_steps=40)
+    # hold with margin (the CV sems are 100-1200x below plain at these sizes); compiled at LEVEL1
+    with ej.solve.xla_options(LEVEL1):
+        return ej.optimise_ehsa(EHSA, route=ROUTE, xi_rms_max=XI_MAX, resistance_range=R_RANGE, control_variate=True,
+                                seeds=4, duration=2.0, n_scan=4, barrier=(1e-3, 1e-4), max_steps=40)
 
 
 def test_route_design_with_the_control_variate(design, cv_route_design):
     """The route's optimum presses against road holding on its rough segment (the class-A one
     at 90 km/h has room: xi_rms 0.14-0.16), so it is the single-point design's resistance
     within the plain one's error; the control variate's error bars are a small fraction of plain
-    Monte Carlo's on the same seeds (the generator is nearly linear: measured 30-250x smaller
+    Monte Carlo's on the same seeds (the generator is nearly linear: measured 100-1200x smaller
     sems); the power is the time-weighted mean and the energy that times the driving time."""
     des, cv = cv_route_design, cv_route_design.inputs["control_variate"]
     cons = des.constraints
@@ -192,7 +199,8 @@ def test_design_needs_one_point_or_a_route():
 @pytest.mark.parametrize("limits, tightest", [(dict(xi_rms_max=0.05), r"xi_rms\[front\]"),
                                              (dict(awz_limit=0.05), r"awz_m_s2\[CoG\]")])
 def test_infeasible_limits_are_an_input_error(limits, tightest):
-    with pytest.raises(ej.InputError, match=f"no external resistance.*tightest: {tightest}"):
+    # the fixture's scan under its options (LEVEL0): its compiled program
+    with pytest.raises(ej.InputError, match=f"no external resistance.*tightest: {tightest}"), ej.solve.xla_options(LEVEL0):
         ej.optimise_ehsa(EHSA, SPEED, GD, resistance_range=R_RANGE, **dict(dict(xi_rms_max=XI_MAX), **limits), **KW)
 
 
