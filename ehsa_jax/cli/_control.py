@@ -5,14 +5,12 @@ held-out seeds (``docs/control.md``)."""
 from __future__ import annotations
 
 from .._constants import ACCEL_FILTER_S, COMFORT_LIMIT_M_S2
-from ._options import CliError, add_converter_options, cli_inputs, converter_request, iterations, positive, run_keywords
-from ._options import save_plot, timed, write_output
+from ._options import CONVERTER_OPTION_NAMES, CliError, add_converter_options, cli_inputs, converter_request, iterations
+from ._options import positive, run_keywords, save_plot, timed, write_output
 
 POLICIES = ("passive", "skyhook", "groundhook", "hybrid", "linear", "mlp")
 """``dampers.POLICIES``, here without importing JAX."""
-OPTION_NAMES = {"resistance_min": "--resistance-range", "resistance_max": "--resistance-range", "lag": "--lag",
-                "efficiency": "--efficiency", "held_out_seeds": "--held-out-seeds", "awz_limit": "--awz-limit",
-                "xi_rms_max": "--xi-rms-max", "stroke_rms_max": "--stroke-rms-max", "starting policy": "--start-ohm",
+OPTION_NAMES = {**CONVERTER_OPTION_NAMES, "stroke_rms_max": "--stroke-rms-max", "starting policy": "--start-ohm",
                 "control accel_filter": "--accel-filter", "accel_filter": "--accel-filter"}
 
 

@@ -4,16 +4,13 @@ policy, selected on training seeds and evaluated on held-out seeds (``docs/contr
 
 from __future__ import annotations
 
-from ._options import CliError, add_converter_options, cli_inputs, converter_request, integer, lo_hi, positive
-from ._options import run_keywords, save_plot, timed, write_output
+from ._options import CONVERTER_OPTION_NAMES, CliError, add_converter_options, cli_inputs, converter_request, integer
+from ._options import lo_hi, positive, run_keywords, save_plot, timed, write_output
 
 POLICIES = ("passive", "skyhook", "groundhook", "hybrid")
 """``analysis.FRONT_POLICIES``, here without importing JAX."""
-OPTION_NAMES = {"resistance_range": "--resistance-range", "resistance_min": "--resistance-range",
-                "resistance_max": "--resistance-range", "lag": "--lag", "efficiency": "--efficiency",
-                "held_out_seeds": "--held-out-seeds", "awz_limit": "--awz-limit", "xi_rms_max": "--xi-rms-max",
-                "n_resistance": "--n-resistance", "n_coefficient": "--n-coefficient", "n_hybrid": "--n-hybrid",
-                "coefficients": "--coefficient-range", "policies": "--policies"}
+OPTION_NAMES = {**CONVERTER_OPTION_NAMES, "n_resistance": "--n-resistance", "n_coefficient": "--n-coefficient",
+                "n_hybrid": "--n-hybrid", "coefficients": "--coefficient-range", "policies": "--policies"}
 
 
 def add_parser(sub) -> None:

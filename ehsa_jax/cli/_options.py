@@ -581,6 +581,12 @@ def add_control_variate(p, what: str, *, default: bool | None = False) -> None:
                    help=f"{what} (default {said})")
 
 
+CONVERTER_OPTION_NAMES = {"resistance_range": "--resistance-range", "resistance_min": "--resistance-range",
+                          "resistance_max": "--resistance-range", "lag": "--lag", "efficiency": "--efficiency",
+                          "held_out_seeds": "--held-out-seeds", "awz_limit": "--awz-limit", "xi_rms_max": "--xi-rms-max"}
+"""The library's parameter names of ``add_converter_options``' options, for ``with_option``."""
+
+
 def add_converter_options(p, *, seeds_default: int, held_out_default: int) -> None:
     """The options of a controlled converter's run (``control``, ``control-front``): the road, the
     run (training seeds, duration, vehicle), the held-out seeds, the converter's resistance range,
