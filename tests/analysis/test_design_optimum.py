@@ -32,21 +32,22 @@ def load_fraction(car, r_ext):
     return float(d.efficiency) * r_ext / (float(d.internal_resistance) + r_ext)
 
 
-LEVEL0 = {"xla_backend_optimization_level": 0}  # the suite's level (conftest.py), made explicit
 LEVEL1 = {"xla_backend_optimization_level": 1}
-"""XLA's level 1 for the route design (its BFGS solve runs ~40 % of the fixture's time at level 0):
-it compiles these programs about as fast as level 0 and runs them ~3x faster (the fixture alone,
-cold: 22-24 s instead of 30-33 s, measured 2026-12-25; its numbers agree with level 0's to rounding)."""
+"""The XLA options of the design runs below (the suite compiles at level 0, conftest.py): level 1
+compiles the designs' programs about as fast as level 0 and runs their BFGS solves ~3x faster
+(run-bound at level 0). The single-point design, the route design and the runs compared with
+them all compile with it, so they share their programs (this module: 42.9 s instead of 47.1 s
+cold, mean of 3 interleaved runs each, 2026-12-25; the optimum agrees with level 0's to 5e-9)."""
 
 
 @pytest.fixture(scope="module")
 def traced_design():
-    """The design, solved under ``solve.xla_options(LEVEL0)``, and the options its BFGS solve
+    """The design, solved under ``solve.xla_options(LEVEL1)``, and the options its BFGS solve
     was compiled with (the design module's ``compiler_options`` calls, recorded)."""
     design_module = importlib.import_module("ehsa_jax.analysis._design")
     seen = []
     real = design_module.compiler_options
-    with pytest.MonkeyPatch.context() as mp, ej.solve.xla_options(LEVEL0):
+    with pytest.MonkeyPatch.context() as mp, ej.solve.xla_options(LEVEL1):
         mp.setattr(design_module, "compiler_options", lambda: seen.append(real()) or seen[-1])
         result = ej.optimise_ehsa(EHSA, SPEED, GD, xi_rms_max=XI_MAX, resistance_range=R_RANGE, **KW)
     return result, seen
@@ -58,7 +59,7 @@ def design(traced_design):
 
 
 def test_the_solve_compiles_with_the_xla_options_in_force(traced_design):
-    assert traced_design[1] == [LEVEL0]  # one compiled solve for every barrier weight, with the options
+    assert traced_design[1] == [LEVEL1]  # one compiled solve for every barrier weight, with the options
 
 
 def test_the_generators_are_alike_but_for_their_nominal_load():
@@ -134,8 +135,8 @@ def test_optimum_is_one_common_resistance(design):
     car = eqx.tree_at(lambda c: (c.damper_front.external_resistance, c.damper_rear.external_resistance), EHSA,
                       (jnp.asarray(r_opt), jnp.asarray(r_opt)))
     # one parameter set in batches of 8 columns, as the design's own runs, under the options they
-    # were compiled with (the fixture's LEVEL0): their compiled program
-    with ej.solve.xla_options(LEVEL0):
+    # were compiled with (LEVEL1): their compiled program
+    with ej.solve.xla_options(LEVEL1):
         res = ej.simulate([car], np.array([SPEED]), np.array([GD]), seeds=KW["seeds"], duration=KW["duration"],
                           dtype="float64", batch_size=8, control_variate=False)
     m = {k: v[0] for k, v in res.metrics.items()}
@@ -157,7 +158,7 @@ def cv_route_design():
     """A route (issue 18): the fixture's operating point for 1/3 of the time, class A at 90 km/h
     for 2/3, with the linear companion as control variate (issue 17): 4 seeds x 2 s."""
     # 4 seeds x 2 s, two barrier weights (the last is the single-point design's): the claims below
-    # hold with margin (the CV sems are 100-1200x below plain at these sizes); compiled at LEVEL1
+    # hold with margin (the CV sems are 100-1200x below plain at these sizes)
     with ej.solve.xla_options(LEVEL1):
         return ej.optimise_ehsa(EHSA, route=ROUTE, xi_rms_max=XI_MAX, resistance_range=R_RANGE, control_variate=True,
                                 seeds=4, duration=2.0, n_scan=4, barrier=(1e-3, 1e-4), max_steps=40)
@@ -199,8 +200,8 @@ def test_design_needs_one_point_or_a_route():
 @pytest.mark.parametrize("limits, tightest", [(dict(xi_rms_max=0.05), r"xi_rms\[front\]"),
                                              (dict(awz_limit=0.05), r"awz_m_s2\[CoG\]")])
 def test_infeasible_limits_are_an_input_error(limits, tightest):
-    # the fixture's scan under its options (LEVEL0): its compiled program
-    with pytest.raises(ej.InputError, match=f"no external resistance.*tightest: {tightest}"), ej.solve.xla_options(LEVEL0):
+    # the fixture's scan under its options (LEVEL1): its compiled program
+    with pytest.raises(ej.InputError, match=f"no external resistance.*tightest: {tightest}"), ej.solve.xla_options(LEVEL1):
         ej.optimise_ehsa(EHSA, SPEED, GD, resistance_range=R_RANGE, **dict(dict(xi_rms_max=XI_MAX), **limits), **KW)
 
 
