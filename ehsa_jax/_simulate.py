@@ -738,8 +738,8 @@ def simulate(
       older names ``cutoff=`` and ``chunk=`` too), which change those of ``spec``.
     - ``record``: keep time histories.
     - ``control_variate``: None (default): on where it applies (basic comfort, the default
-      road, no record, at least 8 seeds per parameter set, table/generator/linear dampers), else
-      off; ``result.inputs["control_variate"]`` says which and why. True
+      road, no record, at least 8 seeds per parameter set, table/generator/linear dampers, no
+      controlled load, and the car with its companion within the run's limits), else off; ``result.inputs["control_variate"]`` says which and why. True
       (``EquivalentLinear()``: a pilot run of 8 seeds gives c_eq = E[F v] / E[v^2] per axle) or
       a strategy of ``ehsa_jax._control_variate``: on (an InputError where it cannot be). With it
       the linear companion car runs beside the car on the same seeds and
